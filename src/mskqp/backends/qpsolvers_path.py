@@ -1,0 +1,84 @@
+"""The qpsolvers path: every call hands the whole problem to ``qpsolvers.solve_problem``.
+
+Finite bounds become inequality rows G x ≤ h, so no backend ever sees an infinite
+bound (Clarabel's presolve and quadprog both dislike them); their duals are
+mapped back to ``z_box``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+
+from ..qp.problem import QP, QPSolution
+from .base import PATHS, BackendInfo, Profile
+
+
+class QpsolversSolver:
+    path = "qpsolvers"
+
+    def __init__(self, info: BackendInfo, profile: Profile):
+        import qpsolvers
+
+        self._qpsolvers = qpsolvers
+        self.backend, self.profile = info.name, profile.name
+        self.options: dict[str, Any] = dict(profile.options)
+        self.tolerance = profile.tolerance
+        self._name = info.qpsolvers_name
+        if self._name not in qpsolvers.available_solvers:
+            raise RuntimeError(f"qpsolvers does not see '{self._name}' here")
+
+    def solve(self, qp: QP, x0: np.ndarray | None = None) -> QPSolution:
+        rows = qp.bounded
+        up = rows[np.isfinite(qp.ub[rows])]
+        low = rows[np.isfinite(qp.lb[rows])]
+        n = qp.n
+        G = np.vstack([np.eye(n)[up], -np.eye(n)[low]])
+        h = np.concatenate([qp.ub[up], -qp.lb[low]])
+        problem = self._qpsolvers.Problem(qp.P, qp.q, G, h, qp.A, qp.b)
+        start = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # status is read from the solution, not warnings
+            sol = self._qpsolvers.solve_problem(problem, self._name, initvals=x0, **self.options)
+        elapsed = time.perf_counter() - start
+        z_box = None
+        if sol.z is not None and len(sol.z) == len(up) + len(low):
+            z_box = np.zeros(n)
+            z_box[up] += sol.z[: len(up)]
+            z_box[low] -= sol.z[len(up):]
+        x = None if sol.x is None else np.asarray(sol.x, dtype=float)
+        y = None if sol.y is None else np.asarray(sol.y, dtype=float)
+        info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
+        return QPSolution(
+            x=x, y=y, z_box=z_box, found=bool(sol.found),
+            status=_status(sol), iterations=_iterations(sol, info), solve_time=elapsed,
+        )
+
+
+def _status(sol: Any) -> str:
+    extras = sol.extras if isinstance(sol.extras, dict) else {}
+    for key in ("status",):
+        if key in extras:
+            return str(extras[key])
+    info = extras.get("info")
+    for attr in ("status", "status_val"):
+        if info is not None and hasattr(info, attr):
+            return str(getattr(info, attr))
+    return "found" if sol.found else "not found"
+
+
+def _iterations(sol: Any, info: Any) -> int:
+    for attr in ("iter", "iterations", "iter_ext"):
+        if info is not None and hasattr(info, attr):
+            return int(getattr(info, attr))
+    extras = sol.extras if isinstance(sol.extras, dict) else {}
+    for key in ("iterations", "iter"):
+        if key in extras:
+            return int(extras[key])
+    return -1
+
+
+PATHS["qpsolvers"] = QpsolversSolver

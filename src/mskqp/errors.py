@@ -1,0 +1,28 @@
+"""Errors mskqp raises for problems a user can fix (the CLI prints them in one line)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class MskqpError(Exception):
+    """A problem with the user's input or request; the message says what to do."""
+
+
+class ModelError(MskqpError):
+    """A model file that cannot be used, located as ``file: key: what is wrong``."""
+
+    def __init__(self, source: str | Path | None, key: str, message: str) -> None:
+        self.source = str(source) if source is not None else "<model>"
+        self.key = key
+        self.message = message
+        where = f"{self.source}: {key}" if key else self.source
+        super().__init__(f"{where}: {message}")
+
+
+class KinematicsError(MskqpError):
+    """The prescribed motion cannot be assembled (drivers contradict the joints)."""
+
+
+class SolverUnavailable(MskqpError):
+    """A QP backend or profile was asked for that is not available."""

@@ -1,0 +1,76 @@
+"""What a multibody formulation provides to the layers above it.
+
+The muscle, QP and report layers see a formulation only through this interface:
+constraint terms, mass and force terms, and body-fixed point kinematics, each
+evaluated on a batch of frames (leading axis F). Two formulations implement it:
+fully Cartesian coordinates with a generic rigid body (:mod:`.fcc`) and Cartesian
+coordinates with Euler parameters.
+
+Shapes: q, q̇, q̈ (F, n); Φ (F, m); Φ_q (F, m, n); M (F, n, n) or (n, n).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ConstraintInfo:
+    """One scalar constraint: its name, its kind and the unit of its multiplier.
+
+    ``kind``: ``"body"`` (a formulation's own normalisation constraints),
+    ``"joint"`` or ``"driver"``. ``owner``: the body, joint or driver it belongs to.
+    ``unit``: of the Lagrange multiplier (N for joint point constraints, N·m for
+    angle constraints written as sin(θ_actual - θ), "-" for normalisations).
+    """
+
+    name: str
+    kind: str
+    owner: str
+    unit: str
+
+
+class Formulation(Protocol):
+    """A multibody formulation of one case's model (see module docstring)."""
+
+    name: str
+    n: int
+    constraints: tuple[ConstraintInfo, ...]
+    coordinate_names: tuple[str, ...]
+
+    def initial_guess(self) -> np.ndarray:
+        """q at t_start from the model file's initial pose (before correction)."""
+
+    def phi(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Constraint residuals Φ(q, t)."""
+
+    def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Constraint Jacobian ∂Φ/∂q."""
+
+    def phi_t(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Partial time derivative ∂Φ/∂t."""
+
+    def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Right-hand side γ of Φ_q q̈ = γ."""
+
+    def normalize(self, q: np.ndarray) -> np.ndarray:
+        """q made to satisfy the body normalisation constraints (a Newton start)."""
+
+    def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance."""
+
+    def points(self, q: np.ndarray, bodies: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """Global positions (F, P, 3) of body-fixed points (body index -1: ground)."""
+
+    def point_jacobians(self, q: np.ndarray, bodies: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """∂r_P/∂q (F, P, 3, n) of body-fixed points."""
+
+    def com(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """CoM positions and velocities of every body, (F, nb, 3) each."""
+
+    def frames(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Orientation matrices (F, nb, 3, 3) (columns ξ, η, ζ in global axes) and
+        angular velocities ω (F, nb, 3) in global axes."""

@@ -1,0 +1,477 @@
+"""Read and validate a case file (TOML) into a :class:`~mskqp.model.schema.Case`.
+
+Every user mistake becomes a :class:`~mskqp.errors.ModelError` that names the
+file, the key and what is wrong; nothing here lets a traceback through.
+The format is documented key by key in ``docs/model-format.md``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelError
+from .schema import (
+    DRIVER_LAWS,
+    GROUND,
+    JOINT_TYPES,
+    MTU,
+    Analysis,
+    Body,
+    Case,
+    Driver,
+    Joint,
+    PathPoint,
+    PointForce,
+)
+
+_MISSING = object()
+
+
+@dataclass(frozen=True)
+class _Key:
+    kind: str  # a key of _CONVERT
+    required: bool = False
+    default: Any = None
+
+
+class _Reader:
+    """Checks one table against its allowed keys and converts its values."""
+
+    def __init__(self, source: str, where: str, table: Any, keys: dict[str, _Key]):
+        self.source, self.where, self.keys = source, where, keys
+        if not isinstance(table, dict):
+            self.fail("", f"must be a table, got {_type_name(table)}")
+        self.table = table
+        for key in table:
+            if key not in keys:
+                hint = difflib.get_close_matches(key, list(keys), n=1)
+                suggestion = f" (did you mean '{hint[0]}'?)" if hint else ""
+                allowed = ", ".join(keys)
+                self.fail(key, f"unknown key{suggestion}; allowed keys: {allowed}")
+
+    def fail(self, key: str, message: str) -> None:
+        full = f"{self.where}.{key}" if self.where and key else (self.where or key)
+        raise ModelError(self.source, full, message)
+
+    def get(self, key: str) -> Any:
+        spec = self.keys[key]
+        if key not in self.table:
+            if spec.required:
+                self.fail(key, "missing required key")
+            return spec.default
+        value = self.table[key]
+        return _CONVERT[spec.kind](self, key, value)
+
+
+def _type_name(value: Any) -> str:
+    return {dict: "a table", list: "an array", str: "a string", bool: "a boolean"}.get(
+        type(value), f"a {type(value).__name__}"
+    )
+
+
+def _number(r: _Reader, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        r.fail(key, f"must be a number, got {_type_name(value)}")
+    if not math.isfinite(value):
+        r.fail(key, f"must be a finite number, got {value}")
+    return float(value)
+
+
+def _vector(length: int) -> Callable[[_Reader, str, Any], tuple[float, ...]]:
+    def convert(r: _Reader, key: str, value: Any) -> tuple[float, ...]:
+        if not isinstance(value, list) or len(value) != length:
+            r.fail(key, f"must be an array of {length} numbers, got {_type_name(value)}"
+                   + (f" of length {len(value)}" if isinstance(value, list) else ""))
+        return tuple(_number(r, f"{key}[{i}]", v) for i, v in enumerate(value))
+
+    return convert
+
+
+def _string(r: _Reader, key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        r.fail(key, f"must be a non-empty string, got {_type_name(value)}")
+    return value
+
+
+def _bool(r: _Reader, key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        r.fail(key, f"must be true or false, got {_type_name(value)}")
+    return value
+
+
+def _table(r: _Reader, key: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        r.fail(key, f"must be a table, got {_type_name(value)}")
+    return value
+
+
+def _table_list(r: _Reader, key: str, value: Any) -> list[Any]:
+    if not isinstance(value, list):
+        r.fail(key, f"must be an array of tables, got {_type_name(value)}")
+    return value
+
+
+_CONVERT: dict[str, Callable[[_Reader, str, Any], Any]] = {
+    "number": _number,
+    "string": _string,
+    "bool": _bool,
+    "vec3": _vector(3),
+    "quat": _vector(4),
+    "table": _table,
+    "table-list": _table_list,
+}
+
+_TOP = {
+    "name": _Key("string"),
+    "description": _Key("string", default=""),
+    "gravity": _Key("vec3", default=(0.0, 0.0, -9.81)),
+    "specific_tension": _Key("number", default=0.6e6),
+    "analysis": _Key("table", default={}),
+    "bodies": _Key("table-list", required=True),
+    "joints": _Key("table-list", required=True),
+    "drivers": _Key("table-list", default=[]),
+    "forces": _Key("table-list", default=[]),
+    "mtus": _Key("table-list", default=[]),
+}
+_ANALYSIS = {
+    "t_start": _Key("number", default=0.0),
+    "t_end": _Key("number", default=2.0),
+    "rate": _Key("number", default=100.0),
+}
+_BODY = {
+    "name": _Key("string", required=True),
+    "mass": _Key("number", required=True),
+    "inertia": _Key("vec3", required=True),
+    "position": _Key("vec3", default=(0.0, 0.0, 0.0)),
+    "orientation": _Key("quat", default=(1.0, 0.0, 0.0, 0.0)),
+    "length": _Key("number"),
+    "radius": _Key("number"),
+}
+_JOINT = {
+    "name": _Key("string", required=True),
+    "type": _Key("string", required=True),
+    "body1": _Key("string", required=True),
+    "body2": _Key("string", required=True),
+    "point1": _Key("vec3", default=(0.0, 0.0, 0.0)),
+    "point2": _Key("vec3", default=(0.0, 0.0, 0.0)),
+    "axis1": _Key("vec3"),
+    "axis2": _Key("vec3"),
+    "ref1": _Key("vec3"),
+    "ref2": _Key("vec3"),
+    "rotation": _Key("quat", default=(1.0, 0.0, 0.0, 0.0)),
+}
+_DRIVER = {
+    "name": _Key("string", required=True),
+    "joint": _Key("string", required=True),
+    "law": _Key("string", required=True),
+    "coordinate": _Key("string", default="axis1"),
+    "amplitude_deg": _Key("number", default=0.0),
+    "period": _Key("number", default=1.0),
+    "offset_deg": _Key("number", default=0.0),
+    "phase_deg": _Key("number", default=0.0),
+    "muscle_driven": _Key("bool"),
+}
+_FORCE = {
+    "name": _Key("string", required=True),
+    "body": _Key("string", required=True),
+    "point": _Key("vec3", required=True),
+    "vector": _Key("vec3", required=True),
+}
+_MTU = {
+    "name": _Key("string", required=True),
+    "F0": _Key("number", required=True),
+    "l_ref": _Key("number"),
+    "l0": _Key("number"),
+    "l_s": _Key("number"),
+    "alpha0_deg": _Key("number", required=True),
+    "v0": _Key("number"),
+    "curves": _Key("string", default="silva2003"),
+    "points": _Key("table-list", required=True),
+}
+_POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=True)}
+
+_JOINT_AXES = {"fixed": 0, "spherical": 0, "revolute": 1, "universal": 2}
+_COORDINATES = {"revolute": ("axis1",), "universal": ("axis1", "axis2")}
+
+
+def load_case_file(path: str | Path) -> Case:
+    """Read the case file at ``path``; raise :class:`ModelError` for any mistake."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError(source, "", f"cannot read the file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ModelError(source, "", "is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(source, "", f"malformed TOML: {exc}") from None
+    return parse_case(data, source=source, default_name=path.stem, path=path)
+
+
+def parse_case(
+    data: dict[str, Any], source: str = "<model>", default_name: str = "model",
+    path: Path | None = None,
+) -> Case:
+    """Validate an already-parsed TOML document into a :class:`Case`."""
+    top = _Reader(source, "", data, _TOP)
+    a = _Reader(source, "analysis", top.get("analysis"), _ANALYSIS)
+    analysis = Analysis(a.get("t_start"), a.get("t_end"), a.get("rate"))
+    if analysis.t_end <= analysis.t_start:
+        a.fail("t_end", f"must be greater than t_start ({analysis.t_start} s)")
+    if analysis.rate <= 0:
+        a.fail("rate", "must be positive (Hz)")
+    sigma = top.get("specific_tension")
+    if sigma <= 0:
+        top.fail("specific_tension", "must be positive (Pa)")
+
+    bodies = tuple(_body(source, i, t) for i, t in enumerate(top.get("bodies")))
+    if not bodies:
+        top.fail("bodies", "at least one body is needed")
+    names = _unique(source, "bodies", [b.name for b in bodies], reserved={GROUND})
+
+    joints = tuple(_joint(source, i, t, names) for i, t in enumerate(top.get("joints")))
+    joint_by_name = {j.name: j for j in joints}
+    _unique(source, "joints", [j.name for j in joints])
+
+    drivers = tuple(
+        _driver(source, i, t, joint_by_name) for i, t in enumerate(top.get("drivers"))
+    )
+    _unique(source, "drivers", [d.name for d in drivers])
+    driven = [(d.joint, d.coordinate) for d in drivers]
+    for i, key in enumerate(driven):
+        if key in driven[:i]:
+            raise ModelError(source, f"drivers.{drivers[i].name}",
+                             f"coordinate {key[1]} of joint '{key[0]}' is driven twice")
+
+    forces = tuple(_force(source, i, t, names) for i, t in enumerate(top.get("forces")))
+    _unique(source, "forces", [f.name for f in forces])
+    mtus = tuple(_mtu(source, i, t, names) for i, t in enumerate(top.get("mtus")))
+    _unique(source, "mtus", [m.name for m in mtus])
+
+    return Case(
+        name=top.get("name") or default_name,
+        description=top.get("description"),
+        bodies=bodies,
+        joints=joints,
+        drivers=drivers,
+        forces=forces,
+        mtus=mtus,
+        analysis=analysis,
+        gravity=top.get("gravity"),
+        specific_tension=sigma,
+        source=path,
+    )
+
+
+def _where(section: str, index: int, table: Any) -> str:
+    name = table.get("name") if isinstance(table, dict) else None
+    return f"{section}.{name}" if isinstance(name, str) and name else f"{section}[{index}]"
+
+
+def _unique(source: str, section: str, names: list[str], reserved: set[str] = set()) -> set[str]:
+    seen: set[str] = set()
+    for name in names:
+        if name in reserved:
+            raise ModelError(source, f"{section}.{name}", f"'{name}' is a reserved name")
+        if name in seen:
+            raise ModelError(source, f"{section}.{name}", f"duplicate name '{name}'")
+        seen.add(name)
+    return seen
+
+
+def _body_ref(r: _Reader, key: str, names: set[str], allow_ground: bool = True) -> str:
+    name = r.get(key)
+    if name == GROUND and allow_ground:
+        return name
+    if name not in names:
+        choices = sorted(names | ({GROUND} if allow_ground else set()))
+        hint = difflib.get_close_matches(name, choices, n=1)
+        suggestion = f" (did you mean '{hint[0]}'?)" if hint else ""
+        r.fail(key, f"no body named '{name}'{suggestion}; bodies: {', '.join(choices)}")
+    return name
+
+
+def _unit(r: _Reader, key: str, value: tuple[float, ...] | None) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    norm = float(np.linalg.norm(value))
+    if norm < 1e-12:
+        r.fail(key, "must not be the zero vector")
+    return tuple(float(v) / norm for v in value)
+
+
+def _body(source: str, index: int, table: Any) -> Body:
+    r = _Reader(source, _where("bodies", index, table), table, _BODY)
+    mass = r.get("mass")
+    if mass <= 0:
+        r.fail("mass", f"must be positive (kg), got {mass}")
+    inertia = r.get("inertia")
+    if min(inertia) <= 0:
+        r.fail("inertia", f"principal moments must be positive (kg·m²), got {list(inertia)}")
+    for i in range(3):
+        others = inertia[(i + 1) % 3] + inertia[(i + 2) % 3]
+        if inertia[i] > others * (1 + 1e-9):
+            r.fail("inertia", f"no rigid body has these principal moments: {inertia[i]} "
+                   f"exceeds the sum of the other two ({others}); the triangle inequality "
+                   "I_a <= I_b + I_c must hold")
+    orientation = _unit(r, "orientation", r.get("orientation"))
+    for key in ("length", "radius"):
+        value = r.get(key)
+        if value is not None and value <= 0:
+            r.fail(key, "must be positive (m)")
+    return Body(r.get("name"), mass, inertia, r.get("position"), orientation,
+                r.get("length"), r.get("radius"))
+
+
+def _joint(source: str, index: int, table: Any, bodies: set[str]) -> Joint:
+    r = _Reader(source, _where("joints", index, table), table, _JOINT)
+    kind = r.get("type")
+    if kind not in JOINT_TYPES:
+        r.fail("type", f"unknown joint type '{kind}'; choose one of {', '.join(JOINT_TYPES)}")
+    body1, body2 = _body_ref(r, "body1", bodies), _body_ref(r, "body2", bodies)
+    if body1 == body2:
+        r.fail("body2", f"a joint needs two different bodies, both are '{body1}'")
+    axes = {k: _unit(r, k, r.get(k)) for k in ("axis1", "axis2", "ref1", "ref2")}
+    needed = _JOINT_AXES[kind]
+    if needed and axes["axis1"] is None:
+        r.fail("axis1", f"a {kind} joint needs axis1")
+    if needed == 0:
+        for key, value in axes.items():
+            if value is not None:
+                r.fail(key, f"a {kind} joint takes no axes")
+    if kind == "universal" and axes["axis2"] is None:
+        r.fail("axis2", "a universal joint needs axis2 (the cross arm fixed in body2)")
+    rotation = _unit(r, "rotation", r.get("rotation"))
+    if kind != "fixed" and "rotation" in r.table:
+        r.fail("rotation", "only fixed joints take a rotation")
+    if needed:
+        _resolve_axes(r, kind, axes)
+    return Joint(r.get("name"), kind, body1, body2, r.get("point1"), r.get("point2"),
+                 axes["axis1"], axes["axis2"], axes["ref1"], axes["ref2"], rotation)
+
+
+def _perpendicular(axis: tuple[float, ...]) -> tuple[float, ...]:
+    """The local base vector least aligned with ``axis``, made perpendicular to it."""
+    a = np.asarray(axis)
+    e = np.eye(3)[int(np.argmin(np.abs(a)))]
+    p = e - a * (a @ e)
+    return tuple(float(v) for v in p / np.linalg.norm(p))
+
+
+def _resolve_axes(r: _Reader, kind: str, axes: dict[str, tuple[float, ...] | None]) -> None:
+    """Fill the defaults of axis2, ref1 and ref2 and check their geometry.
+
+    Defaults assume the two bodies' frames are parallel at zero joint angle.
+    """
+    if kind == "revolute":
+        if axes["axis2"] is None:
+            axes["axis2"] = axes["axis1"]
+        if axes["ref1"] is None:
+            axes["ref1"] = _perpendicular(axes["axis1"])
+        if axes["ref2"] is None:
+            if not np.allclose(axes["axis1"], axes["axis2"], atol=1e-12):
+                r.fail("ref2", "give ref2 (the body-2 vector that matches ref1 at zero "
+                       "angle) when axis2 differs from axis1")
+            axes["ref2"] = axes["ref1"]
+    else:  # universal: refs are the other arm's direction at zero angle
+        if axes["ref1"] is None:
+            axes["ref1"] = axes["axis2"]
+        if axes["ref2"] is None:
+            axes["ref2"] = axes["axis1"]
+    for ref, axis in (("ref1", "axis1"), ("ref2", "axis2")):
+        if abs(float(np.dot(axes[ref], axes[axis]))) > 1e-9:
+            r.fail(ref, f"must be perpendicular to {axis}")
+
+
+def _driver(source: str, index: int, table: Any, joints: dict[str, Joint]) -> Driver:
+    r = _Reader(source, _where("drivers", index, table), table, _DRIVER)
+    joint_name = r.get("joint")
+    if joint_name not in joints:
+        hint = difflib.get_close_matches(joint_name, list(joints), n=1)
+        suggestion = f" (did you mean '{hint[0]}'?)" if hint else ""
+        r.fail("joint", f"no joint named '{joint_name}'{suggestion}")
+    joint = joints[joint_name]
+    coordinate = r.get("coordinate")
+    allowed = _COORDINATES.get(joint.type, ())
+    if not allowed:
+        r.fail("joint", f"joint '{joint_name}' is {joint.type}: it has no angle to drive")
+    if coordinate not in allowed:
+        r.fail("coordinate", f"a {joint.type} joint has coordinates {', '.join(allowed)}")
+    law = r.get("law")
+    if law not in DRIVER_LAWS:
+        r.fail("law", f"unknown law '{law}'; choose one of {', '.join(DRIVER_LAWS)}")
+    period = r.get("period")
+    if period <= 0:
+        r.fail("period", "must be positive (s)")
+    return Driver(
+        name=r.get("name"), joint=joint_name, law=law, coordinate=coordinate,
+        amplitude=math.radians(r.get("amplitude_deg")), period=period,
+        offset=math.radians(r.get("offset_deg")), phase=math.radians(r.get("phase_deg")),
+        muscle_driven=r.get("muscle_driven"),
+    )
+
+
+def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:
+    r = _Reader(source, _where("forces", index, table), table, _FORCE)
+    return PointForce(r.get("name"), _body_ref(r, "body", bodies, allow_ground=False),
+                      r.get("point"), r.get("vector"))
+
+
+def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
+    r = _Reader(source, _where("mtus", index, table), table, _MTU)
+    F0 = r.get("F0")
+    if F0 <= 0:
+        r.fail("F0", f"must be positive (N), got {F0}")
+    l_ref, l0, l_s = r.get("l_ref"), r.get("l0"), r.get("l_s")
+    if l_ref is not None:
+        if l0 is not None or l_s is not None:
+            r.fail("l_ref", "give either l_ref or both l0 and l_s, not both")
+        if l_ref <= 0:
+            r.fail("l_ref", "must be positive (m)")
+        l0, l_s = l_ref / 4.0, 3.0 * l_ref / 4.0
+    elif l0 is None or l_s is None:
+        r.fail("l_ref" if l0 is None and l_s is None else ("l0" if l0 is None else "l_s"),
+               "missing: give l_ref, or both l0 and l_s")
+    if l0 <= 0:
+        r.fail("l0", "must be positive (m)")
+    if l_s < 0:
+        r.fail("l_s", "must not be negative (m)")
+    alpha0_deg = r.get("alpha0_deg")
+    if not 0.0 <= alpha0_deg < 90.0:
+        r.fail("alpha0_deg", f"must lie in [0, 90) degrees, got {alpha0_deg}")
+    v0 = r.get("v0")
+    if v0 is None:
+        v0 = 10.0 * l0
+    elif v0 <= 0:
+        r.fail("v0", "must be positive (m/s)")
+    curves = r.get("curves")
+    from ..muscles.curves import CURVE_SETS  # late: the muscle layer owns the names
+
+    if curves not in CURVE_SETS:
+        r.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    raw_points = r.get("points")
+    if len(raw_points) < 2:
+        r.fail("points", "an MTU needs at least an origin and an insertion")
+    points = []
+    for k, pt in enumerate(raw_points):
+        pr = _Reader(source, f"{r.where}.points[{k}]", pt, _POINT)
+        points.append(PathPoint(_body_ref(pr, "body", bodies, allow_ground=True),
+                                pr.get("local")))
+    for k in range(1, len(points)):
+        a, b = points[k - 1], points[k]
+        if a.body == b.body and np.allclose(a.local, b.local, rtol=0, atol=1e-12):
+            r.fail(f"points[{k}]", f"coincides with points[{k - 1}] on body '{a.body}': "
+                   "consecutive path points must differ")
+    return MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
+               float(v0), tuple(points), curves)

@@ -1,0 +1,166 @@
+"""The model a case file describes, as plain immutable data.
+
+Every quantity is SI: lengths in m, masses in kg, inertias in kg·m², forces in N,
+times in s, angles in rad (files give angles in degrees, the loader converts).
+Local coordinates (ξ, η, ζ) are taken in a body's frame, which sits at its centre
+of mass along its principal axes. ``GROUND`` names the fixed global frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+GROUND = "ground"
+
+Vec3 = tuple[float, float, float]
+
+JOINT_TYPES = ("fixed", "revolute", "universal", "spherical")
+DRIVER_LAWS = ("sine", "half_sine", "constant")
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body.
+
+    ``inertia``: principal moments (I_ξξ, I_ηη, I_ζζ) about the CoM, kg·m².
+    ``position``, ``orientation``: initial guess of the CoM (m) and of the frame as
+    Euler parameters (e0, e1, e2, e3); position analysis corrects both at t_start.
+    """
+
+    name: str
+    mass: float
+    inertia: Vec3
+    position: Vec3 = (0.0, 0.0, 0.0)
+    orientation: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    length: float | None = None
+    radius: float | None = None
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A kinematic joint between ``body1`` (parent side) and ``body2``.
+
+    ``point1``/``point2``: the joint centre in each body's local frame (m).
+    ``axis1``/``axis2``: unit axes in local frames. Revolute: the hinge axis, seen
+    in body 1 and in body 2. Universal: the cross arm fixed in body 1 and the one
+    fixed in body 2. ``ref1``/``ref2``: unit vectors that coincide when the joint
+    angle is zero (revolute: perpendicular to the axis; universal: ``ref1`` is the
+    direction of arm 2 in body 1 at zero, ``ref2`` that of arm 1 in body 2).
+    ``rotation``: fixed joints only, the orientation of body 2's frame relative
+    to body 1's as Euler parameters.
+    """
+
+    name: str
+    type: str
+    body1: str
+    body2: str
+    point1: Vec3
+    point2: Vec3
+    axis1: Vec3 | None = None
+    axis2: Vec3 | None = None
+    ref1: Vec3 | None = None
+    ref2: Vec3 | None = None
+    rotation: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Driver:
+    """A prescribed joint angle θ(t) in rad.
+
+    ``coordinate``: ``"axis1"`` (rotation about the joint's axis 1, the only choice
+    for a revolute joint) or ``"axis2"`` (universal joints: about the arm in body 2).
+    Laws, with A = ``amplitude``, T = ``period``, θ0 = ``offset``, φ = ``phase``:
+    ``sine``: θ0 + A·sin(2πt/T + φ); ``half_sine``: the same for
+    0 ≤ t ≤ T/2 and θ0 outside it; ``constant``: θ0.
+    ``muscle_driven``: the driver imposes motion but may supply no moment (its
+    multiplier is a λ*); ``None`` means decided from whether an MTU spans the joint.
+    """
+
+    name: str
+    joint: str
+    law: str
+    coordinate: str = "axis1"
+    amplitude: float = 0.0
+    period: float = 1.0
+    offset: float = 0.0
+    phase: float = 0.0
+    muscle_driven: bool | None = None
+
+
+@dataclass(frozen=True)
+class PointForce:
+    """A constant force ``vector`` (N, global frame) at a body-fixed ``point`` (m)."""
+
+    name: str
+    body: str
+    point: Vec3
+    vector: Vec3
+
+
+@dataclass(frozen=True)
+class PathPoint:
+    body: str
+    local: Vec3
+
+
+@dataclass(frozen=True)
+class MTU:
+    """A Hill-type musculotendon unit with a rigid tendon.
+
+    ``F0``: peak isometric force, N. ``l0``: optimal fibre length, m. ``l_s``:
+    tendon slack length, m. ``alpha0``: pennation angle at optimal fibre length,
+    rad. ``v0``: maximum contraction velocity, m/s. ``points``: origin, via points,
+    insertion, in order. ``curves``: name of the curve set.
+    """
+
+    name: str
+    F0: float
+    l0: float
+    l_s: float
+    alpha0: float
+    v0: float
+    points: tuple[PathPoint, ...]
+    curves: str = "silva2003"
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Time window [``t_start``, ``t_end``] (s) sampled at ``rate`` (Hz)."""
+
+    t_start: float = 0.0
+    t_end: float = 2.0
+    rate: float = 100.0
+
+    @property
+    def times(self) -> np.ndarray:
+        n = int(round((self.t_end - self.t_start) * self.rate)) + 1
+        return self.t_start + np.arange(n) / self.rate
+
+
+@dataclass(frozen=True)
+class Case:
+    """A complete model and motion: what one case file holds.
+
+    ``specific_tension``: σ in Pa; PCSA = F0/σ (m²) in the stress objective.
+    """
+
+    name: str
+    description: str
+    bodies: tuple[Body, ...]
+    joints: tuple[Joint, ...]
+    drivers: tuple[Driver, ...]
+    forces: tuple[PointForce, ...]
+    mtus: tuple[MTU, ...]
+    analysis: Analysis = field(default_factory=Analysis)
+    gravity: Vec3 = (0.0, 0.0, -9.81)
+    specific_tension: float = 0.6e6
+    source: Path | None = None
+
+    def body_index(self, name: str) -> int:
+        """Index of a body in ``bodies``; -1 for the ground."""
+        if name == GROUND:
+            return -1
+        return [b.name for b in self.bodies].index(name)

@@ -1,0 +1,157 @@
+"""Static optimization of one frame as a QP, in full or reduced form.
+
+With the motion prescribed, the equations of motion are linear in the
+activations a and the Lagrange multipliers λ:
+
+    B a + Φ_qᵀ λ = c,   B = Lᵀ diag(f̂_CE cos α),   c = Q_known - Lᵀ (F_PE cos α)
+
+(Q_known: gravity and external forces minus inertia, from the formulation).
+λ* are the multipliers of drivers of muscle-spanned joints: they may supply no
+moment. Objective: Σ_i (F_M,i/PCSA_i)² = σ² Σ_i ((a_i f̂_i + F_PE,i)/F0_i)²; the
+QP minimises the dimensionless Σ ((a_i f̂_i + F_PE,i)/F0_i)², which has the same
+optimum; reported objective values are multiplied back by σ² (Pa²).
+
+Full form: x = [a; λ], with 0 ≤ a ≤ 1, |λ*| ≤ ``LAMBDA_STAR_BOUND`` (1e-15, the
+benchmark's bound) or λ* removed and fixed at 0 (``lambda_star="fixed"``), the
+other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B a), and
+the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
+coordinate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics.analysis import Motion
+from ..kinematics.base import Formulation
+from ..model.schema import Case
+from ..muscles.hill import MuscleState
+from ..muscles.path import PathKinematics
+from .problem import QP
+
+LAMBDA_STAR_BOUND = 1e-15
+FORMS = ("full", "reduced")
+LAMBDA_STAR_MODES = ("bound", "fixed")
+
+
+@dataclass(frozen=True)
+class FrameTerms:
+    """The linear pieces of one frame's equations of motion (see module docstring)."""
+
+    B: np.ndarray  # (n, nm)
+    c: np.ndarray  # (n,)
+    phi_q: np.ndarray  # (m, n)
+    f_hat: np.ndarray  # (nm,) N
+    F_pe: np.ndarray  # (nm,) N
+    F0: np.ndarray  # (nm,) N
+
+
+class StaticOptimization:
+    """Builds each frame's QP of one case; ``form`` is ``"full"`` or ``"reduced"``."""
+
+    def __init__(self, case: Case, formulation: Formulation, motion: Motion,
+                 paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
+                 form: str = "full", lambda_star: str = "bound"):
+        if form not in FORMS:
+            raise ValueError(f"form must be one of {FORMS}, got {form!r}")
+        if lambda_star not in LAMBDA_STAR_MODES:
+            raise ValueError(f"lambda_star must be one of {LAMBDA_STAR_MODES}, got {lambda_star!r}")
+        self.case, self.form, self.lambda_star = case, form, lambda_star
+        self.formulation = formulation
+        self.motion, self.muscles = motion, muscles
+        self.star = np.asarray(lambda_star_rows, dtype=int)
+        self.nm, self.m = len(case.mtus), motion.phi_q.shape[1]
+        self.free = np.setdiff1d(np.arange(self.m), self.star)
+        cos_a = muscles.cos_alpha
+        self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
+        Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
+        self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * cos_a)
+
+    @property
+    def frames(self) -> int:
+        return self.motion.t.shape[0]
+
+    def terms(self, k: int) -> FrameTerms:
+        s = self.muscles
+        return FrameTerms(self.B[k], self.c[k], self.motion.phi_q[k], s.f_hat_ce[k],
+                          s.F_pe[k], s.F0[k])
+
+    def objective(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """P_a, q_a and the constant of Σ ((a f̂ + F_PE)/F0)² = ½aᵀP_a a + q_aᵀa + const."""
+        s = self.muscles
+        w = 1.0 / s.F0[k] ** 2
+        f_hat, F_pe = s.f_hat_ce[k], s.F_pe[k]
+        return np.diag(2.0 * w * f_hat**2), 2.0 * w * f_hat * F_pe, float(w @ F_pe**2)
+
+    def variables(self) -> int:
+        if self.form == "reduced":
+            return self.nm
+        return self.nm + (self.m if self.lambda_star == "bound" else len(self.free))
+
+    def reduced(self, k: int) -> QP:
+        """The reduced QP of frame k (activations only), whatever ``form`` is."""
+        P_a, q_a, _ = self.objective(k)
+        X, y = self._multiplier_map(k)
+        return QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), np.ones(self.nm))
+
+    def build(self, k: int) -> QP:
+        """The QP of frame k in this builder's form."""
+        if self.form == "reduced":
+            return self.reduced(k)
+        P_a, q_a, _ = self.objective(k)
+        nm = self.nm
+        cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
+        nx = nm + len(cols)
+        P = np.zeros((nx, nx))
+        P[:nm, :nm] = P_a
+        q = np.concatenate([q_a, np.zeros(len(cols))])
+        A = np.hstack([self.B[k], self.motion.phi_q[k][cols].T])
+        lb = np.concatenate([np.zeros(nm), np.full(len(cols), -np.inf)])
+        ub = np.concatenate([np.ones(nm), np.full(len(cols), np.inf)])
+        if self.lambda_star == "bound":
+            lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
+        return QP(P, q, A, self.c[k].copy(), lb, ub)
+
+    def _multiplier_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """X, y with λ(a) = y - X a = Φ_q⁻ᵀ (c - B a)."""
+        JT = self.motion.phi_q[k].T
+        sol = np.linalg.solve(JT, np.column_stack([self.B[k], self.c[k]]))
+        return sol[:, :-1], sol[:, -1]
+
+    def unpack(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Activations a and all multipliers λ (λ* included) from a solution x of frame k.
+
+        In the reduced form and with fixed λ*, the multipliers follow from the
+        activations through the equations of motion with λ* = 0 wherever the
+        problem fixes them: λ_free by least squares, so any imbalance stays in the
+        residual that certification measures.
+        """
+        a = x[: self.nm]
+        lam = np.zeros(self.m)
+        if self.form == "full" and self.lambda_star == "bound":
+            lam[:] = x[self.nm:]
+        elif self.form == "full":
+            lam[self.free] = x[self.nm:]
+        else:
+            JT_free = self.motion.phi_q[k][self.free].T
+            rhs = self.c[k] - self.B[k] @ a
+            lam[self.free] = np.linalg.lstsq(JT_free, rhs, rcond=None)[0]
+        return a, lam
+
+    def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """The x of this form from a previous frame's activations and multipliers."""
+        if self.form == "reduced":
+            return a.copy()
+        cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
+        return np.concatenate([a, lam[cols]])
+
+
+def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:
+    """Constraint rows whose multipliers are λ*: drivers of joints that MTUs span."""
+    from ..kinematics.topology import muscle_driven
+
+    drivers = {d.name: d for d in case.drivers}
+    return np.array([i for i, c in enumerate(formulation.constraints)
+                     if c.kind == "driver" and muscle_driven(case, drivers[c.owner])], dtype=int)

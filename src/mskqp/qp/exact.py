@@ -1,0 +1,84 @@
+"""Exact solution of a small convex QP with bounds and equalities, by active sets.
+
+For an active set W (variables held at a bound) the KKT conditions are a linear
+system; its solution is *the* optimum when it is primal feasible and every
+bound multiplier has the right sign (KKT conditions are sufficient for a convex
+QP). We try the active set suggested by a guess first, then every assignment of
+the variables to {free, lower, upper}, so the answer is exact to the accuracy of
+one dense linear solve (about 1e-15 relative) or an error is raised.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from .problem import QP, QPSolution
+
+MAX_ENUMERATED = 10
+_FEAS = 1e-12
+
+
+def _kkt(qp: QP, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """x, y, z_box for bound states (0 free, -1 at lb, +1 at ub), or None if singular."""
+    n, me = qp.n, qp.A.shape[0]
+    x = np.zeros(n)
+    x[state < 0], x[state > 0] = qp.lb[state < 0], qp.ub[state > 0]
+    free = np.flatnonzero(state == 0)
+    K = np.zeros((len(free) + me, len(free) + me))
+    K[: len(free), : len(free)] = qp.P[np.ix_(free, free)]
+    K[: len(free), len(free):] = qp.A[:, free].T
+    K[len(free):, : len(free)] = qp.A[:, free]
+    fixed = np.flatnonzero(state != 0)
+    rhs = np.concatenate([-qp.q[free] - qp.P[np.ix_(free, fixed)] @ x[fixed],
+                          qp.b - qp.A[:, fixed] @ x[fixed]])
+    try:
+        sol = np.linalg.solve(K, rhs)
+    except np.linalg.LinAlgError:
+        return None
+    if np.linalg.cond(K) > 1e12:
+        return None
+    x[free] = sol[: len(free)]
+    y = sol[len(free):]
+    z = -(qp.P @ x + qp.q + qp.A.T @ y)
+    z[free] = 0.0
+    return x, y, z
+
+
+def _optimal(qp: QP, x: np.ndarray, z: np.ndarray, state: np.ndarray) -> bool:
+    scale = 1.0 + np.max(np.abs(z), initial=0.0)
+    free = state == 0
+    within = np.all(x[free] >= qp.lb[free] - _FEAS) and np.all(x[free] <= qp.ub[free] + _FEAS)
+    signs = np.all(z[state < 0] <= _FEAS * scale) and np.all(z[state > 0] >= -_FEAS * scale)
+    return bool(within and signs)
+
+
+def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
+    """The optimum of ``qp`` (finite bounds on every variable), certified by KKT."""
+    n = qp.n
+    if not (np.all(np.isfinite(qp.lb)) and np.all(np.isfinite(qp.ub))):
+        raise ValueError("exact_solve needs finite bounds on every variable (the reduced form)")
+    candidates = []
+    if guess is not None:
+        span = qp.ub - qp.lb
+        state = np.zeros(n, dtype=int)
+        state[guess <= qp.lb + 1e-7 * span] = -1
+        state[guess >= qp.ub - 1e-7 * span] = 1
+        candidates.append(state)
+    if n > MAX_ENUMERATED:
+        enumerated = iter(())
+    else:
+        # Fewest active bounds first: interior optima are found at once.
+        enumerated = (np.array(s) for s in sorted(itertools.product((0, -1, 1), repeat=n),
+                                                  key=lambda s: sum(map(abs, s))))
+    tried = 0
+    for state in itertools.chain(candidates, enumerated):
+        tried += 1
+        out = _kkt(qp, state)
+        if out is not None and _optimal(qp, out[0], out[2], state):
+            x, y, z = out
+            return QPSolution(x, y, z, True, "optimal (KKT verified)", iterations=tried)
+    return QPSolution(None, None, None, False,
+                      f"no active set of {tried} satisfies the KKT conditions "
+                      "(infeasible problem, or too many variables to enumerate)", tried)

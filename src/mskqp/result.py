@@ -1,0 +1,155 @@
+"""The result of one case: every per-frame array, the metrics and the failures.
+
+Arrays are indexed (frame, MTU) or (frame, multiplier); every quantity of the data
+report is a property here, in SI units (see :mod:`mskqp.muscles.hill` for names).
+Activation-dependent values of frames that failed certification are NaN: a failed
+frame never carries numbers that look good.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .backends.base import SolverSpec, known_backends
+from .qp.certify import FrameCheck, Tolerances
+
+if TYPE_CHECKING:
+    from .qp.build import StaticOptimization
+
+
+@dataclass
+class FrameMetrics:
+    """One frame's optimization record: solver, status, cost and checks."""
+
+    frame: int
+    t: float
+    solver: str
+    status: str
+    iterations: int
+    solve_time: float  # s, the backend call
+    objective: float  # Pa², Σ (F_M/PCSA)²
+    check: FrameCheck
+
+
+@dataclass(frozen=True)
+class Failure:
+    frame: int
+    t: float
+    checks: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return f"frame {self.frame} (t = {self.t:.2f} s): {'; '.join(self.checks)}"
+
+
+class Result:
+    """Everything :func:`mskqp.solve` computed for one case."""
+
+    def __init__(self, so: "StaticOptimization", activations: np.ndarray,
+                 multipliers: np.ndarray, metrics: list[FrameMetrics], spec: SolverSpec,
+                 options: dict[str, Any], formulation: str, tolerances: Tolerances,
+                 timings: dict[str, float]):
+        self.problem = so
+        self.case = so.case
+        self.spec, self.options, self.formulation = spec, options, formulation
+        self.tolerances = tolerances
+        self.timings = timings  # s: "kinematics_s", "optimization_s"
+        self.metrics = metrics
+        ok = np.array([m.check.ok for m in metrics])
+        self.certified = ok
+        self._activations = np.where(ok[:, None], activations, np.nan)
+        self._multipliers = np.where(ok[:, None], multipliers, np.nan)
+
+    # -- identification ----------------------------------------------------------
+    @property
+    def form(self) -> str:
+        return self.problem.form
+
+    @property
+    def mtu_names(self) -> list[str]:
+        return [m.name for m in self.case.mtus]
+
+    @property
+    def body_names(self) -> list[str]:
+        return [b.name for b in self.case.bodies]
+
+    @property
+    def constraint_names(self) -> list[str]:
+        return [c.name for c in self.problem.formulation.constraints]
+
+    def solver_version(self) -> str:
+        info = known_backends()[self.spec.backend]
+        return f"{info.distribution} {info.version()}"
+
+    # -- per-frame arrays ------------------------------------------------------------
+    @property
+    def t(self) -> np.ndarray:
+        return self.problem.motion.t
+
+    @property
+    def a(self) -> np.ndarray:
+        """Activations (F, nm), NaN on failed frames."""
+        return self._activations
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """Lagrange multipliers λ (F, m) in constraint order; λ* included."""
+        return self._multipliers
+
+    @property
+    def lambda_star(self) -> np.ndarray:
+        return self._multipliers[:, self.problem.star]
+
+    @property
+    def muscles(self):
+        return self.problem.muscles
+
+    @property
+    def F_ce(self) -> np.ndarray:
+        return self.a * self.muscles.f_hat_ce
+
+    @property
+    def F_pe(self) -> np.ndarray:
+        return self.muscles.F_pe
+
+    @property
+    def F_mt(self) -> np.ndarray:
+        return (self.F_ce + self.F_pe) * self.muscles.cos_alpha
+
+    @property
+    def com(self) -> tuple[np.ndarray, np.ndarray]:
+        """CoM positions (m) and velocities (m/s) of every body, (F, nb, 3) each."""
+        m = self.problem.motion
+        return self.problem.formulation.com(m.q, m.qd)
+
+    @property
+    def kinematic_violation(self) -> np.ndarray:
+        """(F, 3): max |Φ|, max |Φ_q q̇ + Φ_t|, max |Φ_q q̈ - γ|."""
+        return self.problem.motion.violation
+
+    # -- certification -------------------------------------------------------------
+    @property
+    def failures(self) -> list[Failure]:
+        return [Failure(m.frame, m.t, tuple(m.check.failures)) for m in self.metrics
+                if not m.check.ok]
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.certified.all())
+
+    def max_metric(self, name: str) -> float:
+        values = np.array([getattr(m.check, name) for m in self.metrics], dtype=float)
+        return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
+
+    def peak_activation(self) -> dict[str, float]:
+        return {n: float(np.nanmax(self.a[:, i])) if self.certified.any() else float("nan")
+                for i, n in enumerate(self.mtu_names)}
+
+    def write(self, directory: str | Path) -> Path:
+        """Write the data report of this case into ``directory/<case>/``; returns that folder."""
+        from .report.writer import write_case
+
+        return write_case(self, Path(directory))

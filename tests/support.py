@@ -1,0 +1,14 @@
+"""Helpers shared by the tests: each shipped case is solved once per session."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import mskqp
+
+CASES = ("case1", "case2", "case3", "case4", "case5")
+
+
+@cache
+def solved(case: str, form: str = "full") -> mskqp.Result:
+    return mskqp.solve(case, form=form)

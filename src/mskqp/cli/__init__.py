@@ -14,7 +14,8 @@ import sys
 from .. import __version__
 from ..errors import MskqpError
 
-COMMANDS = ("run",)
+COMMANDS = ("run", "plot", "cases", "show", "export-osim")
+_MODULES = {"export-osim": "export"}  # command name -> module, where they differ
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 
@@ -27,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mskqp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+        importlib.import_module(f"{__name__}.{_MODULES.get(name, name)}").register(sub)
     return parser
 
 

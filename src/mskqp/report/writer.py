@@ -4,6 +4,8 @@
 and settings, certification, then the column names with units), one row per frame.
 ``<dir>/<case>/optimization.txt``: per-frame solver and certification metrics.
 ``<dir>/<case>/summary.json``: the case in one document (peaks, maxima, failures).
+``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
+the same results as OpenSim storage files (:mod:`mskqp.interop.results`).
 Each file is written to a temporary name and renamed, so none is ever half written.
 """
 
@@ -11,14 +13,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import __version__
+from .files import atomic_write as _atomic_write
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -40,17 +41,6 @@ OPTIMIZATION_COLUMNS = (
 
 def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def provenance(result: "Result") -> list[str]:
@@ -165,4 +155,7 @@ def write_case(result: "Result", directory: Path) -> Path:
                   _header(head, list(OPTIMIZATION_COLUMNS))
                   + "".join("\t".join(r) + "\n" for r in opt))
     _atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
+    from ..interop.results import write_result_storage  # late: interop builds on report
+
+    write_result_storage(result, out, head)
     return out

@@ -1,0 +1,39 @@
+"""``mskqp export-osim``: a case as an OpenSim model file, and optionally its motion."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import MskqpError
+from ..interop.osim import export_osim
+from ..interop.results import motion_storage
+from ..interop.storage import write_storage
+from ..model import load_case
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("export-osim", help="write a case as an OpenSim model (.osim)",
+                       description="Write the model of a case as an OpenSim 4 model file: bodies, "
+                                   "joints, drivers as coordinates, MTUs as rigid-tendon muscles, "
+                                   "external forces. What OpenSim cannot express is listed as "
+                                   "comments in the file (see docs/opensim.md).")
+    p.add_argument("case", help="a shipped case name (case1 … case5) or a case file (.toml)")
+    p.add_argument("--out", required=True, type=Path, help="the .osim file to write")
+    p.add_argument("--motion", type=Path, metavar="FILE.mot",
+                   help="also write the prescribed coordinates (degrees) as an OpenSim motion")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    case = load_case(args.case)
+    for path in (args.out, args.motion):
+        if path is not None:
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise MskqpError(f"{path}: cannot create its folder ({exc.strerror})") from None
+    print(f"wrote {export_osim(case, args.out)}")
+    if args.motion is not None:
+        print(f"wrote {write_storage(args.motion, motion_storage(case, case.analysis.times))}")
+    return 0

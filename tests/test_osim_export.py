@@ -1,0 +1,148 @@
+"""OpenSim model export: the file's content, its errors, and (with the ``[opensim]``
+extra) OpenSim's own path lengths, moment arms and fibre kinematics against mskqp's."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mskqp import load_case
+from mskqp.cli import main
+from mskqp.errors import ModelError
+from mskqp.interop.osim import body_fixed_xyz, export_osim, osim_document
+from mskqp.interop.results import motion_storage
+from mskqp.interop.storage import read_storage, write_storage
+from mskqp.kinematics.rotations import rotation_from_euler_parameters
+from mskqp.muscles import path_kinematics
+from mskqp.muscles.moment_arms import moment_arms
+from mskqp.solve import prepare
+from support import CASES
+
+AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issue 5)
+
+
+def _rot(axis: int, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [k for k in range(3) if k != axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+@pytest.mark.parametrize("angles", [(0.3, -1.1, 2.0), (-2.5, 0.2, -0.4), (0.7, np.pi / 2, 0.0)])
+def test_body_fixed_xyz_angles_rebuild_the_rotation(angles):
+    R = _rot(0, angles[0]) @ _rot(1, angles[1]) @ _rot(2, angles[2])
+    a, b, c = body_fixed_xyz(R)
+    assert np.allclose(_rot(0, a) @ _rot(1, b) @ _rot(2, c), R, atol=1e-14)
+
+
+def test_case5_document_content():
+    root = ET.fromstring(osim_document(load_case("case5")))
+    model = root.find("Model")
+    assert model.findtext("gravity") == "0.0 0.0 -9.81"
+    joints = [(j.tag, j.get("name")) for j in model.find("JointSet/objects")]
+    assert joints == [("WeldJoint", "J0"), ("PinJoint", "J1"), ("PinJoint", "J2")]
+    coords = [c.get("name") for c in model.iter("Coordinate")]
+    assert coords == ["theta_J1", "theta_J2"]
+    muscles = model.findall("ForceSet/objects/Millard2012EquilibriumMuscle")
+    assert [m.get("name") for m in muscles] == ["F1", "E1", "F2", "E2", "E12"]
+    e12 = muscles[-1]
+    assert e12.findtext("ignore_tendon_compliance") == "true"
+    assert float(e12.findtext("optimal_fiber_length")) == pytest.approx(1.075 / 4, abs=1e-16)
+    assert float(e12.findtext("tendon_slack_length")) == pytest.approx(3 * 1.075 / 4, abs=1e-16)
+    assert float(e12.findtext("max_contraction_velocity")) == pytest.approx(10.0, abs=1e-14)
+    assert len(e12.findall("GeometryPath/PathPointSet/objects/PathPoint")) == 4
+    load = model.find("ForceSet/objects/PrescribedForce")
+    assert load.findtext("socket_frame") == "/bodyset/body3"
+    assert [float(c.findtext("value")) for c in load.find("FunctionSet[@name='forceFunctions']/objects")] == [0, 0, 20]
+    comments = osim_document(load_case("case5"))
+    assert "Silva 2003" in comments and "objective" in comments.lower()
+
+
+def test_joints_that_are_no_tree_are_refused():
+    case = load_case("case5")
+    j1 = case.joints[1]
+    swapped = replace(j1, body1=j1.body2, body2=j1.body1)
+    with pytest.raises(ModelError, match="body1 on the ground side"):
+        osim_document(replace(case, joints=(case.joints[0], swapped, case.joints[2])))
+    loop = replace(case.joints[2], name="J3", body1="body1")
+    with pytest.raises(ModelError, match="closes a loop"):
+        osim_document(replace(case, joints=case.joints + (loop,)))
+
+
+def test_cli_export(tmp_path, capsys):
+    out = tmp_path / "m" / "case4.osim"
+    mot = tmp_path / "case4.mot"
+    assert main(["export-osim", "case4", "--out", str(out), "--motion", str(mot)]) == 0
+    root = ET.parse(out).getroot()
+    assert root.find("Model/JointSet/objects/UniversalJoint").get("name") == "J1"
+    assert read_storage(mot).labels == ["phi_J1", "theta_J1"]
+    assert str(out) in capsys.readouterr().out
+    assert main(["export-osim", "nosuchcase", "--out", str(out)]) == 2
+
+
+def _opensim_kinematics(osim, path, case, t):
+    """OpenSim's l_MT, moment arms, fibre length and pennation over the .mot motion."""
+    model = osim.Model(str(path))
+    state = model.initSystem()
+    motion = read_storage(write_storage(path.with_suffix(".mot"), motion_storage(case, t)))
+    coords = model.getCoordinateSet()
+    muscles = [osim.Millard2012EquilibriumMuscle.safeDownCast(model.getMuscles().get(m.name))
+               for m in case.mtus]
+    F, nm, nc = len(t), len(case.mtus), len(motion.labels)
+    l_mt, arms, l_m, alpha = np.zeros((F, nm)), np.zeros((F, nm, nc)), np.zeros((F, nm)), np.zeros((F, nm))
+    for k in range(F):
+        for j, name in enumerate(motion.labels):
+            coords.get(name).setValue(state, motion.data[k, j], False)
+        model.assemble(state)
+        model.realizeVelocity(state)
+        for i, mu in enumerate(muscles):
+            l_mt[k, i] = mu.getLength(state)
+            l_m[k, i], alpha[k, i] = mu.getFiberLength(state), mu.getPennationAngle(state)
+            for j, name in enumerate(motion.labels):
+                arms[k, i, j] = mu.computeMomentArm(state, coords.get(name))
+    return motion.labels, l_mt, arms, l_m, alpha
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_opensim_agrees_on_paths_and_moment_arms(name, tmp_path):
+    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    case = load_case(name)
+    so = prepare(case)
+    paths = path_kinematics(case, so.formulation, so.motion.q, so.motion.qd)
+    drivers, ours = moment_arms(so.formulation, so.motion, paths.L)
+    path = export_osim(case, tmp_path / f"{name}.osim")
+    labels, l_mt, arms, l_m, alpha = _opensim_kinematics(osim, path, case, so.motion.t)
+    assert labels == drivers
+    assert np.max(np.abs(l_mt - paths.l_mt)) <= AGREEMENT
+    assert np.max(np.abs(arms - ours)) <= AGREEMENT
+    # the muscle parameters map too: same rigid-tendon fibre length and pennation
+    assert np.max(np.abs(l_m - so.muscles.l_m)) <= AGREEMENT
+    assert np.max(np.abs(alpha - so.muscles.alpha)) <= AGREEMENT
+
+
+def test_moment_arms_give_the_path_velocity():
+    # v_MT = L q̇ = -Σ_d r_d θ̇_d: the moment arms against the path velocities of the core
+    from mskqp.kinematics.drivers import driver_angle
+
+    for name in CASES:
+        so = prepare(name)
+        paths = path_kinematics(so.case, so.formulation, so.motion.q, so.motion.qd)
+        _, r = moment_arms(so.formulation, so.motion, paths.L)
+        rate = np.stack([driver_angle(d, so.motion.t)[1] for d in so.case.drivers], axis=1)
+        assert np.allclose(-np.einsum("fid,fd->fi", r, rate), paths.v_mt, rtol=0, atol=1e-12)
+
+
+def test_fixed_joint_rotation_is_kept():
+    # A weld with a turned child: the child frame's angles rebuild Rᵀ of the joint rotation.
+    case = load_case("case5")
+    e = np.array([np.cos(0.4), 0.0, np.sin(0.4), 0.0])  # 0.8 rad about x
+    weld = replace(case.joints[0], rotation=tuple(e))
+    root = ET.fromstring(osim_document(replace(case, joints=(weld,) + case.joints[1:])))
+    frames = root.find("Model/JointSet/objects/WeldJoint/frames")
+    angles = [float(v) for v in frames[1].findtext("orientation").split()]
+    R = _rot(0, angles[0]) @ _rot(1, angles[1]) @ _rot(2, angles[2])
+    assert np.allclose(R, rotation_from_euler_parameters(e).T, atol=1e-14)

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from mskqp import load_case
 from mskqp.cli import main
@@ -25,11 +26,8 @@ AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issu
 
 
 def _rot(axis: int, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    i, j = [k for k in range(3) if k != axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-    return R
+    """The right-hand rotation by ``angle`` about base axis ``axis``."""
+    return Rotation.from_rotvec(angle * np.eye(3)[axis]).as_matrix()
 
 
 @pytest.mark.parametrize("angles", [(0.3, -1.1, 2.0), (-2.5, 0.2, -0.4), (0.7, np.pi / 2, 0.0)])

@@ -148,6 +148,14 @@ class Result:
         return {n: float(np.nanmax(self.a[:, i])) if self.certified.any() else float("nan")
                 for i, n in enumerate(self.mtu_names)}
 
+    def to_frame(self):
+        """The results as one long pandas DataFrame: case, time, mtu, quantity, value, unit
+        (see :mod:`mskqp.report.tidy`; needs pandas, the ``[pandas]`` extra)."""
+        from .report.series import series_of
+        from .report.tidy import to_frame
+
+        return to_frame(series_of(self))
+
     def write(self, directory: str | Path) -> Path:
         """Write the data report of this case into ``directory/<case>/``; returns that folder."""
         from .report.writer import write_case

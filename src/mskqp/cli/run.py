@@ -10,6 +10,9 @@ from pathlib import Path
 from ..model import shipped_cases
 from ..qp.build import FORMS
 from ..solve import DEFAULT_SOLVER, solve
+from . import progress, summary
+
+OUTPUT_FORMATS = ("report", "tidy")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,6 +27,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
     p.add_argument("--form", choices=FORMS, default="full",
                    help="full: activations and multipliers; reduced: activations only")
+    # -- output options (issue 5) --
+    p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
+                   help="report: the data report (always written); tidy: also OUT/tidy.csv, "
+                        "one long table (case, time, mtu, quantity, value, unit)")
+    quiet = p.add_mutually_exclusive_group()
+    quiet.add_argument("--quiet", "-q", action="store_true",
+                       help="print nothing but errors")
+    quiet.add_argument("--json", action="store_true",
+                       help="print the cases' summaries as one JSON document (for scripts)")
+    # -- end output options --
     p.set_defaults(func=run)
 
 
@@ -32,23 +45,38 @@ def case_list(name: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    failed = 0
     start = time.perf_counter()
-    for name in case_list(args.case):
-        result = solve(name, solver=args.solver, form=args.form)
-        folder = result.write(args.out)
+    names = case_list(args.case)
+    done = []
+    with progress.progress(len(names), "mskqp run",
+                           progress.wanted(args.quiet or args.json)) as bar:
+        for name in names:
+            bar.set_postfix_str(name)
+            result = solve(name, solver=args.solver, form=args.form)
+            done.append((result, result.write(args.out)))
+            bar.update()
+    failed = sum(len(r.failures) for r, _ in done)
+    # -- reporting (issue 5): tidy table, summary tables or JSON, failed frames --
+    if args.format == "tidy":
+        from ..report.series import series_of
+        from ..report.tidy import write_tidy
+
+        tidy = write_tidy(args.out / "tidy.csv", [series_of(r) for r, _ in done])
+    if args.json:
+        print(summary.json_document(done))
+    elif not args.quiet:
+        print("\n\n".join(summary.case_table(r, folder) for r, folder in done))
+        if args.format == "tidy":
+            print(f"tidy table -> {tidy}")
+        print(f"done in {time.perf_counter() - start:.2f} s")
+    for result, _ in done:
         bad = result.failures
-        failed += len(bad)
-        total = sum(result.timings.values())
-        peaks = ", ".join(f"{k} {v:.4f}" for k, v in result.peak_activation().items())
-        print(f"{result.case.name}: {len(result.t)} frames, {len(bad)} failed, "
-              f"{total:.2f} s -> {folder}  (peak a: {peaks})")
         for failure in bad[:10]:
-            print(f"  FAILED {failure}", file=sys.stderr)
+            print(f"  FAILED {failure} [{result.case.name}]", file=sys.stderr)
         if len(bad) > 10:
-            print(f"  … and {len(bad) - 10} more failed frames (see optimization.txt)",
-                  file=sys.stderr)
-    print(f"done in {time.perf_counter() - start:.2f} s")
+            print(f"  … and {len(bad) - 10} more failed frames of {result.case.name} "
+                  "(see optimization.txt)", file=sys.stderr)
+    # -- end reporting --
     if failed:
         print(f"mskqp: {failed} frame(s) failed certification; their activation-dependent "
               "values are written as nan", file=sys.stderr)

@@ -65,14 +65,17 @@ def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
     return "".join(f"# {line}\n" for line in lines) + f"# {names}\n"
 
 
+def mtu_quantities(result: "Result") -> list[np.ndarray]:
+    """The (F, nm) arrays of the MTU columns after t, in :data:`MTU_COLUMNS` order."""
+    s = result.muscles
+    return [result.a, result.F_mt, result.F_ce, result.F_pe, s.f_hat_ce, s.l_mt, s.l_tilde,
+            s.alpha, s.f_l, s.f_v]
+
+
 def mtu_table(result: "Result", i: int) -> tuple[list[tuple[str, str]], np.ndarray]:
     """Columns and rows (F, 11 + 6 nb) of MTU ``i``'s data report."""
-    s = result.muscles
     pos, vel = result.com
-    cols = [
-        result.t, result.a[:, i], result.F_mt[:, i], result.F_ce[:, i], result.F_pe[:, i],
-        s.f_hat_ce[:, i], s.l_mt[:, i], s.l_tilde[:, i], s.alpha[:, i], s.f_l[:, i], s.f_v[:, i],
-    ]
+    cols = [result.t, *(x[:, i] for x in mtu_quantities(result))]
     names = list(MTU_COLUMNS)
     for b, body in enumerate(result.body_names):
         cols += [pos[:, b, 0], pos[:, b, 1], pos[:, b, 2], vel[:, b, 0], vel[:, b, 1], vel[:, b, 2]]

@@ -1,0 +1,49 @@
+"""What ``mskqp run`` prints at the end: a short table per case, or one JSON document."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..report.writer import summary
+
+if TYPE_CHECKING:
+    from ..result import Result
+
+# (label, summary["max"] key, unit) of the residual line
+_RESIDUALS = (("EOM", "eom_residual_N", " N"), ("|λ*|", "abs_lambda_star_Nm", " N·m"),
+              ("dual", "dual_residual", ""), ("gap", "duality_gap", ""),
+              ("|a - a_opt|", "activation_error", ""))
+
+
+def _g(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.1e}"
+
+
+def case_table(result: "Result", folder: Path) -> str:
+    """Frames, failed frames, time, peak activation per MTU and the largest residuals."""
+    s = summary(result)
+    total = sum(result.timings.values())
+    lines = [f"{result.case.name}: {s['frames']} frames, {len(s['failed_frames'])} failed, "
+             f"{total:.2f} s -> {folder}"]
+    width = max(4, *map(len, result.mtu_names))
+    lines.append(f"  {'MTU':<{width}}  peak a  at t [s]")
+    for i, name in enumerate(result.mtu_names):
+        a = result.a[:, i]
+        if np.all(np.isnan(a)):
+            lines.append(f"  {name:<{width}}     nan")
+            continue
+        k = int(np.nanargmax(a))
+        lines.append(f"  {name:<{width}}  {a[k]:6.4f}  {result.t[k]:8.2f}")
+    lines.append("  max residuals: " + ", ".join(
+        f"{label} {_g(s['max'][key])}{unit}" for label, key, unit in _RESIDUALS))
+    return "\n".join(lines)
+
+
+def json_document(done: list[tuple["Result", Path]]) -> str:
+    """Every case's summary (as in summary.json) with its output folder, as one JSON list."""
+    docs: list[dict[str, Any]] = [{**summary(r), "folder": str(folder)} for r, folder in done]
+    return json.dumps(docs, indent=2)

@@ -1,0 +1,50 @@
+"""The per-MTU time series of one case, from a :class:`~mskqp.Result` or from written files.
+
+:class:`CaseSeries` is what the figures (:mod:`.plots`) and the tidy table (:mod:`.tidy`)
+are made from, so a figure of written results and one of a fresh solve are the same.
+Quantities and units are the data report's (:data:`~.writer.MTU_COLUMNS` after t).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .writer import MTU_COLUMNS, mtu_quantities
+
+if TYPE_CHECKING:
+    from ..result import Result
+
+QUANTITIES: dict[str, str] = dict(MTU_COLUMNS[1:])  # name -> unit
+
+
+@dataclass
+class CaseSeries:
+    """``t`` (F,) s; ``values[q]`` (F, nm) for every quantity q of :data:`QUANTITIES`,
+    MTUs in ``mtu_names`` order; NaN on frames that failed certification."""
+
+    case: str
+    description: str
+    t: np.ndarray
+    mtu_names: list[str]
+    values: dict[str, np.ndarray]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    def unit(self, quantity: str) -> str:
+        return QUANTITIES[quantity]
+
+    @property
+    def failed_frames(self) -> int:
+        a = self.values["a"]
+        return int(np.isnan(a).any(axis=1).sum())
+
+
+def series_of(result: "Result") -> CaseSeries:
+    """The time series of a solved case."""
+    from .writer import summary
+
+    values = dict(zip(QUANTITIES, mtu_quantities(result)))
+    return CaseSeries(result.case.name, result.case.description, result.t, result.mtu_names,
+                      values, summary(result))

@@ -144,3 +144,82 @@ def test_fixed_joint_rotation_is_kept():
     angles = [float(v) for v in frames[1].findtext("orientation").split()]
     R = _rot(0, angles[0]) @ _rot(1, angles[1]) @ _rot(2, angles[2])
     assert np.allclose(R, rotation_from_euler_parameters(e).T, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_opensim_inverse_dynamics_needs_the_moments_of_mskqps_muscle_forces(name, tmp_path):
+    # Masses, inertias, gravity, the external load and the joint frames all enter OpenSim's
+    # inverse dynamics; with muscles switched off, the coordinate forces it needs must be the
+    # moments Σ r F_MT of the muscle forces mskqp found (λ* = 0: muscles supply every moment).
+    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    from mskqp.kinematics.drivers import driver_angle
+    from support import solved
+
+    r = solved(name)
+    so = r.problem
+    paths = path_kinematics(r.case, so.formulation, so.motion.q, so.motion.qd)
+    drivers, arms = moment_arms(so.formulation, so.motion, paths.L)
+    model = osim.Model(str(export_osim(r.case, tmp_path / f"{name}.osim")))
+    state = model.initSystem()
+    for i in range(model.getMuscles().getSize()):
+        model.getMuscles().get(i).setAppliesForce(state, False)
+    coords = model.getCoordinateSet()
+    labels = [coords.get(j).getName() for j in range(coords.getSize())]
+    assert labels == drivers  # pin and universal joints: mobilities in coordinate order
+    motion = {d.name: driver_angle(d, r.t) for d in r.case.drivers}
+    solver = osim.InverseDynamicsSolver(model)
+    worst = 0.0
+    for k in range(r.t.size):
+        udot = osim.Vector(len(labels), 0.0)
+        for j, label in enumerate(labels):
+            theta, rate, accel = (x[k] for x in motion[label])
+            coords.get(label).setValue(state, theta, False)
+            coords.get(label).setSpeedValue(state, rate)
+            udot.set(j, accel)
+        model.assemble(state)
+        model.realizeVelocity(state)
+        tau = solver.solve(state, udot)
+        needed = np.array([tau.get(j) for j in range(tau.size())])  # N·m
+        worst = max(worst, float(np.max(np.abs(needed - arms[k].T @ r.F_mt[k]))))
+    assert worst <= 1e-8  # N·m: mskqp certifies its equations of motion to 1e-8
+
+
+def test_opensim_static_optimization_runs_on_the_exported_model(tmp_path):
+    # OpenSim's own StaticOptimization on the exported case 5 and its .mot: its muscle forces
+    # must balance the same joint moments as mskqp's (its curves and objective differ, so its
+    # activations do; docs/opensim.md).
+    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    from support import solved
+
+    r = solved("case5")
+    model_path = export_osim(r.case, tmp_path / "case5.osim")
+    mot = write_storage(tmp_path / "case5.mot", motion_storage(r.case, r.t))
+    model = osim.Model(str(model_path))
+    state = model.initSystem()
+    tool = osim.AnalyzeTool(model)
+    tool.setName("case5")
+    tool.setStatesFromMotion(state, osim.Storage(str(mot)), True)
+    tool.setCoordinatesFileName(str(mot))
+    tool.setLowpassCutoffFrequency(-1)
+    tool.setInitialTime(0.0)
+    tool.setFinalTime(2.0)
+    so = osim.StaticOptimization()
+    so.setStartTime(0.0)
+    so.setEndTime(2.0)
+    model.addAnalysis(so)
+    tool.setResultsDir(str(tmp_path / "so"))
+    assert tool.run()
+    forces = read_storage(tmp_path / "so" / "case5_StaticOptimization_force.sto")
+    assert np.allclose(forces.time, r.t, atol=1e-8) and forces.labels[:5] == r.mtu_names
+    F_osim = forces.data[:, :5]
+    paths = path_kinematics(r.case, r.problem.formulation, r.problem.motion.q, r.problem.motion.qd)
+    _, arms = moment_arms(r.problem.formulation, r.problem.motion, paths.L)
+    theirs = np.einsum("fid,fi->fd", arms, F_osim)
+    ours = np.einsum("fid,fi->fd", arms, r.F_mt)
+    # OpenSim takes the accelerations from splines fitted to the .mot angles, not the exact
+    # law: measured 1.1e-3 of the largest moment at the first and last frames (the splines'
+    # end effects), 4e-10 from frame 20 to frame 180.
+    scale = np.max(np.abs(ours))
+    assert np.max(np.abs(theirs - ours)) < 2e-3 * scale
+    assert np.max(np.abs(theirs - ours)[20:-20]) < 1e-8 * scale
+    assert np.all(F_osim >= -1e-8)

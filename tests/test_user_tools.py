@@ -179,3 +179,38 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])
     assert exit_.value.code == 0 and capsys.readouterr().out.startswith("mskqp ")
+
+
+def test_the_documented_example_is_case1():
+    import re
+    import tomllib
+    from pathlib import Path
+
+    from mskqp import solve
+    from mskqp.model import parse_case
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "model-format.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", doc, re.S).group(1)
+    r = solve(parse_case(tomllib.loads(block), source="docs/model-format.md"))
+    assert r.ok and r.mtu_names == ["F", "E"]
+    assert np.allclose(r.a, solved("case1").a, rtol=0, atol=1e-9)
+
+
+def test_readme_fig8_commands(tmp_path, monkeypatch):
+    # The README's two commands, as written there (the pip part installs the [plot] extra).
+    import re
+    import shlex
+    from pathlib import Path
+
+    pytest.importorskip("matplotlib", reason="figures need the [plot] extra")
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    block = re.search(r"## Fig\. 8 of the benchmark in two commands\n\n```bash\n(.*?)```",
+                      readme, re.S).group(1)
+    first, second = block.strip().splitlines()
+    assert first.startswith('pip install ".[plot]" && ')
+    monkeypatch.chdir(tmp_path)
+    for line in (first.split(" && ", 1)[1], second):
+        argv = shlex.split(line)
+        assert argv[0] == "mskqp" and main(argv[1:]) == 0
+    assert _png_size(tmp_path / "case5.png")[0] > 600
+    assert (tmp_path / "case5-kinematics.png").stat().st_size > 20_000

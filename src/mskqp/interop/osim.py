@@ -192,6 +192,15 @@ def _joint(parent: ET.Element, joint: Joint, coords: list[Coordinate],
 
 def _body(parent: ET.Element, body) -> None:
     e = _sub(parent, "Body", name=body.name)
+    if body.length is not None and body.radius is not None:
+        # display only: a cylinder along ζ (OpenSim's Cylinder lies along its frame's y)
+        frame = _sub(_sub(e, "components"), "PhysicalOffsetFrame", name=f"{body.name}_shape")
+        cylinder = _sub(_sub(frame, "attached_geometry"), "Cylinder", name=f"{body.name}_cylinder")
+        _sub(cylinder, "socket_frame", "..")
+        _sub(cylinder, "radius", _num(body.radius))
+        _sub(cylinder, "half_height", _num(body.length / 2))
+        _sub(frame, "socket_parent", "..")
+        _sub(frame, "orientation", _vec((math.pi / 2, 0.0, 0.0)))
     _sub(e, "mass", _num(body.mass))
     _sub(e, "mass_center", "0 0 0")
     _sub(e, "inertia", _vec([*body.inertia, 0.0, 0.0, 0.0]))

@@ -223,3 +223,55 @@ def test_opensim_static_optimization_runs_on_the_exported_model(tmp_path):
     assert np.max(np.abs(theirs - ours)) < 2e-3 * scale
     assert np.max(np.abs(theirs - ours)[20:-20]) < 1e-8 * scale
     assert np.all(F_osim >= -1e-8)
+
+
+def _turned(case, body: str, R: np.ndarray):
+    """The same physical model with ``body``'s local frame turned by R (new axes = old·R).
+
+    R must map the principal axes onto each other with equal moments (here: about ζ of
+    the benchmark's cylinders, whose I_ξξ = I_ηη)."""
+    from mskqp.kinematics.rotations import euler_parameters_from_rotation
+
+    def local(v):
+        return None if v is None else tuple(R.T @ np.asarray(v))
+
+    def quat(A):
+        return tuple(euler_parameters_from_rotation(A))
+
+    bodies = tuple(replace(b, orientation=quat(rotation_from_euler_parameters(b.orientation) @ R))
+                   if b.name == body else b for b in case.bodies)
+    joints = []
+    for j in case.joints:
+        old = {k: getattr(j, k) for k in ("axis1", "axis2", "ref1", "ref2")}
+        new = {}
+        if j.body1 == body:
+            new.update(point1=local(j.point1), axis1=local(old["axis1"]), ref1=local(old["ref1"]))
+        if j.body2 == body:
+            new.update(point2=local(j.point2), axis2=local(old["axis2"]), ref2=local(old["ref2"]))
+        if j.type == "fixed":
+            rot = rotation_from_euler_parameters(j.rotation)
+            rot = (R.T @ rot if j.body1 == body else rot) @ (R if j.body2 == body else np.eye(3))
+            new["rotation"] = quat(rot)
+        joints.append(replace(j, **new))
+    mtus = tuple(replace(m, points=tuple(replace(p, local=local(p.local)) if p.body == body else p
+                                         for p in m.points)) for m in case.mtus)
+    forces = tuple(replace(f, point=local(f.point)) if f.body == body else f for f in case.forces)
+    return replace(case, bodies=bodies, joints=tuple(joints), mtus=mtus, forces=forces)
+
+
+def test_turned_body_frames_export_the_same_model(tmp_path):
+    # Body frames turned 90° about ζ: the weld gets a rotation, the hinges different axes and
+    # references in each body. mskqp must find the same lengths, and OpenSim must agree.
+    case = load_case("case5")
+    turned = _turned(_turned(case, "body1", _rot(2, np.pi / 2)), "body2", _rot(2, -np.pi / 2))
+    assert turned.joints[0].rotation != case.joints[0].rotation
+    assert turned.joints[1].axis1 != turned.joints[1].axis2
+    so, so_t = prepare(case), prepare(turned)
+    assert np.allclose(so_t.muscles.l_mt, so.muscles.l_mt, rtol=0, atol=1e-12)
+    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    paths = path_kinematics(turned, so_t.formulation, so_t.motion.q, so_t.motion.qd)
+    _, ours = moment_arms(so_t.formulation, so_t.motion, paths.L)
+    path = export_osim(turned, tmp_path / "turned.osim")
+    _, l_mt, arms, _, _ = _opensim_kinematics(osim, path, turned, so_t.motion.t)
+    assert np.max(np.abs(l_mt - paths.l_mt)) <= AGREEMENT
+    assert np.max(np.abs(arms - ours)) <= AGREEMENT

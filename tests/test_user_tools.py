@@ -214,3 +214,37 @@ def test_readme_fig8_commands(tmp_path, monkeypatch):
         assert argv[0] == "mskqp" and main(argv[1:]) == 0
     assert _png_size(tmp_path / "case5.png")[0] > 600
     assert (tmp_path / "case5-kinematics.png").stat().st_size > 20_000
+
+
+def test_show_reads_a_model_file(capsys):
+    from mskqp.model.locate import data_dir
+
+    assert main(["show", str(data_dir("cases") / "case4.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "J1: universal body1" in out and "phi_J1: J1.axis1, constant 0°" in out
+    assert "theta_J1: J1.axis2, sine: 0° - 30°·sin(2πt/2 s)" in out
+
+
+def test_plot_show_without_a_display_is_a_one_line_error(reports, monkeypatch, capsys):
+    pytest.importorskip("matplotlib", reason="figures need the [plot] extra")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    import matplotlib
+
+    monkeypatch.setitem(matplotlib.rcParams, "backend", "Agg")
+    assert main(["plot", str(reports / "case5"), "--show"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--show needs a display" in err
+
+
+def test_plot_of_failed_frames_leaves_them_blank(tmp_path, capsys):
+    pytest.importorskip("matplotlib", reason="figures need the [plot] extra")
+    from mskqp.report.plots import forces_figure
+
+    # OSQP at its loose default fails certification on every frame of case 1
+    assert main(["run", "case1", "--solver", "osqp", "--out", str(tmp_path), "--quiet"]) == 1
+    series = read_case(tmp_path / "case1")
+    assert series.failed_frames == 201 and np.isnan(series.values["a"]).all()
+    assert np.isfinite(series.values["l_MT"]).all()  # activation-independent values stay
+    fig = forces_figure(series)
+    assert "201 failed frames left blank" in fig.get_suptitle()
+    assert main(["plot", str(tmp_path / "case1")]) == 0

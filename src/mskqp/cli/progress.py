@@ -26,13 +26,14 @@ def wanted(quiet: bool = False) -> bool:
 
 
 @contextmanager
-def progress(total: int, description: str, enabled: bool) -> Iterator[Progress]:
-    """A bar over ``total`` steps on stderr when ``enabled``, else a silent stand-in."""
+def progress(total: int, description: str, enabled: bool, unit: str = "case") -> Iterator[Progress]:
+    """A bar over ``total`` steps (of ``unit``) on stderr when ``enabled``, else a silent
+    stand-in with the same methods."""
     if not enabled:
         yield _Silent()
         return
     from tqdm import tqdm
 
-    with tqdm(total=total, desc=description, unit="case", file=sys.stderr, leave=False,
+    with tqdm(total=total, desc=description, unit=unit, file=sys.stderr, leave=False,
               dynamic_ncols=True) as bar:
         yield bar

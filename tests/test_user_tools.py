@@ -13,7 +13,7 @@ import pytest
 from mskqp import load_case
 from mskqp.cli import main
 from mskqp.errors import MskqpError
-from mskqp.inspect import degrees_of_freedom
+from mskqp.overview import degrees_of_freedom
 from mskqp.report.reader import case_folders, read_case
 from mskqp.report.series import QUANTITIES, series_of
 from mskqp.report.tidy import TIDY_COLUMNS, tidy_columns

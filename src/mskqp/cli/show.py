@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..inspect import describe
+from ..overview import describe
 from ..model import load_case
 
 

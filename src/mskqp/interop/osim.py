@@ -37,7 +37,7 @@ from ..report.files import atomic_write
 OSIM_DOCUMENT_VERSION = "40600"  # OpenSim 4.6
 _JOINT_CLASS = {"fixed": "WeldJoint", "revolute": "PinJoint", "universal": "UniversalJoint",
                 "spherical": "BallJoint"}
-_JOINT_AXES = {"fixed": (), "revolute": ("axis1",), "universal": ("axis1", "axis2"),
+_COORDINATE_AXES = {"fixed": (), "revolute": ("axis1",), "universal": ("axis1", "axis2"),
                "spherical": ("rx", "ry", "rz")}
 
 DIFFERENCES = (
@@ -72,7 +72,7 @@ def coordinates(case: Case) -> list[Coordinate]:
     drivers = {(d.joint, d.coordinate): d for d in case.drivers}
     out = []
     for joint in case.joints:
-        for axis in _JOINT_AXES[joint.type]:
+        for axis in _COORDINATE_AXES[joint.type]:
             d = drivers.get((joint.name, axis))
             out.append(Coordinate(d.name if d else f"{joint.name}_{axis}", joint.name, axis, d))
     return out
@@ -99,7 +99,7 @@ def _tree_order(case: Case) -> list[Joint]:
             j = pending[0]
             if j.body2 in placed:
                 raise ModelError(where, f"joints.{j.name}", "OpenSim export needs body1 on the "
-                                 f"ground side of every joint; swap body1 and body2 (and their "
+                                 "ground side of every joint; swap body1 and body2 (and their "
                                  "points and axes)")
             raise ModelError(where, f"joints.{j.name}", f"body '{j.body1}' is not connected to "
                              "the ground: OpenSim needs every body in one tree from the ground")

@@ -32,9 +32,6 @@ class CaseSeries:
     values: dict[str, np.ndarray]
     summary: dict[str, Any] = field(default_factory=dict)
 
-    def unit(self, quantity: str) -> str:
-        return QUANTITIES[quantity]
-
     @property
     def failed_frames(self) -> int:
         a = self.values["a"]

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
+from ..interop.results import write_result_storage
 from .files import atomic_write as _atomic_write
 
 if TYPE_CHECKING:
@@ -158,7 +159,5 @@ def write_case(result: "Result", directory: Path) -> Path:
                   _header(head, list(OPTIMIZATION_COLUMNS))
                   + "".join("\t".join(r) + "\n" for r in opt))
     _atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
-    from ..interop.results import write_result_storage  # late: interop builds on report
-
     write_result_storage(result, out, head)
     return out

@@ -1,0 +1,104 @@
+"""What both multibody formulations share: rigid bodies joined by the same equations.
+
+A formulation (:mod:`.fcc`, :mod:`.euler`) says how its coordinates place
+body-fixed vectors (:meth:`RigidBodyFormulation.vector_map`), which conditions
+its own coordinates obey (``_body_constraints``) and what its inertia forces are.
+Everything else is here, once: the joint and driver rows (:mod:`.joints`), the
+stacking of Φ, Φ_q, Φ_t and γ, body-fixed point kinematics, and the generalized
+forces of gravity and external point forces, Q = Σ (∂r_P/∂q)ᵀ f.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ..model.schema import Case
+from .base import ConstraintInfo
+from .constraints import ConstraintBlock, ConstraintTerms, VectorConstraints, VectorMap, VectorTable
+from .joints import add_joints_and_drivers
+
+
+class RigidBodyFormulation(ABC):
+    """Shared part of a :class:`~.base.Formulation`; subclasses fill in the coordinates.
+
+    Subclasses define ``name``, ``coordinate_labels`` (per body) and the methods
+    ``vector_map``, ``_body_constraints``, ``inertia_forces``, ``initial_guess``,
+    ``normalize``, ``com`` and ``frames``.
+    """
+
+    name: str
+    coordinate_labels: tuple[str, ...]
+
+    def __init__(self, case: Case):
+        self.case = case
+        self.nb = len(case.bodies)
+        self.per_body = len(self.coordinate_labels)
+        self.n = self.per_body * self.nb
+        self.coordinate_names = tuple(f"{b.name}.{c}" for b in case.bodies
+                                      for c in self.coordinate_labels)
+        terms = ConstraintTerms()
+        own = self._body_constraints(terms)
+        add_joints_and_drivers(case, terms)
+        self._blocks: tuple[ConstraintBlock, ...] = (
+            *own, VectorConstraints(terms, case.drivers, self.vector_map(terms.table())))
+        self.constraints: tuple[ConstraintInfo, ...] = tuple(
+            info for block in self._blocks for info in block.info)
+        self._loads = self._applied_loads()
+
+    # -- what a formulation supplies ----------------------------------------------
+    @abstractmethod
+    def vector_map(self, table: VectorTable) -> VectorMap:
+        """How this formulation's coordinates place the vectors of ``table``."""
+
+    @abstractmethod
+    def _body_constraints(self, terms: ConstraintTerms) -> tuple[ConstraintBlock, ...]:
+        """Add the conditions on each body's own coordinates: as terms over body-fixed
+        vectors into ``terms``, or as blocks returned (placed first either way)."""
+
+    @abstractmethod
+    def inertia_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """M q̈ plus the velocity-dependent inertia terms, (F, n)."""
+
+    # -- constraints ----------------------------------------------------------------
+    def _stack(self, method: str, *args) -> np.ndarray:
+        parts = [getattr(b, method)(*args) for b in self._blocks]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+    def phi(self, q, t):
+        return self._stack("phi", q, t)
+
+    def phi_q(self, q, t):
+        return self._stack("phi_q", q, t)
+
+    def phi_t(self, q, t):
+        return self._stack("phi_t", q, t)
+
+    def gamma(self, q, qd, t):
+        return self._stack("gamma", q, qd, t)
+
+    # -- points and forces ------------------------------------------------------------
+    def points(self, q, bodies, local):
+        return self.vector_map(VectorTable.points(bodies, local)).values(q)
+
+    def point_jacobians(self, q, bodies, local):
+        return self.vector_map(VectorTable.points(bodies, local)).jacobians(q)
+
+    def _applied_loads(self) -> tuple[VectorTable, np.ndarray]:
+        """Points where loads act (every CoM, then the external force points) and the
+        loads (N, global): m g, then the forces' vectors."""
+        case = self.case
+        bodies = [*range(self.nb), *(case.body_index(f.body) for f in case.forces)]
+        local = [*([0.0, 0.0, 0.0] for _ in case.bodies), *(f.point for f in case.forces)]
+        g = np.asarray(case.gravity)
+        loads = [*(b.mass * g for b in case.bodies), *(np.asarray(f.vector) for f in case.forces)]
+        return VectorTable.points(bodies, local), np.array(loads, dtype=float).reshape(-1, 3)
+
+    def applied_forces(self, q: np.ndarray) -> np.ndarray:
+        """Generalized forces of gravity and the external point forces, (F, n)."""
+        table, loads = self._loads
+        return np.einsum("fvkn,vk->fn", self.vector_map(table).jacobians(q), loads)
+
+    def known_forces(self, q, qd, qdd):
+        return self.applied_forces(q) - self.inertia_forces(q, qd, qdd)

@@ -24,7 +24,8 @@ class ConstraintInfo:
     ``kind``: ``"body"`` (a formulation's own normalisation constraints),
     ``"joint"`` or ``"driver"``. ``owner``: the body, joint or driver it belongs to.
     ``unit``: of the Lagrange multiplier (N for joint point constraints, N·m for
-    angle constraints written as sin(θ_actual - θ), "-" for normalisations).
+    angle constraints written as sin(θ_actual - θ), for perpendicularities and for
+    the normalisations of dimensionless coordinates).
     """
 
     name: str

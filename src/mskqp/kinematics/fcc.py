@@ -68,7 +68,7 @@ class FCCFormulation(RigidBodyFormulation):
             e = [terms.vector(i, np.eye(3)[k]) for k in range(3)]
             for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
                 name = f"{body.name}.{'uvw'[a]}.{'uvw'[b]}"
-                c = terms.add(ConstraintInfo(name, "body", body.name, "-"),
+                c = terms.add(ConstraintInfo(name, "body", body.name, "N·m"),
                               -1.0 if a == b else 0.0)
                 terms.dot(c, e[a], e[b])
         return ()

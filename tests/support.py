@@ -7,8 +7,9 @@ from functools import cache
 import mskqp
 
 CASES = ("case1", "case2", "case3", "case4", "case5")
+FORMULATIONS = ("fcc", "euler")
 
 
 @cache
-def solved(case: str, form: str = "full") -> mskqp.Result:
-    return mskqp.solve(case, form=form)
+def solved(case: str, form: str = "full", formulation: str = "fcc") -> mskqp.Result:
+    return mskqp.solve(case, form=form, formulation=formulation)

@@ -1,5 +1,6 @@
-"""FCC-GRB kinematics: derivatives against finite differences, constraint
-violations along every motion, and the initial conditions of Tables 3 and 4."""
+"""Kinematics of both formulations: derivatives against finite differences,
+constraint violations along every motion, and the initial conditions of Tables 3
+and 4 (FCC-GRB unit vectors; Euler parameters and angular velocities)."""
 
 from __future__ import annotations
 
@@ -8,14 +9,16 @@ import pytest
 
 from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
-from mskqp.kinematics.fcc import FCCFormulation
+from mskqp.kinematics.constraints import VectorTable
 from mskqp.kinematics.rotations import euler_parameters_from_rotation
 from mskqp.muscles import path_kinematics
+from mskqp.solve import formulation_for
 
-from support import CASES
+from support import CASES, FORMULATIONS
 
 rng = np.random.default_rng(20261213)
 H = 1e-6
+both = pytest.mark.parametrize("form", FORMULATIONS)
 
 
 def _random_state(f):
@@ -23,40 +26,70 @@ def _random_state(f):
     return q, rng.standard_normal(f.n), float(rng.uniform(0.0, 2.0))
 
 
+def _fd_jacobian(fun, q):
+    """Central differences of fun (on a batch of one frame), one column per coordinate."""
+    return np.stack([(fun((q + H * e)[None])[0] - fun((q - H * e)[None])[0]) / (2 * H)
+                     for e in np.eye(q.size)], axis=-1)
+
+
+@both
 @pytest.mark.parametrize("name", CASES)
-def test_jacobian_and_phi_t_match_finite_differences(name):
-    f = FCCFormulation(load_case(name))
+def test_jacobian_and_phi_t_match_finite_differences(name, form):
+    f = formulation_for(load_case(name), form)
     for _ in range(3):
         q, _, t = _random_state(f)
         T = np.array([t])
         J = f.phi_q(q[None], T)[0]
-        J_fd = np.column_stack([
-            (f.phi((q + H * e)[None], T)[0] - f.phi((q - H * e)[None], T)[0]) / (2 * H)
-            for e in np.eye(f.n)])
-        # Central differences of a quadratic Φ are exact up to rounding (~1e-16/H).
-        assert np.max(np.abs(J - J_fd)) < 1e-8
+        # Rounding ~1e-16/H; truncation H²/6 times Φ's third derivative: zero for
+        # FCC's quadratic Φ, ~1e-12 for the quartic Φ in Euler parameters.
+        assert np.max(np.abs(J - _fd_jacobian(lambda x: f.phi(x, T), q))) < 1e-8
         phi_t_fd = (f.phi(q[None], T + H) - f.phi(q[None], T - H))[0] / (2 * H)
         assert np.max(np.abs(f.phi_t(q[None], T)[0] - phi_t_fd)) < 1e-8
 
 
+@both
 @pytest.mark.parametrize("name", CASES)
-def test_gamma_is_minus_the_second_derivative_along_a_straight_path(name):
+def test_gamma_is_minus_the_second_derivative_along_a_straight_path(name, form):
     # Along q(s) = q + s q̇, t(s) = t + s (so q̈ = 0): d²Φ/ds² = -γ(q, q̇, t).
-    f = FCCFormulation(load_case(name))
+    f = formulation_for(load_case(name), form)
     h = 1e-4
     for _ in range(3):
         q, qd, t = _random_state(f)
         phi = lambda s: f.phi((q + s * qd)[None], np.array([t + s]))[0]  # noqa: E731
         second = (phi(h) - 2 * phi(0.0) + phi(-h)) / h**2
         gamma = f.gamma(q[None], qd[None], np.array([t]))[0]
-        # Truncation error h²/12·Φ'''' (drivers' trigonometric terms) and rounding 1e-16/h².
+        # Truncation error h²/12·Φ'''' (drivers' trigonometric terms, Euler parameters'
+        # quartic terms) and rounding 1e-16/h².
         assert np.max(np.abs(gamma + second)) < 1e-6 * (1 + np.max(np.abs(gamma)))
 
 
+@both
 @pytest.mark.parametrize("name", CASES)
-def test_path_jacobian_matches_finite_differences(name):
+def test_point_jacobians_and_velocity_terms_match_finite_differences(name, form):
+    # Every MTU path point and external force point of the case, and body directions.
     case = load_case(name)
-    f = FCCFormulation(case)
+    f = formulation_for(case, form)
+    pts = [(p.body, p.local) for m in case.mtus for p in m.points]
+    pts += [(x.body, x.point) for x in case.forces]
+    bodies = np.array([case.body_index(b) for b, _ in pts])
+    local = np.array([x for _, x in pts], dtype=float)
+    q, qd, _ = _random_state(f)
+    C = f.point_jacobians(q[None], bodies, local)[0]
+    assert np.max(np.abs(C - _fd_jacobian(lambda x: f.points(x, bodies, local), q))) < 1e-8
+    # Along q + s q̇ (q̈ = 0) a vector's second derivative is its velocity term Ẋ q̇.
+    table = VectorTable(bodies, local, rng.uniform(size=len(bodies)) < 0.5)
+    vectors = f.vector_map(table)
+    x = lambda s: vectors.values((q + s * qd)[None])[0]  # noqa: E731
+    h = 1e-4
+    second = (x(h) - 2 * x(0.0) + x(-h)) / h**2
+    assert np.max(np.abs(vectors.velocity_terms(q[None], qd[None])[0] - second)) < 1e-6
+
+
+@both
+@pytest.mark.parametrize("name", CASES)
+def test_path_jacobian_matches_finite_differences(name, form):
+    case = load_case(name)
+    f = formulation_for(case, form)
     q, qd, _ = _random_state(f)
     paths = path_kinematics(case, f, q[None], qd[None])
     for j, e in enumerate(np.eye(f.n)):
@@ -66,10 +99,11 @@ def test_path_jacobian_matches_finite_differences(name):
     assert np.allclose(paths.v_mt[0], paths.L[0] @ qd, rtol=0, atol=1e-14)
 
 
+@both
 @pytest.mark.parametrize("name", CASES)
-def test_constraints_hold_at_every_frame(name):
+def test_constraints_hold_at_every_frame(name, form):
     case = load_case(name)
-    motion = analyse(FCCFormulation(case), case.analysis.times)
+    motion = analyse(formulation_for(case, form), case.analysis.times)
     assert motion.t.shape == (201,)
     assert np.all(motion.violation <= 1e-10), motion.violation.max(axis=0)
 
@@ -95,12 +129,14 @@ TABLE_4 = {
     "uvw_dot": [np.zeros((3, 3)), [[0, 0, -0.8224], [0, 0, 0], [0.8224, 0, 0]],
                 [[0.8224, 0, 0], [0, 0, 0], [0, 0, 0.8224]]],
 }
+TABLES = [(c, TABLE_3) for c in CASES[:4]] + [("case5", TABLE_4)]
 
 
-@pytest.mark.parametrize("name, table", [(c, TABLE_3) for c in CASES[:4]] + [("case5", TABLE_4)])
-def test_initial_conditions_reproduce_tables_3_and_4(name, table):
+@both
+@pytest.mark.parametrize("name, table", TABLES)
+def test_initial_conditions_reproduce_tables_3_and_4(name, table, form):
     case = load_case(name)
-    f = FCCFormulation(case)
+    f = formulation_for(case, form)
     m = analyse(f, case.analysis.times[:1])
     r, v = f.com(m.q, m.qd)
     A, omega = f.frames(m.q, m.qd)
@@ -110,17 +146,24 @@ def test_initial_conditions_reproduce_tables_3_and_4(name, table):
     assert np.allclose(omega[0], table["omega"], atol=tol)
     for b in range(len(case.bodies)):
         assert np.allclose(euler_parameters_from_rotation(A[0, b]), table["euler"][b], atol=tol)
-        uvw = m.q[0, 12 * b + 3:12 * b + 12].reshape(3, 3)  # rows u, v, w
-        uvw_dot = m.qd[0, 12 * b + 3:12 * b + 12].reshape(3, 3)
-        assert np.allclose(uvw, table["uvw"][b], atol=tol)
-        assert np.allclose(uvw_dot, table["uvw_dot"][b], atol=tol)
+        if form == "fcc":
+            uvw = m.q[0, 12 * b + 3:12 * b + 12].reshape(3, 3)  # rows u, v, w
+            uvw_dot = m.qd[0, 12 * b + 3:12 * b + 12].reshape(3, 3)
+            assert np.allclose(uvw, table["uvw"][b], atol=tol)
+            assert np.allclose(uvw_dot, table["uvw_dot"][b], atol=tol)
+        else:  # the coordinates themselves: r, e0…e3; ω' = 2Lṗ is along η here, ω' = ω
+            assert np.allclose(m.q[0, 7 * b + 3:7 * b + 7], table["euler"][b], atol=tol)
+            assert np.allclose(m.q[0, 7 * b:7 * b + 3], table["com"][b], atol=tol)
+            w_body = f.body_angular_velocity(m.q, m.qd)[0, b]
+            assert np.allclose(w_body, table["omega"][b], atol=tol)
 
 
-def test_initial_velocities_are_exactly_those_of_the_drivers():
+@both
+def test_initial_velocities_are_exactly_those_of_the_drivers(form):
     # Cases 1-4: θ = -(π/6)·sin(πt), so θ'(0) = -π²/6; body 2's CoM is 0.5 m from J1.
     w = np.pi**2 / 6
     for name, omega2, v2 in (("case1", -w, 0.5 * w), ("case5", w / 2, -0.25 * w)):
-        f = FCCFormulation(load_case(name))
+        f = formulation_for(load_case(name), form)
         m = analyse(f, np.array([0.0]))
         _, v = f.com(m.q, m.qd)
         _, omega = f.frames(m.q, m.qd)

@@ -11,11 +11,13 @@ from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.muscles import SILVA_2003, muscle_state, path_kinematics
+from mskqp.solve import formulation_for
 
 
-def test_case1_mtu_lengths_at_t0():
+@pytest.mark.parametrize("form", ["fcc", "euler"])
+def test_case1_mtu_lengths_at_t0(form):
     case = load_case("case1")
-    f = FCCFormulation(case)
+    f = formulation_for(case, form)
     m = analyse(f, np.array([0.0]))
     paths = path_kinematics(case, f, m.q, m.qd)
     assert paths.l_mt[0] == pytest.approx([1.100, 1.050], abs=1e-12)

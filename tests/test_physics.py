@@ -1,4 +1,5 @@
-"""An independent check of the physics, written from scratch here in joint space.
+"""An independent check of the physics of both formulations, written from scratch
+here in joint space.
 
 The benchmark's motions are planar (xz plane) rotations about y. For every
 driven joint, the muscle moment about the joint axis, computed from mskqp's MTU
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 
 from mskqp import load_case
-from support import CASES, solved
+from support import CASES, FORMULATIONS, solved
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -104,10 +105,11 @@ def muscle_moment(case, name: str, t: float, forces: np.ndarray, joint: int) -> 
     return total
 
 
+@pytest.mark.parametrize("form", FORMULATIONS)
 @pytest.mark.parametrize("name", CASES)
-def test_muscle_moments_balance_the_motion(name):
+def test_muscle_moments_balance_the_motion(name, form):
     case = load_case(name)
-    result = solved(name)
+    result = solved(name, formulation=form)
     joints = (1, 2) if name == "case5" else (1,)
     for k in range(0, len(result.t), 5):
         t = float(result.t[k])

@@ -20,15 +20,20 @@ from .qp.certify import Tolerances, certify
 from .result import FrameMetrics, Result
 
 DEFAULT_SOLVER = "proxqp:tight"
-FORMULATIONS = ("fcc",)
+FORMULATIONS = ("fcc", "euler")
 
 
 def formulation_for(case: Case, name: str = "fcc") -> Formulation:
-    """The multibody formulation ``name`` of a case."""
+    """The multibody formulation ``name`` of a case: ``"fcc"`` (FCC-GRB) or ``"euler"``
+    (Cartesian coordinates with Euler parameters)."""
     if name == "fcc":
         from .kinematics.fcc import FCCFormulation
 
         return FCCFormulation(case)
+    if name == "euler":
+        from .kinematics.euler import EulerFormulation
+
+        return EulerFormulation(case)
     raise ValueError(f"unknown formulation '{name}'; choose one of {', '.join(FORMULATIONS)}")
 
 
@@ -51,7 +56,7 @@ def solve(case: Case | str | Path, solver: str | None = None, form: str = "full"
 
     ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`);
     ``form``: ``"full"`` (activations and multipliers) or ``"reduced"``
-    (activations only); ``lambda_star``: ``"bound"`` (|λ*| ≤ 1e-15, the
+    (activations only); ``formulation``: one of :data:`FORMULATIONS`; ``lambda_star``: ``"bound"`` (|λ*| ≤ 1e-15, the
     benchmark's setting) or ``"fixed"`` (λ* removed, fixed at 0).
     Frames that fail a check are kept and listed in ``Result.failures``.
     """

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..model import shipped_cases
 from ..qp.build import FORMS
-from ..solve import DEFAULT_SOLVER, solve
+from ..solve import DEFAULT_SOLVER, FORMULATIONS, solve
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,6 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
     p.add_argument("--form", choices=FORMS, default="full",
                    help="full: activations and multipliers; reduced: activations only")
+    p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
+                   help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
+                        "coordinates with Euler parameters)")
     p.set_defaults(func=run)
 
 
@@ -35,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     start = time.perf_counter()
     for name in case_list(args.case):
-        result = solve(name, solver=args.solver, form=args.form)
+        result = solve(name, solver=args.solver, form=args.form, formulation=args.formulation)
         folder = result.write(args.out)
         bad = result.failures
         failed += len(bad)

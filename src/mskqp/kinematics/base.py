@@ -4,7 +4,8 @@ The muscle, QP and report layers see a formulation only through this interface:
 constraint terms, mass and force terms, and body-fixed point kinematics, each
 evaluated on a batch of frames (leading axis F). Two formulations implement it:
 fully Cartesian coordinates with a generic rigid body (:mod:`.fcc`) and Cartesian
-coordinates with Euler parameters.
+coordinates with Euler parameters (:mod:`.euler`), on a shared part (:mod:`.rigid`)
+that writes their joints and drivers alike.
 
 Shapes: q, q̇, q̈ (F, n); Φ (F, m); Φ_q (F, m, n); M (F, n, n) or (n, n).
 """

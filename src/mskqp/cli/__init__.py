@@ -14,7 +14,7 @@ import sys
 from .. import __version__
 from ..errors import MskqpError
 
-COMMANDS = ("run",)
+COMMANDS = ("run", "compare")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 

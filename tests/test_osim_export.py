@@ -122,16 +122,21 @@ def test_opensim_agrees_on_paths_and_moment_arms(name, tmp_path):
     assert np.max(np.abs(alpha - so.muscles.alpha)) <= AGREEMENT
 
 
-def test_moment_arms_give_the_path_velocity():
-    # v_MT = L q̇ = -Σ_d r_d θ̇_d: the moment arms against the path velocities of the core
+def test_moment_arms_give_the_path_velocity_in_both_formulations():
+    # v_MT = L q̇ = -Σ_d r_d θ̇_d: the moment arms against the path velocities of the core;
+    # and the same moment arms from FCC-GRB and from Euler-parameter coordinates.
     from mskqp.kinematics.drivers import driver_angle
 
     for name in CASES:
-        so = prepare(name)
-        paths = path_kinematics(so.case, so.formulation, so.motion.q, so.motion.qd)
-        _, r = moment_arms(so.formulation, so.motion, paths.L)
-        rate = np.stack([driver_angle(d, so.motion.t)[1] for d in so.case.drivers], axis=1)
-        assert np.allclose(-np.einsum("fid,fd->fi", r, rate), paths.v_mt, rtol=0, atol=1e-12)
+        arms = []
+        for formulation in ("fcc", "euler"):
+            so = prepare(name, formulation=formulation)
+            paths = path_kinematics(so.case, so.formulation, so.motion.q, so.motion.qd)
+            _, r = moment_arms(so.formulation, so.motion, paths.L)
+            rate = np.stack([driver_angle(d, so.motion.t)[1] for d in so.case.drivers], axis=1)
+            assert np.allclose(-np.einsum("fid,fd->fi", r, rate), paths.v_mt, rtol=0, atol=1e-12)
+            arms.append(r)
+        assert np.max(np.abs(arms[0] - arms[1])) < 1e-12
 
 
 def test_fixed_joint_rotation_is_kept():

@@ -14,7 +14,7 @@ import sys
 from .. import __version__
 from ..errors import MskqpError
 
-COMMANDS = ("run", "plot", "cases", "show", "export-osim")
+COMMANDS = ("run", "compare", "plot", "cases", "show", "export-osim")
 _MODULES = {"export-osim": "export"}  # command name -> module, where they differ
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..model import shipped_cases
 from ..qp.build import FORMS
-from ..solve import DEFAULT_SOLVER, solve
+from ..solve import DEFAULT_SOLVER, FORMULATIONS, solve
 from . import progress, summary
 
 OUTPUT_FORMATS = ("report", "tidy")
@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
     p.add_argument("--form", choices=FORMS, default="full",
                    help="full: activations and multipliers; reduced: activations only")
+    p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
+                   help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
+                        "coordinates with Euler parameters)")
     # -- output options (issue 5) --
     p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
                    help="report: the data report (always written); tidy: also OUT/tidy.csv, "
@@ -52,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
                            progress.wanted(args.quiet or args.json)) as bar:
         for name in names:
             bar.set_postfix_str(name)
-            result = solve(name, solver=args.solver, form=args.form)
+            result = solve(name, solver=args.solver, form=args.form,
+                           formulation=args.formulation)
             done.append((result, result.write(args.out)))
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)

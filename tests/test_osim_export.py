@@ -16,11 +16,12 @@ from mskqp.errors import ModelError
 from mskqp.interop.osim import body_fixed_xyz, export_osim, osim_document
 from mskqp.interop.results import motion_storage
 from mskqp.interop.storage import read_storage, write_storage
+from mskqp.kinematics.drivers import driver_angle
 from mskqp.kinematics.rotations import rotation_from_euler_parameters
 from mskqp.muscles import path_kinematics
 from mskqp.muscles.moment_arms import moment_arms
 from mskqp.solve import prepare
-from support import CASES
+from support import CASES, opensim_or_skip, solved
 
 AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issue 5)
 
@@ -107,7 +108,7 @@ def _opensim_kinematics(osim, path, case, t):
 
 @pytest.mark.parametrize("name", CASES)
 def test_opensim_agrees_on_paths_and_moment_arms(name, tmp_path):
-    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    osim = opensim_or_skip()
     case = load_case(name)
     so = prepare(case)
     paths = path_kinematics(case, so.formulation, so.motion.q, so.motion.qd)
@@ -125,7 +126,6 @@ def test_opensim_agrees_on_paths_and_moment_arms(name, tmp_path):
 def test_moment_arms_give_the_path_velocity_in_both_formulations():
     # v_MT = L q̇ = -Σ_d r_d θ̇_d: the moment arms against the path velocities of the core;
     # and the same moment arms from FCC-GRB and from Euler-parameter coordinates.
-    from mskqp.kinematics.drivers import driver_angle
 
     for name in CASES:
         arms = []
@@ -156,9 +156,7 @@ def test_opensim_inverse_dynamics_needs_the_moments_of_mskqps_muscle_forces(name
     # Masses, inertias, gravity, the external load and the joint frames all enter OpenSim's
     # inverse dynamics; with muscles switched off, the coordinate forces it needs must be the
     # moments Σ r F_MT of the muscle forces mskqp found (λ* = 0: muscles supply every moment).
-    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
-    from mskqp.kinematics.drivers import driver_angle
-    from support import solved
+    osim = opensim_or_skip()
 
     r = solved(name)
     so = r.problem
@@ -193,8 +191,7 @@ def test_opensim_static_optimization_runs_on_the_exported_model(tmp_path):
     # OpenSim's own StaticOptimization on the exported case 5 and its .mot: its muscle forces
     # must balance the same joint moments as mskqp's (its curves and objective differ, so its
     # activations do; docs/opensim.md).
-    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
-    from support import solved
+    osim = opensim_or_skip()
 
     r = solved("case5")
     model_path = export_osim(r.case, tmp_path / "case5.osim")
@@ -273,7 +270,7 @@ def test_turned_body_frames_export_the_same_model(tmp_path):
     assert turned.joints[1].axis1 != turned.joints[1].axis2
     so, so_t = prepare(case), prepare(turned)
     assert np.allclose(so_t.muscles.l_mt, so.muscles.l_mt, rtol=0, atol=1e-12)
-    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    osim = opensim_or_skip()
     paths = path_kinematics(turned, so_t.formulation, so_t.motion.q, so_t.motion.qd)
     _, ours = moment_arms(so_t.formulation, so_t.motion, paths.L)
     path = export_osim(turned, tmp_path / "turned.osim")

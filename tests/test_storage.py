@@ -11,7 +11,7 @@ import pytest
 from mskqp.errors import MskqpError
 from mskqp.interop.results import storage_names
 from mskqp.interop.storage import Storage, read_storage, storage_text, write_storage
-from support import solved
+from support import opensim_or_skip, solved
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def test_reader_accepts_newer_headers_and_rejects_broken_files(tmp_path):
 
 
 def test_opensim_reads_the_files(case5_folder):
-    osim = pytest.importorskip("opensim", reason="OpenSim checks need the [opensim] extra")
+    osim = opensim_or_skip()
     r = solved("case5")
     names = storage_names("case5")
     table = osim.TimeSeriesTable(str(case5_folder / names["activation"]))

@@ -4,6 +4,8 @@
 and settings, certification, then the column names with units), one row per frame.
 ``<dir>/<case>/optimization.txt``: per-frame solver and certification metrics.
 ``<dir>/<case>/summary.json``: the case in one document (peaks, maxima, failures).
+``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
+the same results as OpenSim storage files (:mod:`mskqp.interop.results`).
 Each file is written to a temporary name and renamed, so none is ever half written.
 """
 
@@ -11,14 +13,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import __version__
+from ..interop.results import write_result_storage
+from .files import atomic_write as _atomic_write
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -40,17 +42,6 @@ OPTIMIZATION_COLUMNS = (
 
 def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def provenance(result: "Result") -> list[str]:
@@ -75,14 +66,17 @@ def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
     return "".join(f"# {line}\n" for line in lines) + f"# {names}\n"
 
 
+def mtu_quantities(result: "Result") -> list[np.ndarray]:
+    """The (F, nm) arrays of the MTU columns after t, in :data:`MTU_COLUMNS` order."""
+    s = result.muscles
+    return [result.a, result.F_mt, result.F_ce, result.F_pe, s.f_hat_ce, s.l_mt, s.l_tilde,
+            s.alpha, s.f_l, s.f_v]
+
+
 def mtu_table(result: "Result", i: int) -> tuple[list[tuple[str, str]], np.ndarray]:
     """Columns and rows (F, 11 + 6 nb) of MTU ``i``'s data report."""
-    s = result.muscles
     pos, vel = result.com
-    cols = [
-        result.t, result.a[:, i], result.F_mt[:, i], result.F_ce[:, i], result.F_pe[:, i],
-        s.f_hat_ce[:, i], s.l_mt[:, i], s.l_tilde[:, i], s.alpha[:, i], s.f_l[:, i], s.f_v[:, i],
-    ]
+    cols = [result.t, *(x[:, i] for x in mtu_quantities(result))]
     names = list(MTU_COLUMNS)
     for b, body in enumerate(result.body_names):
         cols += [pos[:, b, 0], pos[:, b, 1], pos[:, b, 2], vel[:, b, 0], vel[:, b, 1], vel[:, b, 2]]
@@ -165,4 +159,5 @@ def write_case(result: "Result", directory: Path) -> Path:
                   _header(head, list(OPTIMIZATION_COLUMNS))
                   + "".join("\t".join(r) + "\n" for r in opt))
     _atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
+    write_result_storage(result, out, head)
     return out

@@ -101,11 +101,39 @@ def test_path_jacobian_matches_finite_differences(name, form):
 
 @both
 @pytest.mark.parametrize("name", CASES)
-def test_constraints_hold_at_every_frame(name, form):
+@pytest.mark.parametrize("closed_form", [True, False], ids=["tree", "newton"])
+def test_constraints_hold_at_every_frame(name, form, closed_form):
     case = load_case(name)
-    motion = analyse(formulation_for(case, form), case.analysis.times)
+    motion = analyse(formulation_for(case, form), case.analysis.times, closed_form=closed_form)
     assert motion.t.shape == (201,)
     assert np.all(motion.violation <= 1e-10), motion.violation.max(axis=0)
+    # the violations are what the constraint equations give, recomputed with Φ_q
+    f, t = motion.formulation, motion.t
+    J = f.phi_q(motion.q, t)
+    acc = np.einsum("fmn,fn->fm", J, motion.qdd) - f.gamma(motion.q, motion.qd, t)
+    assert np.allclose(np.abs(acc).max(axis=1), motion.violation[:, 2], rtol=0, atol=1e-14)
+    assert (motion.newton_iterations.sum() == 0) == closed_form
+
+
+@both
+@pytest.mark.parametrize("name", CASES)
+def test_closed_form_tree_motion_is_the_newton_solution(name, form):
+    # Two independent routes to the same motion: joint composition, and Newton with
+    # linear solves from the file's initial pose; they agree to the Newton tolerance.
+    case = load_case(name)
+    f = formulation_for(case, form)
+    tree = analyse(f, case.analysis.times)
+    newton = analyse(f, case.analysis.times, closed_form=False)
+    if form == "euler":  # p and -p are the same rotation
+        sign = np.sign(np.einsum("fbj,fbj->fb", *(m.q.reshape(201, -1, 7)[..., 3:]
+                                                  for m in (tree, newton))))
+        newton_q = newton.q.reshape(201, -1, 7).copy()
+        newton_q[..., 3:] *= sign[..., None]
+        assert np.allclose(tree.q, newton_q.reshape(201, -1), rtol=0, atol=1e-11)
+    else:
+        assert np.allclose(tree.q, newton.q, rtol=0, atol=1e-11)
+        assert np.allclose(tree.qd, newton.qd, rtol=0, atol=1e-10)
+        assert np.allclose(tree.qdd, newton.qdd, rtol=0, atol=1e-9)
 
 
 # Tables 3 and 4 of the benchmark description, FCC-GRB velocities read column-wise.

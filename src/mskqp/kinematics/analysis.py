@@ -1,39 +1,50 @@
 """Kinematic analysis of a prescribed motion, frame by frame.
 
-Positions by Newton-Raphson on Φ(q, t) = 0, warm-started from a second-order
-prediction out of the previous frame; velocities from Φ_q q̇ = -Φ_t;
-accelerations from Φ_q q̈ = γ. Each frame keeps the violation of all three levels.
+Positions by Newton-Raphson on Φ(q, t) = 0, velocities from Φ_q q̇ = -Φ_t,
+accelerations from Φ_q q̈ = γ; each frame keeps the violation of all three levels.
+
+A fully driven tree (:mod:`.tree`) gives every frame's body motion in closed form:
+its coordinates are Newton's starting point and usually already satisfy all three
+levels to rounding, so no frame needs a linear solve. Frames that miss any level,
+and every frame of other models, are solved one after the other, Newton
+warm-started from a second-order prediction out of the previous frame.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ..errors import KinematicsError
 from .base import Formulation
+from .tree import TreeKinematics
 
 POSITION_TOL = 1e-12
 MAX_NEWTON = 30
 
 
-@dataclass(frozen=True)
+@dataclass
 class Motion:
     """The kinematics of every frame.
 
-    ``t`` (F,) s; ``q``, ``qd``, ``qdd`` (F, n); ``phi_q`` (F, m, n);
-    ``violation`` (F, 3): max |Φ|, max |Φ_q q̇ + Φ_t|, max |Φ_q q̈ - γ| per frame;
-    ``newton_iterations`` (F,).
+    ``t`` (F,) s; ``q``, ``qd``, ``qdd`` (F, n); ``violation`` (F, 3): max |Φ|,
+    max |Φ_q q̇ + Φ_t|, max |Φ_q q̈ - γ| per frame; ``newton_iterations`` (F,);
+    ``phi_q`` (F, m, n), evaluated on first use (the reduced path never needs it).
     """
 
+    formulation: Formulation
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-    phi_q: np.ndarray
     violation: np.ndarray
     newton_iterations: np.ndarray
+
+    @cached_property
+    def phi_q(self) -> np.ndarray:
+        return self.formulation.phi_q(self.q, self.t)
 
 
 def check_square(f: Formulation) -> None:
@@ -93,29 +104,42 @@ def assemble(f: Formulation, q_guess: np.ndarray, t: float) -> tuple[np.ndarray,
         "contradict the joints or the initial pose is far from an assembled one")
 
 
-def analyse(f: Formulation, times: np.ndarray) -> Motion:
-    """Positions, velocities and accelerations of formulation ``f`` at ``times``."""
+def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Motion:
+    """Positions, velocities and accelerations of formulation ``f`` at ``times``.
+
+    ``closed_form=False`` solves every frame, even of a fully driven tree.
+    """
     check_square(f)
     times = np.asarray(times, dtype=float)
     F = len(times)
-    q = np.zeros((F, f.n))
-    qd = np.zeros((F, f.n))
-    qdd = np.zeros((F, f.n))
-    J = np.zeros((F, len(f.constraints), f.n))
     iterations = np.zeros(F, dtype=int)
+    tree = TreeKinematics.of(f.case) if closed_form else None
+    if tree is not None:
+        q, qd, qdd = f.coordinates(tree.motion(times))
+        violation = _violation(f, q, qd, qdd, times)
+        todo = np.flatnonzero(violation.max(axis=1) > POSITION_TOL)
+    else:
+        q, qd, qdd = (np.zeros((F, f.n)) for _ in range(3))
+        todo = np.arange(F)
     guess = f.normalize(f.initial_guess())
-    for k, t in enumerate(times):
-        if k > 0:
+    for k in todo:
+        t = times[k]
+        if tree is not None:
+            guess = q[k]
+        elif k > 0:
             h = t - times[k - 1]
             guess = q[k - 1] + h * qd[k - 1] + 0.5 * h * h * qdd[k - 1]
         q[k], iterations[k] = assemble(f, guess, t)
         tt = np.array([t])
-        J[k] = f.phi_q(q[k][None], tt)[0]
-        qd[k] = _solve(f, J[k], -f.phi_t(q[k][None], tt)[0], t)
-        qdd[k] = _solve(f, J[k], f.gamma(q[k][None], qd[k][None], tt)[0], t)
-    violation = np.stack([
-        np.abs(f.phi(q, times)).max(axis=1),
-        np.abs(np.einsum("fmn,fn->fm", J, qd) + f.phi_t(q, times)).max(axis=1),
-        np.abs(np.einsum("fmn,fn->fm", J, qdd) - f.gamma(q, qd, times)).max(axis=1),
-    ], axis=1)
-    return Motion(times, q, qd, qdd, J, violation, iterations)
+        J = f.phi_q(q[k][None], tt)[0]
+        qd[k] = _solve(f, J, -f.phi_t(q[k][None], tt)[0], t)
+        qdd[k] = _solve(f, J, f.gamma(q[k][None], qd[k][None], tt)[0], t)
+    if len(todo):
+        violation = _violation(f, q, qd, qdd, times)
+    return Motion(f, times, q, qd, qdd, violation, iterations)
+
+
+def _violation(f: Formulation, q, qd, qdd, times) -> np.ndarray:
+    """max |Φ|, |Φ_q q̇ + Φ_t|, |Φ_q q̈ - γ| per frame, (F, 3)."""
+    return np.stack([np.abs(x).max(axis=1) for x in f.constraint_derivatives(q, qd, qdd, times)],
+                    axis=1)

@@ -13,9 +13,12 @@ Shapes: q, q̇, q̈ (F, n); Φ (F, m); Φ_q (F, m, n); M (F, n, n) or (n, n).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .tree import BodyMotion
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,13 @@ class Formulation(Protocol):
 
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Right-hand side γ of Φ_q q̈ = γ."""
+
+    def constraint_derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                               t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Φ, dΦ/dt = Φ_q q̇ + Φ_t and d²Φ/dt² = Φ_q q̈ - γ along a motion (each (F, m))."""
+
+    def coordinates(self, motion: "BodyMotion") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q̇, q̈ (F, n) of given body motion (positions, orientations and their rates)."""
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""

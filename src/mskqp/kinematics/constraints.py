@@ -57,6 +57,10 @@ class VectorMap(Protocol):
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
 
+    @property
+    def constant_jacobians(self) -> np.ndarray | None:
+        """X (nv, 3, n) when it does not depend on q (FCC-GRB), else None."""
+
 
 @dataclass
 class ConstraintTerms:
@@ -107,6 +111,9 @@ class ConstraintBlock(Protocol):
     def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray: ...
     def phi_t(self, q: np.ndarray, t: np.ndarray) -> np.ndarray: ...
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray: ...
+    def derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                    t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Φ, dΦ/dt and d²Φ/dt² along the motion (q, q̇, q̈)."""
 
 
 class VectorConstraints:
@@ -144,33 +151,65 @@ class VectorConstraints:
     def _lin(self, x: np.ndarray) -> np.ndarray:
         return x.reshape(x.shape[0], -1) @ self.K.T
 
+    def _dots(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """x_a·y_b of every dot term, (F, nt)."""
+        return np.einsum("ftk,ftk->ft", x[:, self.t_a], y[:, self.t_b])
+
+    def _jacobian(self, q: np.ndarray, V: np.ndarray, c: np.ndarray) -> np.ndarray:
+        G = self.map.constant_jacobians
+        if G is not None:  # FCC-GRB: X is constant, contract with its (nt, 3, n) slices
+            rows = (np.einsum("ftk,tkn->ftn", V[:, self.t_b], G[self.t_a])
+                    + np.einsum("ftk,tkn->ftn", V[:, self.t_a], G[self.t_b]))
+            lin = self.K @ G.reshape(-1, G.shape[-1])
+        else:
+            X = self.map.jacobians(q)
+            rows = (np.einsum("ftk,ftkn->ftn", V[:, self.t_b], X[:, self.t_a])
+                    + np.einsum("ftk,ftkn->ftn", V[:, self.t_a], X[:, self.t_b]))
+            lin = np.einsum("cj,fjn->fcn", self.K, X.reshape(X.shape[0], -1, X.shape[-1]))
+        return np.matmul(self.S.T, c[..., None] * rows) + lin
+
+    def _velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """ẋ = X q̇ of every vector, (F, nv, 3)."""
+        G = self.map.constant_jacobians
+        if G is not None:
+            return np.einsum("vkn,fn->fvk", G, qd)
+        return np.einsum("fvkn,fn->fvk", self.map.jacobians(q), qd)
+
+    def _gamma(self, q, qd, V, c, c1, c2) -> np.ndarray:
+        W, H = self._velocities(q, qd), self.map.velocity_terms(q, qd)
+        terms = (c2 * self._dots(V, V) + 2 * c1 * (self._dots(W, V) + self._dots(V, W))
+                 + c * (self._dots(H, V) + self._dots(V, H) + 2 * self._dots(W, W)))
+        return -terms @ self.S - self._lin(H)
+
     def phi(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
         V = self.map.values(q)
         c, _, _ = self._coefficients(t)
-        dots = np.einsum("ftk,ftk->ft", V[:, self.t_a], V[:, self.t_b])
-        return (c * dots) @ self.S + self._lin(V) + self.const
+        return (c * self._dots(V, V)) @ self.S + self._lin(V) + self.const
 
     def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
-        V, X = self.map.values(q), self.map.jacobians(q)
         c, _, _ = self._coefficients(t)
-        rows = (np.einsum("ftk,ftkn->ftn", V[:, self.t_b], X[:, self.t_a])
-                + np.einsum("ftk,ftkn->ftn", V[:, self.t_a], X[:, self.t_b]))
-        lin = np.einsum("cj,fjn->fcn", self.K, X.reshape(X.shape[0], -1, X.shape[-1]))
-        return np.einsum("ft,ftn,tc->fcn", c, rows, self.S) + lin
+        return self._jacobian(q, self.map.values(q), c)
 
     def phi_t(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
-        V = self.map.values(q)
         _, c1, _ = self._coefficients(t)
-        return (c1 * np.einsum("ftk,ftk->ft", V[:, self.t_a], V[:, self.t_b])) @ self.S
+        return (c1 * self._dots(*(2 * [self.map.values(q)]))) @ self.S
 
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return self._gamma(q, qd, self.map.values(q), *self._coefficients(t))
+
+    def derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: np.ndarray):
+        """Φ, dΦ/dt = Φ_q q̇ + Φ_t and d²Φ/dt² = Φ_q q̈ - γ along a motion, without Φ_q.
+
+        With ẋ = X q̇ and ẍ = X q̈ + h, a dot term s·c·(x_a·x_b) has first derivative
+        s[c'(x_a·x_b) + c(ẋ_a·x_b + x_a·ẋ_b)] and second derivative
+        s[c''(x_a·x_b) + 2c'(ẋ_a·x_b + x_a·ẋ_b) + c(ẍ_a·x_b + x_a·ẍ_b + 2ẋ_a·ẋ_b)].
+        """
         V = self.map.values(q)
-        W = np.einsum("fvkn,fn->fvk", self.map.jacobians(q), qd)  # ẋ
-        H = self.map.velocity_terms(q, qd)
+        W = self._velocities(q, qd)
+        Acc = self._velocities(q, qdd) + self.map.velocity_terms(q, qd)
         c, c1, c2 = self._coefficients(t)
-        Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
-        Ha, Hb = H[:, self.t_a], H[:, self.t_b]
-        dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
-        terms = (c2 * dot(Va, Vb) + 2 * c1 * (dot(Wa, Vb) + dot(Va, Wb))
-                 + c * (dot(Ha, Vb) + dot(Va, Hb) + 2 * dot(Wa, Wb)))
-        return -terms @ self.S - self._lin(H)
+        xx, vx = self._dots(V, V), self._dots(W, V) + self._dots(V, W)
+        ax = self._dots(Acc, V) + self._dots(V, Acc) + 2 * self._dots(W, W)
+        return ((c * xx) @ self.S + self._lin(V) + self.const,
+                (c1 * xx + c * vx) @ self.S + self._lin(W),
+                (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + self._lin(Acc))

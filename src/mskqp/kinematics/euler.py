@@ -25,7 +25,10 @@ import numpy as np
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms, VectorTable
 from .rigid import RigidBodyFormulation
-from .rotations import euler_L, rotated_vector_jacobian, rotation_from_euler_parameters
+from .rotations import (
+    euler_L, euler_parameters_from_rotation, rotated_vector_jacobian,
+    rotation_from_euler_parameters,
+)
 
 COORDS_PER_BODY = 7
 _GROUND_P = np.array([1.0, 0.0, 0.0, 0.0])
@@ -69,6 +72,8 @@ class EulerVectors:
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.einsum("fvj,vjkn->fvkn", self._p(q), self.TS) + self.Sr
 
+    constant_jacobians = None
+
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         # A(p) s is a quadratic form in p: d²/dt² (A s) = D(p) p̈ + D(ṗ) ṗ.
         Pd = np.einsum("vjn,fn->fvj", self.Sp, qd)
@@ -99,6 +104,11 @@ class Normalisation:
 
     def gamma(self, q, qd, t):
         return -2.0 * np.einsum("fbj,fbj->fb", self._p(qd), self._p(qd))
+
+    def derivatives(self, q, qd, qdd, t):
+        p, pd, pdd = self._p(q), self._p(qd), self._p(qdd)
+        dot = lambda x, y: np.einsum("fbj,fbj->fb", x, y)  # noqa: E731
+        return dot(p, p) - 1.0, 2.0 * dot(p, pd), 2.0 * (dot(pd, pd) + dot(p, pdd))
 
 
 class EulerFormulation(RigidBodyFormulation):
@@ -137,6 +147,19 @@ class EulerFormulation(RigidBodyFormulation):
         Q_p = 2.0 * np.einsum("fbkj,fbk->fbj", L, moment)
         Q_r = self._mass[:, None] * r_dd
         return np.concatenate([Q_r, Q_p], axis=2).reshape(q.shape[0], self.n)
+
+    def coordinates(self, motion):
+        # p from A; ṗ = ½ Lᵀω' and p̈ = ½ Lᵀω̇' - ¼|ω'|² p, with ω' = Aᵀω and ω̇' = Aᵀα
+        p = euler_parameters_from_rotation(motion.A)
+        Lt = np.swapaxes(euler_L(p), -1, -2)
+        w_body = np.einsum("fbkl,fbk->fbl", motion.A, motion.omega)
+        al_body = np.einsum("fbkl,fbk->fbl", motion.A, motion.alpha)
+        pd = 0.5 * np.einsum("fbjk,fbk->fbj", Lt, w_body)
+        pdd = (0.5 * np.einsum("fbjk,fbk->fbj", Lt, al_body)
+               - 0.25 * np.sum(w_body**2, axis=-1, keepdims=True) * p)
+        F = p.shape[0]
+        join = lambda x, y: np.concatenate([x, y], axis=2).reshape(F, self.n)  # noqa: E731
+        return join(motion.r, p), join(motion.v, pd), join(motion.a, pdd)
 
     def initial_guess(self) -> np.ndarray:
         return np.concatenate([np.concatenate([b.position, b.orientation])

@@ -45,6 +45,10 @@ class LinearVectors:
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.G, (q.shape[0],) + self.G.shape)
 
+    @property
+    def constant_jacobians(self) -> np.ndarray:
+        return self.G
+
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return np.zeros((q.shape[0],) + self.g.shape)
 
@@ -90,6 +94,16 @@ class FCCFormulation(RigidBodyFormulation):
             A = rotation_from_euler_parameters(np.asarray(body.orientation))
             q[12 * i:12 * i + 12] = np.concatenate([body.position, A.T.reshape(-1)])
         return q
+
+    def coordinates(self, motion):
+        # q_i = [r; u; v; w] with u, v, w the columns of A; ė = ω × e, ë = α × e + ω × (ω × e)
+        e = np.swapaxes(motion.A, -1, -2)  # (F, nb, 3 vectors, 3 components)
+        w, al = motion.omega[:, :, None], motion.alpha[:, :, None]
+        e_dot = np.cross(w, e)
+        e_ddot = np.cross(al, e) + np.cross(w, e_dot)
+        F = e.shape[0]
+        stack = lambda x, y: np.concatenate([x[:, :, None], y], axis=2).reshape(F, self.n)  # noqa: E731
+        return stack(motion.r, e), stack(motion.v, e_dot), stack(motion.a, e_ddot)
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)

@@ -78,6 +78,12 @@ class RigidBodyFormulation(ABC):
     def gamma(self, q, qd, t):
         return self._stack("gamma", q, qd, t)
 
+    def constraint_derivatives(self, q, qd, qdd, t):
+        parts = [b.derivatives(q, qd, qdd, t) for b in self._blocks]
+        if len(parts) == 1:
+            return parts[0]
+        return tuple(np.concatenate(level, axis=1) for level in zip(*parts))
+
     # -- points and forces ------------------------------------------------------------
     def points(self, q, bodies, local):
         return self.vector_map(VectorTable.points(bodies, local)).values(q)

@@ -37,25 +37,27 @@ def rotation_from_euler_parameters(p: np.ndarray) -> np.ndarray:
 
 
 def euler_parameters_from_rotation(A: np.ndarray) -> np.ndarray:
-    """Euler parameters (e0 ≥ 0) of a rotation matrix, by Shepperd's method."""
+    """Euler parameters (e0 ≥ 0) of rotation matrices (last two axes), by Shepperd's method.
+
+    Of the four products 4·e_k·p, the one with the largest |e_k| is computed: that
+    keeps the division well conditioned for every rotation.
+    """
     A = np.asarray(A, dtype=float)
-    trace = np.trace(A)
-    diag = np.diag(A)
-    k = int(np.argmax([trace, *diag]))
-    if k == 0:
-        e0 = 0.5 * np.sqrt(1.0 + trace)
-        e = np.array([e0, (A[2, 1] - A[1, 2]) / (4 * e0), (A[0, 2] - A[2, 0]) / (4 * e0),
-                      (A[1, 0] - A[0, 1]) / (4 * e0)])
-    else:
-        i = k - 1
-        j, m = (i + 1) % 3, (i + 2) % 3
-        ei = 0.5 * np.sqrt(1.0 + 2 * A[i, i] - trace)
-        e = np.empty(4)
-        e[1 + i] = ei
-        e[0] = (A[m, j] - A[j, m]) / (4 * ei)
-        e[1 + j] = (A[j, i] + A[i, j]) / (4 * ei)
-        e[1 + m] = (A[m, i] + A[i, m]) / (4 * ei)
-    return e if e[0] >= 0 else -e
+    tr = np.trace(A, axis1=-2, axis2=-1)
+    d = np.diagonal(A, axis1=-2, axis2=-1)
+    w = A[..., 2, 1] - A[..., 1, 2], A[..., 0, 2] - A[..., 2, 0], A[..., 1, 0] - A[..., 0, 1]
+    s = A[..., 0, 1] + A[..., 1, 0], A[..., 0, 2] + A[..., 2, 0], A[..., 1, 2] + A[..., 2, 1]
+    # candidates[k] = 4 e_k p, from the pivot e_k (k = 0: e0; 1..3: e1..e3)
+    candidates = np.stack([
+        np.stack([1 + tr, w[0], w[1], w[2]], -1),
+        np.stack([w[0], 1 + 2 * d[..., 0] - tr, s[0], s[1]], -1),
+        np.stack([w[1], s[0], 1 + 2 * d[..., 1] - tr, s[2]], -1),
+        np.stack([w[2], s[1], s[2], 1 + 2 * d[..., 2] - tr], -1),
+    ], -2)
+    k = np.argmax(np.stack([1 + tr, *(1 + 2 * d[..., i] - tr for i in range(3))], -1), axis=-1)
+    best = np.take_along_axis(candidates, k[..., None, None], axis=-2)[..., 0, :]
+    p = best / np.linalg.norm(best, axis=-1, keepdims=True)
+    return np.where(p[..., :1] < 0, -p, p)
 
 
 def skew(v: np.ndarray) -> np.ndarray:

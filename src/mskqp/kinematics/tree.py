@@ -1,0 +1,140 @@
+"""Body motion of a fully driven tree, straight from the driver laws.
+
+When every body hangs from the ground through exactly one chain of joints, each
+joint's relative rotation is a closed-form function of its driven angles, and the
+poses, velocities and accelerations of all bodies follow by composing joints from
+the ground outwards, for every frame at once. :mod:`.analysis` uses the result as
+the Newton-Raphson starting point and as the velocities and accelerations, and
+verifies all three levels against Φ = 0, Φ_q q̇ = -Φ_t and Φ_q q̈ = γ; any frame
+that misses falls back to the solves.
+
+Conventions follow :mod:`.joints`: a revolute joint turns ref2 about axis1 by θ
+away from ref1; a universal joint turns arm 2 about axis1 by φ (coordinate
+``axis1``, axis fixed in body 1) and body 2 about arm 2 by θ (``axis2``, axis
+fixed in body 2). A (F, nb, 3, 3) has columns ξ, η, ζ in global axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.schema import GROUND, Case, Joint
+from .drivers import driver_angle
+from .rotations import rotation_from_euler_parameters
+
+
+@dataclass(frozen=True)
+class BodyMotion:
+    """Per frame and body: CoM r, v, a (m, m/s, m/s²) and A, ω, α (-, rad/s, rad/s²)."""
+
+    r: np.ndarray
+    A: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    a: np.ndarray
+    alpha: np.ndarray
+
+
+def _rotate(axis: np.ndarray, theta: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """Rodrigues: ``vector`` turned about unit ``axis`` by angles ``theta`` (F,) -> (F, 3)."""
+    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    return vector * c + np.cross(axis, vector) * s + axis * (axis @ vector) * (1 - c)
+
+
+def _frame(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Orthonormal columns [a, b, a × b] (F, 3, 3) of perpendicular unit vectors."""
+    return np.stack([a, b, np.cross(a, b)], axis=-1)
+
+
+class TreeKinematics:
+    """Closed-form body motion of a fully driven tree (see the module docstring).
+
+    ``TreeKinematics.of(case)`` is None when the model is not such a tree (a closed
+    loop, a joint with its distal body as ``body1``, a spherical joint, or a joint
+    coordinate without a driver); the solves then do all the work.
+    """
+
+    def __init__(self, case: Case, order: list[Joint]):
+        self.case, self.order = case, order
+        self.drivers = {(d.joint, d.coordinate): d for d in case.drivers}
+
+    @classmethod
+    def of(cls, case: Case) -> "TreeKinematics | None":
+        names = [b.name for b in case.bodies]
+        if len(case.joints) != len(names):
+            return None
+        placed, order = {GROUND}, []
+        pending = list(case.joints)
+        while pending:
+            ready = [j for j in pending if j.body1 in placed and j.body2 not in placed]
+            if not ready:
+                return None
+            for j in ready:
+                placed.add(j.body2)
+                order.append(j)
+                pending.remove(j)
+        driven = {(d.joint, d.coordinate) for d in case.drivers}
+        needs = {"fixed": (), "revolute": ("axis1",), "universal": ("axis1", "axis2")}
+        for j in order:
+            if j.type not in needs or set(needs[j.type]) - {c for (n, c) in driven if n == j.name}:
+                return None
+        return cls(case, order)
+
+    def _angles(self, joint: Joint, coordinate: str, t: np.ndarray):
+        return driver_angle(self.drivers[(joint.name, coordinate)], t)
+
+    def motion(self, t: np.ndarray) -> BodyMotion:
+        """Body motion at times ``t`` (s)."""
+        F, nb = len(t), len(self.case.bodies)
+        zeros, eye = np.zeros((F, 3)), np.broadcast_to(np.eye(3), (F, 3, 3))
+        state = {GROUND: (zeros, eye, zeros, zeros, zeros, zeros)}
+        for joint in self.order:
+            state[joint.body2] = self._child(joint, t, *state[joint.body1])
+        out = [np.zeros((F, nb, 3)), np.zeros((F, nb, 3, 3))] + [np.zeros((F, nb, 3)) for _ in range(4)]
+        for i, body in enumerate(self.case.bodies):
+            for array, value in zip(out, state[body.name]):
+                array[:, i] = value
+        return BodyMotion(*out)
+
+    def _child(self, joint: Joint, t, r1, A1, v1, w1, a1, al1):
+        """(r, A, v, ω, a, α) of body 2 of ``joint`` from those of body 1."""
+        F = len(t)
+        if joint.type == "fixed":
+            R = np.broadcast_to(rotation_from_euler_parameters(np.asarray(joint.rotation)), (F, 3, 3))
+            A2 = A1 @ R
+            w2, al2 = w1, al1
+        elif joint.type == "revolute":
+            th, thd, thdd = self._angles(joint, "axis1", t)
+            ax1, ax2 = np.asarray(joint.axis1), np.asarray(joint.axis2)
+            ref2 = np.asarray(joint.ref2)
+            turned = _rotate(ax1, th, np.asarray(joint.ref1))
+            R = _frame(np.broadcast_to(ax1, (F, 3)), turned) @ _frame(
+                np.broadcast_to(ax2, (F, 3)), np.broadcast_to(ref2, (F, 3))).swapaxes(1, 2)
+            A2 = A1 @ R
+            n = A1 @ ax1
+            w2 = w1 + thd[:, None] * n
+            al2 = al1 + thdd[:, None] * n + thd[:, None] * np.cross(w1, n)
+        else:  # universal
+            ph, phd, phdd = self._angles(joint, "axis1", t)
+            th, thd, thdd = self._angles(joint, "axis2", t)
+            ax1, ax2 = np.asarray(joint.axis1), np.asarray(joint.axis2)
+            arm2_in_1 = _rotate(ax1, ph, np.asarray(joint.ref1))
+            arm1_in_2 = _rotate(ax2, -th, np.asarray(joint.ref2))
+            # R maps arm 1 (body-2 components) to axis1 and axis2 to arm 2 (body-1 components)
+            R = _frame(np.broadcast_to(ax1, (F, 3)), arm2_in_1) @ _frame(
+                arm1_in_2, np.broadcast_to(ax2, (F, 3))).swapaxes(1, 2)
+            A2 = A1 @ R
+            n1, n2 = A1 @ ax1, A2 @ ax2
+            w_cross = w1 + phd[:, None] * n1
+            w2 = w_cross + thd[:, None] * n2
+            al2 = (al1 + phdd[:, None] * n1 + phd[:, None] * np.cross(w1, n1)
+                   + thdd[:, None] * n2 + thd[:, None] * np.cross(w2, n2))
+        s1 = A1 @ np.asarray(joint.point1)
+        s2 = A2 @ np.asarray(joint.point2)
+        r2 = r1 + s1 - s2
+        v2 = v1 + np.cross(w1, s1) - np.cross(w2, s2)
+        a2 = (a1 + np.cross(al1, s1) + np.cross(w1, np.cross(w1, s1))
+              - np.cross(al2, s2) - np.cross(w2, np.cross(w2, s2)))
+        return r2, A2, v2, w2, a2, al2

@@ -26,3 +26,7 @@ class KinematicsError(MskqpError):
 
 class SolverUnavailable(MskqpError):
     """A QP backend or profile was asked for that is not available."""
+
+
+class ProfileError(MskqpError):
+    """An accuracy profile in ``solvers/<backend>.toml`` that its solver refuses."""

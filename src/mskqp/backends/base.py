@@ -7,20 +7,26 @@ frames and warm-started). A *profile* names a set of the solver's own options
 
 Solver specifications read ``backend[/path][:profile]``, e.g. ``proxqp:high`` or
 ``osqp/qpsolvers:mid``.
+
+Each backend module registers an option check in :data:`CHECKS` (a profile option
+its solver would refuse, or silently ignore, is an error before any frame is
+solved) and, when its package is installed, its native path in :data:`NATIVE`.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import importlib.util
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cache
 from typing import Any, Callable, Protocol
 
 import numpy as np
 
-from ..errors import SolverUnavailable
+from ..errors import ProfileError, SolverUnavailable
 from ..model.locate import data_dir
 from ..qp.problem import QP, QPSolution
 
@@ -71,8 +77,13 @@ class BackendInfo:
 
 # path name -> factory(info, profile) -> FrameSolver; filled by the path modules.
 PATHS: dict[str, Callable[[BackendInfo, Profile], FrameSolver]] = {}
-# backend name -> paths it has natively (besides qpsolvers), filled by backend modules.
+# backend name -> factory of its native path (the solver object kept across frames),
+# filled by the backend modules when the backend's package is installed.
 NATIVE: dict[str, Callable[[BackendInfo, Profile], FrameSolver]] = {}
+# backend name -> check(path, options): raises ValueError naming an option the solver
+# would refuse or ignore on that path; filled by the backend modules.
+CHECKS: dict[str, Callable[[str, dict[str, Any]], None]] = {}
+PROFILE_KEYS = {"tolerance", "options", "description"}
 
 
 @dataclass(frozen=True)
@@ -91,6 +102,11 @@ def known_backends() -> dict[str, BackendInfo]:
     out = {}
     for file in sorted(data_dir("solvers").glob("*.toml")):
         data = tomllib.loads(file.read_text(encoding="utf-8"))
+        for name, p in data["profiles"].items():
+            unknown = set(p) - PROFILE_KEYS
+            if unknown or "tolerance" not in p:
+                raise ProfileError(f"{file.name}: profiles.{name}: needs 'tolerance' and may have "
+                                   f"{', '.join(sorted(PROFILE_KEYS))}; found {', '.join(sorted(p))}")
         profiles = {
             name: Profile(name, float(p["tolerance"]), dict(p.get("options", {})),
                           p.get("description", ""))
@@ -111,6 +127,11 @@ def _importable(package: str) -> bool:
     except Exception:  # noqa: BLE001 - a broken install is as unavailable as a missing one
         return False
     return True
+
+
+def installed(package: str) -> bool:
+    """Whether ``package`` is installed (found without importing it)."""
+    return importlib.util.find_spec(package) is not None
 
 
 def available_backends() -> list[str]:
@@ -136,16 +157,16 @@ def parse_spec(spec: str) -> SolverSpec:
     name_path, _, profile = text.partition(":")
     name, _, path = name_path.partition("/")
     known = known_backends()
-    available = available_backends()
     if name not in known:
+        available = available_backends()
         raise SolverUnavailable(
             f"unknown solver '{name}'; available here: {', '.join(available)}"
             + _missing_hint(known, available))
     info = known[name]
-    if name not in available:
+    if not _importable(info.package):
         raise SolverUnavailable(
             f"solver '{name}' is not installed: {info.install_hint()}; "
-            f"available here: {', '.join(available)}")
+            f"available here: {', '.join(available_backends())}")
     paths = backend_paths(name)
     path = path or paths[0]
     if path not in paths:
@@ -168,6 +189,48 @@ def make_solver(spec: str | SolverSpec) -> FrameSolver:
         spec = parse_spec(spec)
     info = known_backends()[spec.backend]
     profile = info.profiles[spec.profile]
+    check_profile(info, profile, spec.path)
     factory = NATIVE[spec.backend] if spec.path == "native" else PATHS[spec.path]
     return factory(info, profile)
+
+
+def check_profile(info: BackendInfo, profile: Profile, path: str) -> None:
+    """Raise :class:`ProfileError` if the solver would refuse or ignore an option."""
+    try:
+        CHECKS[info.name](path, profile.options)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise ProfileError(f"solvers/{info.name}.toml: profiles.{profile.name} ({path} path): "
+                           f"{exc}") from None
+
+
+def set_attributes(settings: Any, options: dict[str, Any]) -> None:
+    """Set each option on a solver's settings object, which refuses unknown names."""
+    for key, value in options.items():
+        try:
+            setattr(settings, key, value)
+        except AttributeError:
+            raise ValueError(f"unknown option '{key}'; valid: "
+                             f"{', '.join(_public(settings))}") from None
+        except TypeError as exc:
+            raise ValueError(f"option '{key}' = {value!r}: {exc}") from None
+
+
+def check_names(options: dict[str, Any], valid: Iterable[str]) -> None:
+    """For solvers that ignore unknown options: every name must be one of ``valid``."""
+    valid = sorted(valid)
+    for key, value in options.items():
+        if key not in valid:
+            raise ValueError(f"unknown option '{key}'; valid: {', '.join(valid)}")
+        if not isinstance(value, (bool, int, float, str)):
+            raise ValueError(f"option '{key}' = {value!r}: not a number, boolean or string")
+
+
+def _public(obj: Any) -> list[str]:
+    return [n for n in dir(obj) if not n.startswith("_") and not callable(getattr(obj, n))]
+
+
+def failed(exc: Exception, elapsed: float) -> QPSolution:
+    """The answer of a backend call that raised: a failed frame, with the reason."""
+    return QPSolution(None, None, None, False, f"error: {type(exc).__name__}: {exc}",
+                      solve_time=elapsed)
 

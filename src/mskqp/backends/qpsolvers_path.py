@@ -2,7 +2,8 @@
 
 Finite bounds become inequality rows G x ≤ h, so no backend ever sees an infinite
 bound (Clarabel's presolve and quadprog both dislike them); their duals are
-mapped back to ``z_box``.
+mapped back to ``z_box``. ``solve_time`` covers the whole call, these rows and
+qpsolvers' own conversions included; a backend that raises fails that frame.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..qp.problem import QP, QPSolution
-from .base import PATHS, BackendInfo, Profile
+from .base import PATHS, BackendInfo, Profile, failed
 
 
 class QpsolversSolver:
@@ -32,6 +33,7 @@ class QpsolversSolver:
             raise RuntimeError(f"qpsolvers does not see '{self._name}' here")
 
     def solve(self, qp: QP, x0: np.ndarray | None = None) -> QPSolution:
+        start = time.perf_counter()
         rows = qp.bounded
         up = rows[np.isfinite(qp.ub[rows])]
         low = rows[np.isfinite(qp.lb[rows])]
@@ -39,10 +41,13 @@ class QpsolversSolver:
         G = np.vstack([np.eye(n)[up], -np.eye(n)[low]])
         h = np.concatenate([qp.ub[up], -qp.lb[low]])
         problem = self._qpsolvers.Problem(qp.P, qp.q, G, h, qp.A, qp.b)
-        start = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # status is read from the solution, not warnings
-            sol = self._qpsolvers.solve_problem(problem, self._name, initvals=x0, **self.options)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # status is read from the solution, not warnings
+                sol = self._qpsolvers.solve_problem(problem, self._name, initvals=x0,
+                                                    **self.options)
+        except Exception as exc:  # noqa: BLE001 - e.g. quadprog's singular Hessian: this frame fails
+            return failed(exc, time.perf_counter() - start)
         elapsed = time.perf_counter() - start
         z_box = None
         if sol.z is not None and len(sol.z) == len(up) + len(low):
@@ -76,8 +81,8 @@ def _iterations(sol: Any, info: Any) -> int:
             return int(getattr(info, attr))
     extras = sol.extras if isinstance(sol.extras, dict) else {}
     for key in ("iterations", "iter"):
-        if key in extras:
-            return int(extras[key])
+        if key in extras:  # quadprog gives an array (iterations, constraints dropped)
+            return int(np.asarray(extras[key]).flat[0])
     return -1
 
 

@@ -4,6 +4,7 @@ Checks, each against a tolerance of :class:`Tolerances`:
   status       the solver claims success
   finite       the solution has no NaN or inf
   eom          |B a + Φ_qᵀ λ - c|∞, the equations-of-motion residual (N; N·m rows)
+  primal       the QP's own primal residual: max(|A x - b|∞, bound violation)
   bounds       how far a leaves [0, 1] (-)
   lambda_star  max |λ*|, the moment drivers supply where only muscles may (N·m)
   dual, gap    KKT stationarity residual and duality gap of the QP, recomputed
@@ -16,7 +17,7 @@ Checks, each against a tolerance of :class:`Tolerances`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -28,11 +29,17 @@ from .problem import QP, QPSolution, residuals
 @dataclass(frozen=True)
 class Tolerances:
     eom: float = 1e-8
+    primal: float = 1e-8
     bounds: float = 1e-9
     lambda_star: float = 1e-9
     dual: float = 1e-8
     gap: float = 1e-8
     activation: float = 1e-9
+
+    @classmethod
+    def uniform(cls, tolerance: float) -> "Tolerances":
+        """Every check at one tolerance: how a solver is judged at an accuracy profile."""
+        return cls(**{f.name: tolerance for f in fields(cls)})
 
 
 @dataclass
@@ -77,6 +84,7 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
         check.failures.append(f"status: solver reports '{sol.status}'")
     for label, value, limit, unit in (
         ("eom", eom, tol.eom, "N"),
+        ("primal", res["primal"], tol.primal, ""),
         ("bounds", bounds, tol.bounds, ""),
         ("lambda_star", lstar, tol.lambda_star, "N·m"),
         ("dual", res["dual"], tol.dual, ""),

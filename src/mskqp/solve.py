@@ -16,7 +16,7 @@ from .kinematics.base import Formulation
 from .model import Case, load_case
 from .muscles import muscle_state, path_kinematics
 from .qp.build import StaticOptimization, lambda_star_rows
-from .qp.certify import Tolerances, certify
+from .qp.certify import Tolerances, certify_frame
 from .result import FrameMetrics, Result
 
 DEFAULT_SOLVER = "proxqp:tight"
@@ -69,12 +69,10 @@ def solve(case: Case | str | Path, solver: str | None = None, form: str = "full"
     for k in range(F):
         qp = so.build(k)
         sol = backend.solve(qp, x0)
-        a = lam = None
-        if sol.x is not None and sol.x.shape == (qp.n,) and np.all(np.isfinite(sol.x)):
-            a, lam = so.unpack(k, sol.x)
+        a, lam, check = certify_frame(so, k, qp, sol, tol)
+        if a is not None:
             activations[k], multipliers[k] = a, lam
             x0 = sol.x
-        check = certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol)
         _, _, const = so.objective(k)
         objective = (np.nan if a is None else
                      so.case.specific_tension**2 * float(0.5 * a @ qp.P[:nm, :nm] @ a

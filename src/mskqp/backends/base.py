@@ -225,6 +225,16 @@ def check_names(options: dict[str, Any], valid: Iterable[str]) -> None:
             raise ValueError(f"option '{key}' = {value!r}: not a number, boolean or string")
 
 
+def probe(options: dict[str, Any], call: Callable[[dict[str, Any]], Any]) -> None:
+    """For solvers that refuse bad options only when run: try each option on a tiny solve."""
+    for key, value in options.items():
+        try:
+            call({key: value})
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise ValueError(f"option '{key}' = {value!r} refused: "
+                             f"{str(exc).splitlines()[0]}") from None
+
+
 def _public(obj: Any) -> list[str]:
     return [n for n in dir(obj) if not n.startswith("_") and not callable(getattr(obj, n))]
 

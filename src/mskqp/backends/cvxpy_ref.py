@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..qp.problem import QP, QPSolution
-from .base import CHECKS, NATIVE, installed
+from .base import CHECKS, NATIVE, installed, probe
 from .native import NativeSolver, bound_rows
 
 NAME = "cvxpy"
@@ -36,8 +36,9 @@ def check(path: str, options: dict[str, Any]) -> None:
         raise ValueError(f"cvxpy solver '{solver}' is not installed; installed: "
                          f"{', '.join(cp.installed_solvers())}")
     x = cp.Variable(1)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(x)), [x >= 1])
     try:
-        cp.Problem(cp.Minimize(cp.sum_squares(x)), [x >= 1]).solve(solver=solver, **rest)
+        probe(rest, lambda o: problem.solve(solver=solver, **o))
     except cp.error.SolverError as exc:
         raise ValueError(str(exc)) from None
 

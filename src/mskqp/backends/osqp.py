@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..qp.problem import QP, QPSolution
-from .base import CHECKS, NATIVE, installed
+from .base import CHECKS, NATIVE, installed, probe
 from .native import NativeSolver, Pattern
 
 NAME = "osqp"
@@ -27,8 +27,8 @@ def check(path: str, options: dict[str, Any]) -> None:
     import osqp
 
     one = sp.csc_matrix(np.eye(1))
-    osqp.OSQP().setup(P=one, q=np.zeros(1), A=one, l=-np.ones(1), u=np.ones(1),
-                      verbose=False, **options)
+    probe(options, lambda o: osqp.OSQP().setup(P=one, q=np.zeros(1), A=one, l=-np.ones(1),
+                                               u=np.ones(1), verbose=False, **o))
 
 
 class OsqpNative(NativeSolver):

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..qp.problem import QP, QPSolution
-from .base import CHECKS, NATIVE, installed, set_attributes
+from .base import CHECKS, NATIVE, installed, probe, set_attributes
 from .native import NativeSolver
 
 NAME = "proxqp"
@@ -29,7 +29,8 @@ def check(path: str, options: dict[str, Any]) -> None:
     if path == "native":
         set_attributes(proxqp.dense.QP(1, 0, 0).settings, options)
     else:  # qpsolvers hands options to proxqp.dense.solve as keywords
-        proxqp.dense.solve(np.eye(1), np.zeros(1), None, None, None, None, None, **options)
+        probe(options, lambda o: proxqp.dense.solve(np.eye(1), np.zeros(1), None, None, None,
+                                                    None, None, **o))
 
 
 def _diagonal(P: np.ndarray) -> bool:

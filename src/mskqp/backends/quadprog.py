@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import CHECKS
+from .base import CHECKS, probe
 
 NAME = "quadprog"
 
@@ -20,7 +20,7 @@ def check(path: str, options: dict[str, Any]) -> None:
     """qpsolvers passes options to ``quadprog.solve_qp`` as keywords; it refuses unknown ones."""
     import quadprog
 
-    quadprog.solve_qp(np.eye(1), np.zeros(1), **options)
+    probe(options, lambda o: quadprog.solve_qp(np.eye(1), np.zeros(1), **o))
 
 
 CHECKS[NAME] = check

@@ -14,7 +14,7 @@ import sys
 from .. import __version__
 from ..errors import MskqpError
 
-COMMANDS = ("run",)
+COMMANDS = ("run", "bench")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 
@@ -32,8 +32,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .bench import with_default_mode
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(with_default_mode(list(sys.argv[1:] if argv is None else argv)))
     try:
         return int(args.func(args))
     except MskqpError as exc:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .build import FrameTerms
+from .build import FrameTerms, StaticOptimization
 from .exact import exact_solve
 from .problem import QP, QPSolution, residuals
 
@@ -96,3 +96,16 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
     if not optimum.found:
         check.failures[-1] = f"activation: optimum not verified ({optimum.status})"
     return check
+
+
+def certify_frame(so: StaticOptimization, k: int, qp: QP, sol: QPSolution,
+                  tol: Tolerances) -> tuple[np.ndarray | None, np.ndarray | None, FrameCheck]:
+    """Unpack and check frame ``k``'s answer ``sol`` to ``qp`` (built by ``so``).
+
+    Returns the activations and multipliers (None when the solver returned no
+    usable x) and the frame's check.
+    """
+    a = lam = None
+    if sol.x is not None and sol.x.shape == (qp.n,) and np.all(np.isfinite(sol.x)):
+        a, lam = so.unpack(k, sol.x)
+    return a, lam, certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol)

@@ -42,7 +42,7 @@ def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
 
 
-def _atomic_write(path: Path, text: str) -> None:
+def atomic_write(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
@@ -158,11 +158,11 @@ def write_case(result: "Result", directory: Path) -> Path:
     head = provenance(result)
     for i, name in enumerate(result.mtu_names):
         columns, rows = mtu_table(result, i)
-        _atomic_write(out / f"{name}.txt",
+        atomic_write(out / f"{name}.txt",
                       _header(head + [f"MTU {name}"], columns) + _table_text(rows))
     opt = optimization_rows(result)
-    _atomic_write(out / "optimization.txt",
+    atomic_write(out / "optimization.txt",
                   _header(head, list(OPTIMIZATION_COLUMNS))
                   + "".join("\t".join(r) + "\n" for r in opt))
-    _atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
+    atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
     return out

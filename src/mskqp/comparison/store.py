@@ -1,0 +1,117 @@
+"""The comparison's data files in one folder; every report is generated from them.
+
+``results.csv``  one row per run (case × solver × path × profile × form), appended as
+                 each run finishes, so an interrupted bench keeps its finished rows;
+``frames/<key>.csv``  the judged frames of that run (written before its row);
+``reference.csv``  per case, the accuracy of the reference optimum (exact active set);
+``meta.json``    the machine, package versions and command of each bench session.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from ..report.writer import atomic_write
+
+RESULT_COLUMNS = (
+    "case", "solver", "path", "profile", "form", "tolerance", "frames", "success_rate",
+    "claimed_but_failed", "failed_frames", "max_activation_error", "max_primal_residual",
+    "max_dual_residual", "max_duality_gap", "median_solve_us", "p95_solve_us", "total_s",
+    "median_iterations", "setups", "repeat",
+)
+FRAME_COLUMNS = (
+    "frame", "t", "status", "found", "iterations", "solve_us", "eom_residual",
+    "primal_residual", "dual_residual", "duality_gap", "bound_violation", "lambda_star_max",
+    "activation_error", "success", "failures",
+)
+REFERENCE_COLUMNS = ("case", "frames", "max_error_bound", "median_error_bound")
+TEXT = {"case", "solver", "path", "profile", "form", "status", "failures"}
+KEY = ("case", "solver", "path", "profile", "form")
+
+
+def row_key(row: dict[str, Any]) -> str:
+    return "__".join(str(row[k]) for k in KEY)
+
+
+def _typed(row: dict[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in row.items():
+        if k in TEXT:
+            out[k] = v
+        elif v in ("True", "False"):
+            out[k] = v == "True"
+        else:
+            out[k] = float(v)
+    return out
+
+
+def _csv(rows: list[dict[str, Any]], columns: tuple[str, ...], header: bool = True) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    if header:
+        w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _read(path: Path, columns: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Rows of a CSV file; a row cut short by an interruption is dropped."""
+    if not path.exists():
+        return []
+    with path.open(encoding="utf-8", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return [_typed(r) for r in rows
+            if list(r) == list(columns) and None not in r.values() and "" not in r.values()]
+
+
+class Store:
+    """The data files of one comparison folder."""
+
+    def __init__(self, out: str | Path):
+        self.out = Path(out)
+        self.results_path = self.out / "results.csv"
+        self.frames_dir = self.out / "frames"
+        self.reference_path = self.out / "reference.csv"
+        self.meta_path = self.out / "meta.json"
+
+    def create(self) -> None:
+        self.frames_dir.mkdir(parents=True, exist_ok=True)
+        rows = self.rows()  # rewrite without any row an interruption cut short
+        atomic_write(self.results_path, _csv(rows, RESULT_COLUMNS))
+
+    def rows(self) -> list[dict[str, Any]]:
+        return _read(self.results_path, RESULT_COLUMNS)
+
+    def done(self) -> set[str]:
+        return {row_key(r) for r in self.rows()}
+
+    def add(self, row: dict[str, Any], frames: list[dict[str, Any]]) -> None:
+        """Store one finished run: its frames file first, then its row."""
+        atomic_write(self.frames_dir / f"{row_key(row)}.csv", _csv(frames, FRAME_COLUMNS))
+        with self.results_path.open("a", encoding="utf-8", newline="") as fh:
+            fh.write(_csv([row], RESULT_COLUMNS, header=False))
+            fh.flush()
+
+    def frames(self, row: dict[str, Any]) -> list[dict[str, Any]]:
+        return _read(self.frames_dir / f"{row_key(row)}.csv", FRAME_COLUMNS)
+
+    def references(self) -> dict[str, dict[str, Any]]:
+        return {r["case"]: r for r in _read(self.reference_path, REFERENCE_COLUMNS)}
+
+    def add_reference(self, row: dict[str, Any]) -> None:
+        refs = self.references()
+        refs[row["case"]] = row
+        atomic_write(self.reference_path, _csv(list(refs.values()), REFERENCE_COLUMNS))
+
+    def sessions(self) -> list[dict[str, Any]]:
+        if not self.meta_path.exists():
+            return []
+        return json.loads(self.meta_path.read_text(encoding="utf-8"))["sessions"]
+
+    def add_session(self, meta: dict[str, Any]) -> None:
+        sessions = self.sessions() + [meta]
+        atomic_write(self.meta_path, json.dumps({"sessions": sessions}, indent=2) + "\n")

@@ -1,0 +1,152 @@
+"""The backend registry, the accuracy profiles and every backend's dual convention."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mskqp.backends import base, known_backends, load_all, make_solver, parse_spec
+from mskqp.backends.base import Profile, check_profile
+from mskqp.errors import ProfileError, SolverUnavailable
+from mskqp.qp.problem import QP, QPSolution, residuals
+
+load_all()
+INSTALLED = base.available_backends()
+SPECS = [(b, p) for b in INSTALLED for p in base.backend_paths(b)]
+
+
+def analytic_qp() -> QP:
+    """min (x1-1)² + (x2-3)² + (x3-2)² - 14 s.t. x1 + x2 = 1.5, 0 ≤ x1, x2 ≤ 5, x3 free.
+
+    On the line x2 = 1.5 - x1 the minimum would be at x1 = -0.25 < 0, so x1 sits
+    on its lower bound: x* = (0, 1.5, 2). Stationarity P x + q + Aᵀy + z = 0 gives
+    y = 6 - 2·1.5 = 3 from x2, then z1 = 2 - y = -1 (≤ 0: lower bound active), z2 = z3 = 0.
+    """
+    return QP(P=np.diag([2.0, 2.0, 2.0]), q=np.array([-2.0, -6.0, -4.0]),
+              A=np.array([[1.0, 1.0, 0.0]]), b=np.array([1.5]),
+              lb=np.array([0.0, 0.0, -np.inf]), ub=np.array([5.0, 5.0, np.inf]))
+
+
+X_STAR, Y_STAR, Z_STAR = np.array([0.0, 1.5, 2.0]), np.array([3.0]), np.array([-1.0, 0.0, 0.0])
+
+
+# -- registry ------------------------------------------------------------------------------
+
+def test_unknown_backend_lists_the_available_ones():
+    with pytest.raises(SolverUnavailable) as err:
+        parse_spec("gurobi:high")
+    msg = str(err.value)
+    assert "unknown solver 'gurobi'" in msg
+    assert all(name in msg for name in ("osqp", "proxqp", "clarabel"))
+
+
+def test_missing_backend_names_the_extra_that_installs_it(monkeypatch):
+    # Simulate the fault of daqp not being installed.
+    real = base._importable
+    monkeypatch.setattr(base, "_importable", lambda package: package != "daqp" and real(package))
+    with pytest.raises(SolverUnavailable, match=r"'daqp' is not installed: pip install 'mskqp\[daqp\]'"):
+        parse_spec("daqp")
+    with pytest.raises(SolverUnavailable, match=r"installable: daqp \(pip install 'mskqp\[daqp\]'\)"):
+        parse_spec("nosuch")
+
+
+def test_paths_and_profiles_are_checked():
+    assert parse_spec("osqp:high") == base.SolverSpec("osqp", "native", "high")
+    assert parse_spec("osqp/qpsolvers").profile == "default"
+    with pytest.raises(SolverUnavailable, match="has no path 'native'; paths: qpsolvers"):
+        parse_spec("quadprog/native")
+    with pytest.raises(SolverUnavailable, match="has no profile 'ultra'"):
+        parse_spec("proxqp:ultra")
+
+
+def test_required_backends_have_both_paths():
+    for name in ("osqp", "proxqp", "clarabel"):
+        assert base.backend_paths(name) == ["native", "qpsolvers"]
+
+
+# -- profiles ------------------------------------------------------------------------------
+
+def test_every_profile_has_the_issue_tolerances():
+    for info in known_backends().values():
+        tol = {name: p.tolerance for name, p in info.profiles.items()}
+        assert {"default", "low", "mid", "high", "tight"} <= set(tol)
+        assert (tol["low"], tol["mid"], tol["high"], tol["tight"]) == (1e-3, 1e-6, 1e-9, 1e-12)
+
+
+@pytest.mark.parametrize("backend, path", SPECS)
+def test_every_shipped_profile_is_accepted(backend, path):
+    info = known_backends()[backend]
+    for profile in info.profiles.values():
+        check_profile(info, profile, path)
+
+
+@pytest.mark.parametrize("backend, path", SPECS)
+def test_an_unknown_option_is_an_error_not_ignored(backend, path):
+    info = known_backends()[backend]
+    base_options = dict(info.profiles["high"].options)
+    bad = Profile("typo", 1e-9, {**base_options, "eps_absolute": 1e-9})
+    with pytest.raises(ProfileError, match=rf"solvers/{backend}\.toml: profiles\.typo .*eps_absolute"):
+        check_profile(info, bad, path)
+
+
+@pytest.mark.parametrize("backend", [b for b in ("osqp", "proxqp", "clarabel", "piqp")
+                                     if b in INSTALLED])
+def test_a_bad_option_value_is_an_error(backend):
+    info = known_backends()[backend]
+    name = next(iter(info.profiles["high"].options))
+    with pytest.raises(ProfileError, match=name):
+        check_profile(info, Profile("bad", 1e-9, {name: "tight"}), "native")
+
+
+def test_piqp_and_highs_ignore_unknown_options_through_qpsolvers():
+    # The pitfall the option checks exist for: qpsolvers passes a typo on silently.
+    qpsolvers = pytest.importorskip("qpsolvers")
+    qp = analytic_qp()
+    problem = qpsolvers.Problem(qp.P, qp.q, None, None, qp.A, qp.b, qp.lb, qp.ub)
+    for name in ("piqp", "highs"):
+        if name in qpsolvers.available_solvers:
+            sol = qpsolvers.solve_problem(problem, name, eps_absolute=1e-9)
+            assert sol.found and np.allclose(sol.x, X_STAR, atol=1e-6)
+
+
+def test_cvxpy_reference_must_name_its_solver():
+    pytest.importorskip("cvxpy")
+    info = known_backends()["cvxpy"]
+    with pytest.raises(ProfileError, match="needs option 'solver'"):
+        check_profile(info, Profile("x", 1e-9, {"tol_feas": 1e-9}), "native")
+
+
+# -- residuals and the dual convention ------------------------------------------------------
+
+def test_residuals_of_a_known_solution_and_of_a_perturbed_one():
+    qp = analytic_qp()
+    exact = residuals(qp, QPSolution(X_STAR, Y_STAR, Z_STAR, True, "exact"))
+    assert max(exact.values()) <= 1e-15
+    # x2 moved by d: A x - b = d; stationarity row 2 becomes 2d; gap works out to 2 d².
+    d = 1e-3
+    moved = residuals(qp, QPSolution(X_STAR + [0, d, 0], Y_STAR, Z_STAR, True, "moved"))
+    assert moved["primal"] == pytest.approx(d, rel=1e-9)
+    assert moved["dual"] == pytest.approx(2 * d, rel=1e-9)
+    assert moved["gap"] == pytest.approx(2 * d**2, rel=1e-6)
+    # A wrong dual sign on the active bound shows in the dual residual: |2 z1| = 2.
+    flipped = residuals(qp, QPSolution(X_STAR, Y_STAR, -Z_STAR, True, "flipped"))
+    assert flipped["dual"] == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("backend, path", SPECS)
+def test_every_backend_returns_duals_in_mskqps_convention(backend, path):
+    sol = make_solver(f"{backend}/{path}:high").solve(analytic_qp())
+    assert sol.found, sol.status
+    assert np.allclose(sol.x, X_STAR, atol=1e-6)
+    assert np.allclose(sol.y, Y_STAR, atol=1e-5)
+    assert np.allclose(sol.z_box, Z_STAR, atol=1e-5)
+    assert residuals(analytic_qp(), sol)["dual"] <= 1e-6
+
+
+@pytest.mark.parametrize("backend, path", SPECS)
+def test_an_infeasible_frame_fails_on_every_backend(backend, path):
+    qp = analytic_qp()
+    qp.b = np.array([20.0])  # x1 + x2 = 20 with x1, x2 ≤ 5: no feasible point
+    sol = make_solver(f"{backend}/{path}:high").solve(qp)
+    # qpsolvers does not raise on infeasibility: found is False, or x is garbage
+    assert not sol.found or residuals(qp, sol)["primal"] > 1.0

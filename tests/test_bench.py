@@ -1,0 +1,134 @@
+"""`mskqp bench`: the data it writes, judged frames, resumability, reports from the data."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from mskqp.cli import main
+from mskqp.comparison.report import readme_block, shifted_geometric_mean, update_readme
+from mskqp.comparison.store import RESULT_COLUMNS, Store
+from mskqp.model import load_case
+
+pytest.importorskip("matplotlib")
+pytest.importorskip("tqdm")
+
+ISSUE_COLUMNS = ("case, solver, path, profile, form, frames, success_rate, max_activation_error, "
+                 "max_primal_residual, max_dual_residual, max_duality_gap, median_solve_us, "
+                 "p95_solve_us, total_s, median_iterations").split(", ")
+
+
+@pytest.fixture(scope="module")
+def bench(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    common = ["--cases", "case1", "--out", str(out), "--no-progress"]
+    assert main(["bench", "--solvers", "daqp", "--profiles", "default,high", *common]) == 0
+    # a second session adds to the same folder
+    assert main(["bench", "--solvers", "osqp/native", "--profiles", "default", "--forms", "full",
+                 *common]) == 0
+    return out
+
+
+def test_results_have_the_issue_columns_and_one_row_per_run(bench):
+    with (bench / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert set(ISSUE_COLUMNS) <= set(rows[0])
+    # daqp (native, qpsolvers) × 2 profiles × 2 forms, then osqp/native:default full
+    assert len(rows) == 2 * 2 * 2 + 1
+    assert {r["solver"] + "/" + r["path"] for r in rows} == {
+        "daqp/native", "daqp/qpsolvers", "osqp/native"}
+
+
+def test_rows_summarise_their_frames(bench):
+    store = Store(bench)
+    for row in store.rows():
+        frames = store.frames(row)
+        assert len(frames) == row["frames"] == 201
+        ok = np.array([f["success"] for f in frames])
+        found = np.array([f["found"] for f in frames])
+        assert row["success_rate"] == pytest.approx(ok.mean())
+        assert row["claimed_but_failed"] == np.sum(found & ~ok)
+        assert row["max_activation_error"] == max(f["activation_error"] for f in frames)
+        assert row["median_solve_us"] == pytest.approx(np.median([f["solve_us"] for f in frames]))
+        # success means claimed and every check at the profile's tolerance
+        for f in frames:
+            within = max(f["primal_residual"], f["dual_residual"], f["duality_gap"],
+                         f["activation_error"], f["eom_residual"]) <= row["tolerance"]
+            assert f["success"] == (f["found"] and within and f["failures"] == "-")
+
+
+def test_report_and_plots_come_from_the_data(bench):
+    report = (bench / "report.md").read_text()
+    for heading in ("## Packages", "## Profile `high` (judged at 1e-09)",
+                    "## Native path vs qpsolvers path", "## Failed frames",
+                    "| case1 | 201 |"):
+        assert heading in report
+    assert "Intel" in report or "cores" in report
+    # osqp:default (eps 1e-3) at its own tolerance: claimed success wrongly on some frames
+    store = Store(bench)
+    osqp = [r for r in store.rows() if r["solver"] == "osqp" and r["profile"] == "default"]
+    assert any(r["claimed_but_failed"] > 0 for r in osqp)
+    assert "case1 osqp/native:default" in report
+    for png in ("time_per_frame.png", "error_vs_time.png"):
+        assert (bench / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_an_interrupted_bench_keeps_its_rows_and_resumes(bench, tmp_path):
+    out = tmp_path / "b"
+    out.mkdir()
+    text = (bench / "results.csv").read_text().splitlines()
+    # an interruption: two finished rows and a third cut short
+    (out / "results.csv").write_text("\n".join(text[:3] + [text[3][:20]]) + "\n")
+    (out / "frames").mkdir()
+    store = Store(bench)
+    for row in store.rows()[:2]:
+        name = f"{'__'.join(str(row[k]) for k in ('case', 'solver', 'path', 'profile', 'form'))}.csv"
+        (out / "frames" / name).write_text((bench / "frames" / name).read_text())
+    kept = (out / "results.csv").read_text().splitlines()[1:3]
+    assert main(["bench", "solvers", "--cases", "case1", "--solvers", "daqp/native",
+                 "--profiles", "default", "high", "--forms", "full", "--out", str(out),
+                 "--no-progress"]) == 0
+    lines = (out / "results.csv").read_text().splitlines()
+    assert lines[0] == ",".join(RESULT_COLUMNS)
+    assert lines[1:3] == kept  # finished rows untouched, not recomputed
+    # kept: daqp/native:default and daqp/qpsolvers:default; new: daqp/native:high
+    assert [ln.split(",")[1:4] for ln in lines[3:]] == [["daqp", "native", "high"]]
+
+
+def test_readme_block_is_rewritten_between_markers(bench, tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- mskqp-bench:start -->\nold\n<!-- mskqp-bench:end -->\nend\n")
+    update_readme(readme, readme_block(Store(bench)))
+    text = readme.read_text()
+    assert text.startswith("intro\n") and text.endswith("\nend\n") and "old" not in text
+    assert "| daqp | native |" in text and "measured on" in text
+    assert main(["bench", "report", str(bench), "--readme", str(readme)]) == 0
+
+
+def test_an_infeasible_case_fails_its_frames_in_the_bench(tmp_path, capsys):
+    # muscles 100 times weaker cannot hold case1's motion
+    weak = tmp_path / "weak.toml"
+    weak.write_text(load_case("case1").source.read_text().replace("F0 = 100.0", "F0 = 1.0"))
+    out = tmp_path / "out"
+    assert main(["bench", "--cases", str(weak), "--solvers", "daqp/native",
+                 "--profiles", "high", "--forms", "reduced", "--out", str(out),
+                 "--no-progress"]) == 0
+    rows = Store(out).rows()
+    assert {r["case"] for r in rows} == {"weak"}
+    assert all(r["failed_frames"] > 100 for r in rows)
+    assert "weak daqp/native:high reduced" in (out / "report.md").read_text()
+
+
+def test_shifted_geometric_mean():
+    # exp(mean(log(t + 10))) - 10 for t = 10, 30: sqrt(20 · 40) - 10
+    assert shifted_geometric_mean([10.0, 30.0]) == pytest.approx(np.sqrt(800) - 10)
+    assert shifted_geometric_mean([5.0, 5.0, 5.0]) == pytest.approx(5.0)
+
+
+def test_bench_user_errors_are_one_line(tmp_path, capsys):
+    assert main(["bench", "--solvers", "nosuch", "--out", str(tmp_path / "x")]) == 2
+    assert "unknown solver 'nosuch'" in capsys.readouterr().err
+    assert main(["bench", "--forms", "half", "--out", str(tmp_path / "x")]) == 2
+    assert main(["bench", "report", str(tmp_path / "nothing")]) == 2

@@ -1,0 +1,49 @@
+"""The reference optimum that activation errors are measured against is accurate to
+far better than 1e-10: a posteriori bounds on every frame, and independent solvers agree."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mskqp.backends import make_solver
+from mskqp.qp.exact import error_bound, exact_solve
+from mskqp.qp.problem import QPSolution, residuals
+from support import CASES, solved
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_every_frame_of_the_reference_is_certified_to_1e_13(name):
+    so = solved(name).problem
+    for k in range(so.frames):
+        qp = so.reduced(k)
+        ref = exact_solve(qp)
+        assert ref.found
+        kkt = residuals(qp, ref)
+        assert max(kkt.values()) <= 1e-13
+        assert error_bound(qp, ref) <= 1e-13
+
+
+def test_the_error_bound_is_not_smaller_than_a_known_error():
+    so = solved("case3").problem
+    qp = so.reduced(40)
+    ref = exact_solve(qp)
+    free = np.flatnonzero(ref.z_box == 0)
+    assert free.size
+    moved = ref.x.copy()
+    moved[free[0]] += 1e-7  # an answer 1e-7 away from the optimum
+    bound = error_bound(qp, QPSolution(moved, ref.y, ref.z_box, True, "moved"))
+    assert bound >= 1e-7 * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_independent_solvers_agree_with_the_reference(name):
+    so = solved(name).problem
+    daqp = make_solver("daqp/native:tight")  # another active-set method
+    cvx = make_solver("cvxpy:tight")  # the problem restated in cvxpy, Clarabel named
+    for k in range(0, so.frames, 25):
+        qp = so.reduced(k)
+        ref = exact_solve(qp).x
+        assert np.max(np.abs(daqp.solve(qp).x - ref)) <= 1e-12
+        # an interior point is only ~sqrt(tol) close near weakly active bounds
+        assert np.max(np.abs(cvx.solve(qp).x - ref)) <= 1e-8

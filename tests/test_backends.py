@@ -51,8 +51,10 @@ def test_missing_backend_names_the_extra_that_installs_it(monkeypatch):
 
 
 def test_paths_and_profiles_are_checked():
-    assert parse_spec("osqp:high") == base.SolverSpec("osqp", "native", "high")
-    assert parse_spec("osqp/qpsolvers").profile == "default"
+    # without a path: qpsolvers, as the default solver proxqp:tight always meant
+    assert parse_spec("osqp:high") == base.SolverSpec("osqp", "qpsolvers", "high")
+    assert parse_spec("osqp/native").profile == "default"
+    assert parse_spec("cvxpy:tight").path == "native"  # its only path
     with pytest.raises(SolverUnavailable, match="has no path 'native'; paths: qpsolvers"):
         parse_spec("quadprog/native")
     with pytest.raises(SolverUnavailable, match="has no profile 'ultra'"):
@@ -61,7 +63,7 @@ def test_paths_and_profiles_are_checked():
 
 def test_required_backends_have_both_paths():
     for name in ("osqp", "proxqp", "clarabel"):
-        assert base.backend_paths(name) == ["native", "qpsolvers"]
+        assert base.backend_paths(name) == ["qpsolvers", "native"]
 
 
 # -- profiles ------------------------------------------------------------------------------

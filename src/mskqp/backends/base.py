@@ -140,11 +140,16 @@ def available_backends() -> list[str]:
 
 
 def backend_paths(name: str) -> list[str]:
-    """Paths a backend offers here: ``native`` first when it has one."""
+    """Paths a backend offers here; the first is used when a spec names none.
+
+    ``qpsolvers`` comes first where the backend has it, so ``proxqp:tight`` (the
+    default solver) means what it always meant; ``/native`` asks for the solver
+    object kept across frames.
+    """
     info = known_backends()[name]
-    paths = ["native"] if name in NATIVE else []
-    if info.qpsolvers_name is not None:
-        paths.append("qpsolvers")
+    paths = ["qpsolvers"] if info.qpsolvers_name is not None else []
+    if name in NATIVE:
+        paths.append("native")
     return paths
 
 

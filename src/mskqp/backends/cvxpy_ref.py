@@ -10,6 +10,7 @@ the duals μ ≥ 0 of x ≤ ub and x ≥ lb give z_box = μ_ub - μ_lb.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -74,7 +75,9 @@ class CvxpyReference(NativeSolver):
 
     def run(self, qp: QP) -> QPSolution:
         p = self._problem
-        p.solve(solver=self._solver, **self._kwargs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "may be inaccurate": the status says so
+            p.solve(solver=self._solver, **self._kwargs)
         if self._x.value is None:
             return QPSolution(None, None, None, False, str(p.status))
         z_box = np.zeros(qp.n)

@@ -25,6 +25,12 @@ def _pick(values: set[str], preferred: str) -> str:
     return preferred if preferred in values else sorted(values)[0]
 
 
+def _colors(plt, rows: list[dict]) -> dict[str, tuple]:
+    """One colour per backend, the same in both figures."""
+    return {s: plt.get_cmap("tab10")(i % 10)
+            for i, s in enumerate(sorted({r["solver"] for r in rows}))}
+
+
 def time_per_frame(store: Store, path: Path, profile: str = "high", form: str = "full") -> None:
     """Solve time of every frame, one panel per case, one line per solver and path."""
     plt = _pyplot()
@@ -33,6 +39,7 @@ def time_per_frame(store: Store, path: Path, profile: str = "high", form: str = 
     form = _pick({r["form"] for r in rows if r["profile"] == profile}, form)
     rows = [r for r in rows if r["profile"] == profile and r["form"] == form]
     cases = sorted({r["case"] for r in rows})
+    colors = _colors(plt, rows)
     cols = min(3, len(cases))
     nrows = -(-len(cases) // cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(5 * cols, 3.6 * nrows), squeeze=False,
@@ -43,7 +50,7 @@ def time_per_frame(store: Store, path: Path, profile: str = "high", form: str = 
             frames = store.frames(r)
             ax.semilogy([f["frame"] for f in frames], [f["solve_us"] for f in frames],
                         lw=0.9, ls="-" if r["path"] == "native" else "--",
-                        label=f"{r['solver']}/{r['path']}")
+                        color=colors[r["solver"]], label=f"{r['solver']}/{r['path']}")
         ax.set_title(case)
         ax.set_xlabel("frame")
         ax.grid(True, which="both", alpha=0.3)
@@ -66,12 +73,16 @@ def error_vs_time(store: Store, path: Path) -> None:
     rows = store.rows()
     profiles = _profiles(rows)
     solvers = sorted({r["solver"] for r in rows})
-    colors = {s: plt.get_cmap("tab10")(i % 10) for i, s in enumerate(solvers)}
+    colors = _colors(plt, rows)
     markers = {("native", "full"): "o", ("native", "reduced"): "s",
                ("qpsolvers", "full"): "x", ("qpsolvers", "reduced"): "+"}
-    fig, axes = plt.subplots(1, len(profiles), figsize=(4.2 * len(profiles), 4.2),
-                             squeeze=False, sharey=True)
-    for ax, profile in zip(axes[0], profiles):
+    cols = min(3, len(profiles))
+    nrows = -(-len(profiles) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(5 * cols, 4 * nrows), squeeze=False,
+                             sharey=True)
+    for ax in list(axes.flat)[len(profiles):]:
+        ax.axis("off")
+    for ax, profile in zip(axes.flat, profiles):
         for r in (r for r in rows if r["profile"] == profile):
             err = r["max_activation_error"]
             err = ERROR_FLOOR if err == 0 else min(err, 1e3)
@@ -83,12 +94,13 @@ def error_vs_time(store: Store, path: Path) -> None:
         ax.set_title(f"{profile} (tolerance {', '.join(f'{t:g}' for t in tol)})")
         ax.set_xlabel("median solve time per frame (µs)")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].set_ylabel("max activation error (inf drawn at 1e3)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("max activation error (inf drawn at 1e3)")
     handles = [plt.Line2D([], [], color=colors[s], marker="o", ls="", label=s) for s in solvers]
     handles += [plt.Line2D([], [], color="k", marker=m, ls="", label=f"{p}, {f}")
                 for (p, f), m in markers.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=min(8, len(handles)), fontsize=8)
+    fig.legend(handles=handles, loc="lower center", ncol=min(6, len(handles)), fontsize=8)
     fig.suptitle("Accuracy against speed: one point per case and run")
-    fig.tight_layout(rect=(0, 0.1, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.1, 1, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..interop.results import write_result_storage
-from .files import atomic_write as _atomic_write
+from .files import atomic_write
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -152,12 +152,12 @@ def write_case(result: "Result", directory: Path) -> Path:
     head = provenance(result)
     for i, name in enumerate(result.mtu_names):
         columns, rows = mtu_table(result, i)
-        _atomic_write(out / f"{name}.txt",
+        atomic_write(out / f"{name}.txt",
                       _header(head + [f"MTU {name}"], columns) + _table_text(rows))
     opt = optimization_rows(result)
-    _atomic_write(out / "optimization.txt",
+    atomic_write(out / "optimization.txt",
                   _header(head, list(OPTIMIZATION_COLUMNS))
                   + "".join("\t".join(r) + "\n" for r in opt))
-    _atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
+    atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
     write_result_storage(result, out, head)
     return out

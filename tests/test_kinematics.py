@@ -197,3 +197,22 @@ def test_initial_velocities_are_exactly_those_of_the_drivers(form):
         _, omega = f.frames(m.q, m.qd)
         assert omega[0, 1, 1] == pytest.approx(omega2, abs=1e-12)
         assert v[0, 1, 0] == pytest.approx(v2, abs=1e-12)
+
+
+@both
+@pytest.mark.parametrize("name", CASES)
+def test_driver_jacobian_solves_the_constraint_jacobian(name, form):
+    # D = ∂q/∂θ from the closed-form tree: Φ_q D must be the driver rows of the identity,
+    # and it must equal the solve the general path uses.
+    case = load_case(name)
+    f = formulation_for(case, form)
+    tree = analyse(f, case.analysis.times)
+    newton = analyse(f, case.analysis.times, closed_form=False)
+    assert tree.bodies is not None and newton.bodies is None
+    D = tree.driver_jacobian
+    rows = [i for i, c in enumerate(f.constraints) if c.kind == "driver"]
+    E = np.zeros((len(f.constraints), len(rows)))
+    E[rows, np.arange(len(rows))] = 1.0
+    assert np.allclose(np.einsum("fmn,fnd->fmd", tree.phi_q, D), E, rtol=0, atol=1e-13)
+    if form == "fcc":
+        assert np.allclose(D, newton.driver_jacobian, rtol=0, atol=1e-11)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import KinematicsError
 from .base import Formulation
-from .tree import TreeKinematics
+from .tree import BodyMotion, TreeKinematics
 
 POSITION_TOL = 1e-12
 MAX_NEWTON = 30
@@ -31,7 +31,8 @@ class Motion:
 
     ``t`` (F,) s; ``q``, ``qd``, ``qdd`` (F, n); ``violation`` (F, 3): max |Φ|,
     max |Φ_q q̇ + Φ_t|, max |Φ_q q̈ - γ| per frame; ``newton_iterations`` (F,);
-    ``phi_q`` (F, m, n), evaluated on first use (the reduced path never needs it).
+    ``bodies``: the closed-form body motion of a tree, or None. ``phi_q`` (F, m, n)
+    and ``driver_jacobian`` are evaluated on first use.
     """
 
     formulation: Formulation
@@ -41,10 +42,24 @@ class Motion:
     qdd: np.ndarray
     violation: np.ndarray
     newton_iterations: np.ndarray
+    bodies: BodyMotion | None = None
 
     @cached_property
     def phi_q(self) -> np.ndarray:
         return self.formulation.phi_q(self.q, self.t)
+
+    @cached_property
+    def driver_jacobian(self) -> np.ndarray:
+        """D = ∂q/∂θ (F, n, nd): the coordinate rates per unit rate of each driver's
+        angle (the case's driver order); Φ_q D = the driver rows of the identity."""
+        if self.bodies is not None:
+            v, omega = self.bodies.driver_twists()
+            A = self.bodies.A[:, None]
+            return np.swapaxes(self.formulation.velocity_coordinates(A, v, omega), 1, 2)
+        rows = [i for i, c in enumerate(self.formulation.constraints) if c.kind == "driver"]
+        E = np.zeros((len(self.formulation.constraints), len(rows)))
+        E[rows, np.arange(len(rows))] = 1.0
+        return np.linalg.solve(self.phi_q, np.broadcast_to(E, self.phi_q.shape[:1] + E.shape))
 
 
 def check_square(f: Formulation) -> None:
@@ -114,8 +129,9 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Moti
     F = len(times)
     iterations = np.zeros(F, dtype=int)
     tree = TreeKinematics.of(f.case) if closed_form else None
-    if tree is not None:
-        q, qd, qdd = f.coordinates(tree.motion(times))
+    bodies = tree.motion(times) if tree is not None else None
+    if bodies is not None:
+        q, qd, qdd = f.coordinates(bodies)
         violation = _violation(f, q, qd, qdd, times)
         todo = np.flatnonzero(violation.max(axis=1) > POSITION_TOL)
     else:
@@ -136,7 +152,8 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Moti
         qdd[k] = _solve(f, J, f.gamma(q[k][None], qd[k][None], tt)[0], t)
     if len(todo):
         violation = _violation(f, q, qd, qdd, times)
-    return Motion(f, times, q, qd, qdd, violation, iterations)
+        bodies = None  # some frames were corrected: the closed form no longer describes them
+    return Motion(f, times, q, qd, qdd, violation, iterations, bodies)
 
 
 def _violation(f: Formulation, q, qd, qdd, times) -> np.ndarray:

@@ -68,6 +68,10 @@ class Formulation(Protocol):
     def coordinates(self, motion: "BodyMotion") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, q̇, q̈ (F, n) of given body motion (positions, orientations and their rates)."""
 
+    def velocity_coordinates(self, A: np.ndarray, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        """q̇ (..., n) of bodies with orientations A (..., nb, 3, 3), CoM velocities v and
+        angular velocities ω (..., nb, 3); leading axes broadcast."""
+
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""
 

@@ -34,6 +34,12 @@ COORDS_PER_BODY = 7
 _GROUND_P = np.array([1.0, 0.0, 0.0, 0.0])
 
 
+def _join(r: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Per-body [r; p] from r (..., nb, 3) and p (..., nb, 4), flattened to (..., n)."""
+    out = np.concatenate([r, p], axis=-1)
+    return out.reshape(out.shape[:-2] + (-1,))
+
+
 class EulerVectors:
     """Body-fixed vectors x = r + A(p) s (points) or A(p) s (directions).
 
@@ -149,17 +155,22 @@ class EulerFormulation(RigidBodyFormulation):
         return np.concatenate([Q_r, Q_p], axis=2).reshape(q.shape[0], self.n)
 
     def coordinates(self, motion):
-        # p from A; ṗ = ½ Lᵀω' and p̈ = ½ Lᵀω̇' - ¼|ω'|² p, with ω' = Aᵀω and ω̇' = Aᵀα
+        # p from A; p̈ = ½ Lᵀω̇' - ¼|ω'|² p, with ω' = Aᵀω and ω̇' = Aᵀα
         p = euler_parameters_from_rotation(motion.A)
         Lt = np.swapaxes(euler_L(p), -1, -2)
-        w_body = np.einsum("fbkl,fbk->fbl", motion.A, motion.omega)
-        al_body = np.einsum("fbkl,fbk->fbl", motion.A, motion.alpha)
-        pd = 0.5 * np.einsum("fbjk,fbk->fbj", Lt, w_body)
-        pdd = (0.5 * np.einsum("fbjk,fbk->fbj", Lt, al_body)
+        w_body = np.einsum("...kl,...k->...l", motion.A, motion.omega)
+        al_body = np.einsum("...kl,...k->...l", motion.A, motion.alpha)
+        pdd = (0.5 * np.einsum("...jk,...k->...j", Lt, al_body)
                - 0.25 * np.sum(w_body**2, axis=-1, keepdims=True) * p)
-        F = p.shape[0]
-        join = lambda x, y: np.concatenate([x, y], axis=2).reshape(F, self.n)  # noqa: E731
-        return join(motion.r, p), join(motion.v, pd), join(motion.a, pdd)
+        return (_join(motion.r, p), self.velocity_coordinates(motion.A, motion.v, motion.omega),
+                _join(motion.a, pdd))
+
+    def velocity_coordinates(self, A, v, omega):
+        # ṗ = ½ Lᵀ ω' with ω' = Aᵀ ω
+        p = euler_parameters_from_rotation(A)
+        w_body = np.einsum("...kl,...k->...l", A, omega)
+        pd = 0.5 * np.einsum("...kj,...k->...j", euler_L(p), w_body)
+        return _join(v, np.broadcast_to(pd, v.shape[:-1] + (4,)))
 
     def initial_guess(self) -> np.ndarray:
         return np.concatenate([np.concatenate([b.position, b.orientation])

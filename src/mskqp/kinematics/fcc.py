@@ -22,6 +22,12 @@ from .rotations import rotation_from_euler_parameters
 COORDS_PER_BODY = 12
 
 
+def _stack(r: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Per-body [r; u; v; w] from r (..., nb, 3) and e (..., nb, 3, 3), flattened to (..., n)."""
+    out = np.concatenate([r[..., None, :], e], axis=-2)
+    return out.reshape(out.shape[:-3] + (-1,))
+
+
 class LinearVectors:
     """Body-fixed vectors x = G q + g, linear in the FCC-GRB coordinates."""
 
@@ -96,14 +102,16 @@ class FCCFormulation(RigidBodyFormulation):
         return q
 
     def coordinates(self, motion):
-        # q_i = [r; u; v; w] with u, v, w the columns of A; ė = ω × e, ë = α × e + ω × (ω × e)
+        # q_i = [r; u; v; w] with u, v, w the columns of A; ë = α × e + ω × (ω × e)
         e = np.swapaxes(motion.A, -1, -2)  # (F, nb, 3 vectors, 3 components)
-        w, al = motion.omega[:, :, None], motion.alpha[:, :, None]
-        e_dot = np.cross(w, e)
-        e_ddot = np.cross(al, e) + np.cross(w, e_dot)
-        F = e.shape[0]
-        stack = lambda x, y: np.concatenate([x[:, :, None], y], axis=2).reshape(F, self.n)  # noqa: E731
-        return stack(motion.r, e), stack(motion.v, e_dot), stack(motion.a, e_ddot)
+        e_ddot = np.cross(motion.alpha[:, :, None], e) + np.cross(
+            motion.omega[:, :, None], np.cross(motion.omega[:, :, None], e))
+        return (_stack(motion.r, e), self.velocity_coordinates(motion.A, motion.v, motion.omega),
+                _stack(motion.a, e_ddot))
+
+    def velocity_coordinates(self, A, v, omega):
+        # ė = ω × e for each of u, v, w (the columns of A)
+        return _stack(v, np.cross(omega[..., None, :], np.swapaxes(A, -1, -2)))
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)

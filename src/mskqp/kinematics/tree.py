@@ -27,7 +27,12 @@ from .rotations import rotation_from_euler_parameters
 
 @dataclass(frozen=True)
 class BodyMotion:
-    """Per frame and body: CoM r, v, a (m, m/s, m/s²) and A, ω, α (-, rad/s, rad/s²)."""
+    """Per frame and body: CoM r, v, a (m, m/s, m/s²) and A, ω, α (-, rad/s, rad/s²).
+
+    Per frame and driver (in the case's order): ``axes`` (F, nd, 3), the unit axis
+    its angle turns about, and ``centres`` (F, nd, 3), its joint's centre (m);
+    ``distal`` (nd, nb) marks the bodies each driver's angle moves.
+    """
 
     r: np.ndarray
     A: np.ndarray
@@ -35,6 +40,17 @@ class BodyMotion:
     omega: np.ndarray
     a: np.ndarray
     alpha: np.ndarray
+    axes: np.ndarray
+    centres: np.ndarray
+    distal: np.ndarray
+
+    def driver_twists(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body velocities per unit rate of each driver's angle, θ̇_d = 1 rad/s:
+        v (F, nd, nb, 3) m/s and ω (F, nd, nb, 3) rad/s (∂r/∂θ_d and ∂π/∂θ_d)."""
+        mask = self.distal[None, :, :, None]
+        omega = mask * self.axes[:, :, None, :]
+        v = np.cross(omega, self.r[:, None] - self.centres[:, :, None])
+        return v, omega
 
 
 def _rotate(axis: np.ndarray, theta: np.ndarray, vector: np.ndarray) -> np.ndarray:
@@ -90,17 +106,35 @@ class TreeKinematics:
         F, nb = len(t), len(self.case.bodies)
         zeros, eye = np.zeros((F, 3)), np.broadcast_to(np.eye(3), (F, 3, 3))
         state = {GROUND: (zeros, eye, zeros, zeros, zeros, zeros)}
+        axes: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
         for joint in self.order:
-            state[joint.body2] = self._child(joint, t, *state[joint.body1])
+            state[joint.body2] = self._child(joint, t, *state[joint.body1], axes)
         out = [np.zeros((F, nb, 3)), np.zeros((F, nb, 3, 3))] + [np.zeros((F, nb, 3)) for _ in range(4)]
         for i, body in enumerate(self.case.bodies):
             for array, value in zip(out, state[body.name]):
                 array[:, i] = value
-        return BodyMotion(*out)
+        keys = [(d.joint, d.coordinate) for d in self.case.drivers]
+        return BodyMotion(*out, axes=np.stack([axes[k][0] for k in keys], axis=1),
+                          centres=np.stack([axes[k][1] for k in keys], axis=1),
+                          distal=self._distal())
 
-    def _child(self, joint: Joint, t, r1, A1, v1, w1, a1, al1):
-        """(r, A, v, ω, a, α) of body 2 of ``joint`` from those of body 1."""
+    def _distal(self) -> np.ndarray:
+        """(nd, nb): the bodies below each driver's joint."""
+        names = [b.name for b in self.case.bodies]
+        below = {name: {name} for name in names}
+        for joint in reversed(self.order):  # children come after their parents in order
+            if joint.body1 != GROUND:
+                below[joint.body1] |= below[joint.body2]
+        joint_child = {j.name: j.body2 for j in self.order}
+        return np.array([[n in below[joint_child[d.joint]] for n in names]
+                         for d in self.case.drivers], dtype=float)
+
+    def _child(self, joint: Joint, t, r1, A1, v1, w1, a1, al1, axes):
+        """(r, A, v, ω, a, α) of body 2 of ``joint`` from those of body 1; records
+        each driven coordinate's global axis and joint centre in ``axes``."""
         F = len(t)
+        s1 = A1 @ np.asarray(joint.point1)
+        centre = r1 + s1
         if joint.type == "fixed":
             R = np.broadcast_to(rotation_from_euler_parameters(np.asarray(joint.rotation)), (F, 3, 3))
             A2 = A1 @ R
@@ -114,6 +148,7 @@ class TreeKinematics:
                 np.broadcast_to(ax2, (F, 3)), np.broadcast_to(ref2, (F, 3))).swapaxes(1, 2)
             A2 = A1 @ R
             n = A1 @ ax1
+            axes[(joint.name, "axis1")] = (n, centre)
             w2 = w1 + thd[:, None] * n
             al2 = al1 + thdd[:, None] * n + thd[:, None] * np.cross(w1, n)
         else:  # universal
@@ -127,13 +162,13 @@ class TreeKinematics:
                 arm1_in_2, np.broadcast_to(ax2, (F, 3))).swapaxes(1, 2)
             A2 = A1 @ R
             n1, n2 = A1 @ ax1, A2 @ ax2
+            axes[(joint.name, "axis1")], axes[(joint.name, "axis2")] = (n1, centre), (n2, centre)
             w_cross = w1 + phd[:, None] * n1
             w2 = w_cross + thd[:, None] * n2
             al2 = (al1 + phdd[:, None] * n1 + phd[:, None] * np.cross(w1, n1)
                    + thdd[:, None] * n2 + thd[:, None] * np.cross(w2, n2))
-        s1 = A1 @ np.asarray(joint.point1)
         s2 = A2 @ np.asarray(joint.point2)
-        r2 = r1 + s1 - s2
+        r2 = centre - s2
         v2 = v1 + np.cross(w1, s1) - np.cross(w2, s2)
         a2 = (a1 + np.cross(al1, s1) + np.cross(w1, np.cross(w1, s1))
               - np.cross(al2, s2) - np.cross(w2, np.cross(w2, s2)))

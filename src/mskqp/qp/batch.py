@@ -1,0 +1,198 @@
+"""Exact solution of many small QPs at once: the reduced QP of every frame.
+
+Each frame k poses
+
+    minimise ½ xᵀ diag(p_k) x + q_kᵀ x   subject to   X_k x = y_k,   lb ≤ x ≤ ub
+
+with p_k > 0 (the stress objective and reserve penalties are diagonal). Its dual
+is a concave piecewise quadratic in the few equality multipliers μ: for given μ
+the best x is the clipped x(μ) = clip(-(q + Xᵀμ)/p, lb, ub), and the dual's
+gradient is X x(μ) - y. Semismooth Newton directions on μ, with the Hessian
+-X W Xᵀ (W = 1/p on the unclipped variables), each followed by an exact line
+search on the dual (along a line it is a concave piecewise quadratic whose
+derivative changes slope only where a variable reaches or leaves a bound), find
+which variables sit on a bound, from any start. For that guess the KKT conditions are then solved exactly: a
+Schur system S μ = r per frame, S = X W Xᵀ, all frames in one batched call. The
+answer is accepted only if it satisfies every KKT condition — free variables
+within their bounds, bound multipliers of the right sign — which makes it *the*
+optimum. Frames that do not get there within ``max_iter`` steps, or whose Schur
+system is singular, are returned as not converged for the caller to solve
+otherwise.
+
+Dual convention as :mod:`.problem`: diag(p) x + q + Xᵀ μ + z = 0, z ≤ 0 on active
+lower bounds, z ≥ 0 on active upper bounds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import QP
+
+
+@dataclass(frozen=True)
+class FrameQPs:
+    """The reduced QPs of F frames: ``p``, ``q`` (F, n); ``X`` (F, m, n); ``y`` (F, m);
+    ``lb``, ``ub`` (n,), ±inf allowed."""
+
+    p: np.ndarray
+    q: np.ndarray
+    X: np.ndarray
+    y: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+
+    @property
+    def frames(self) -> int:
+        return self.q.shape[0]
+
+    def frame(self, k: int) -> QP:
+        """Frame k as a general :class:`~.problem.QP`."""
+        return QP(np.diag(self.p[k]), self.q[k], self.X[k], self.y[k], self.lb, self.ub)
+
+
+@dataclass(frozen=True)
+class FrameSolutions:
+    """x (F, n), μ (F, m), z (F, n), NaN where not ``converged`` (F,); ``iterations`` (F,)."""
+
+    x: np.ndarray
+    mu: np.ndarray
+    z: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+
+
+def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
+    """x(μ), the held-state pattern and the dual value g(μ), for frames ``idx``."""
+    grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)
+    free_x = -grad / Q.p[idx]
+    x = np.clip(free_x, Q.lb, Q.ub)
+    state = np.where(free_x < Q.lb, -1, np.where(free_x > Q.ub, 1, 0)).astype(np.int8)
+    g = np.sum(0.5 * Q.p[idx] * x * x + grad * x, axis=1) - np.sum(Q.y[idx] * mu, axis=1)
+    return x, state, g
+
+
+def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """S = X W Xᵀ and a flag of regular ones (relative determinant above 1e-12)."""
+    w = np.where(state == 0, 1.0 / Q.p[idx], 0.0)
+    S = np.einsum("fen,fn,fgn->feg", Q.X[idx], w, Q.X[idx])
+    scale = np.abs(S).max(axis=(1, 2), initial=0.0)
+    scale = np.where(scale > 0, scale, 1.0)
+    regular = np.abs(np.linalg.det(S / scale[:, None, None])) > 1e-12
+    return S, regular
+
+
+def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
+    """x, μ, z of the KKT conditions with variables held as ``state`` says
+    (-1 lower, +1 upper, 0 free), for frames ``idx``; ok marks a regular Schur system."""
+    p, q, X, y = Q.p[idx], Q.q[idx], Q.X[idx], Q.y[idx]
+    held = np.where(state < 0, Q.lb, np.where(state > 0, Q.ub, 0.0))
+    w = np.where(state == 0, 1.0 / p, 0.0)
+    m = X.shape[1]
+    S, ok = _schur(Q, idx, state) if m else (np.zeros((len(idx), 0, 0)), np.ones(len(idx), bool))
+    r = -(y - np.einsum("fen,fn->fe", X, held) + np.einsum("fen,fn->fe", X, w * q))
+    S = np.where(ok[:, None, None], S, np.eye(m))
+    mu = np.linalg.solve(S, r[..., None])[..., 0] if m else np.zeros((len(idx), 0))
+    grad = q + np.einsum("fen,fe->fn", X, mu)
+    x = np.where(state == 0, -w * grad, held)
+    z = np.where(state == 0, 0.0, -(p * x + grad))
+    return x, mu, z, ok
+
+
+def _kkt_holds(Q: FrameQPs, x: np.ndarray, z: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """Free variables within bounds and bound multipliers of the right sign, per frame."""
+    inside = (x >= Q.lb) & (x <= Q.ub)
+    signs = np.where(state < 0, z <= 0, np.where(state > 0, z >= 0, inside))
+    return np.all(signs, axis=1)
+
+
+def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The step t > 0 maximising the dual along μ + t d, per frame (inf: unbounded).
+
+    With u(t) = -(q + Xᵀ(μ + t d))/p = u0 + b t and x = clip(u, lb, ub), the slope
+    φ'(t) = (Xᵀd)·x(t) - yᵀd is piecewise linear and non-increasing: variable i adds
+    (Xᵀd)_i b_i = -p_i b_i² to its slope while free. Walking the sorted breakpoints
+    accumulates φ' and finds its zero.
+    """
+    c = np.einsum("fen,fe->fn", Q.X[idx], d)  # Xᵀ d
+    p = Q.p[idx]
+    u0 = -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) / p
+    b = -c / p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_low, t_up = (Q.lb - u0) / b, (Q.ub - u0) / b
+    # free just after t = 0 (a variable exactly on a bound counts by where it is heading)
+    inside = (((u0 > Q.lb) | ((u0 == Q.lb) & (b > 0)))
+              & ((u0 < Q.ub) | ((u0 == Q.ub) & (b < 0))))
+    enter = np.where(b > 0, t_low, t_up)  # where u reaches the inside (from below/above)
+    leave = np.where(b > 0, t_up, t_low)  # where u leaves it
+    moving = b != 0
+    enter = np.where(moving & ~inside & (enter > 0), enter, np.inf)
+    leave = np.where(moving & (leave > 0), leave, np.inf)
+    slope_i = c * b  # ≤ 0
+    slope0 = np.sum(np.where(inside, slope_i, 0.0), axis=1)
+    phi0 = np.sum(c * np.clip(u0, Q.lb, Q.ub), axis=1) - np.sum(Q.y[idx] * d, axis=1)
+    times = np.concatenate([enter, leave], axis=1)
+    change = np.concatenate([np.where(np.isfinite(enter), slope_i, 0.0),
+                             np.where(np.isfinite(leave), -slope_i, 0.0)], axis=1)
+    order = np.argsort(times, axis=1)
+    times = np.take_along_axis(times, order, axis=1)
+    change = np.take_along_axis(change, order, axis=1)
+    starts = np.concatenate([np.zeros((len(idx), 1)), times], axis=1)  # interval starts
+    slopes = slope0[:, None] + np.concatenate(
+        [np.zeros((len(idx), 1)), np.cumsum(change, axis=1)], axis=1)
+    ends = np.concatenate([times, np.full((len(idx), 1), np.inf)], axis=1)
+    finite = np.isfinite(ends)
+    widths = np.where(finite, ends - np.where(finite, starts, 0.0), np.inf)
+    with np.errstate(invalid="ignore"):
+        rise = np.where(finite, slopes * np.where(finite, widths, 0.0),
+                        np.where(slopes < 0, -np.inf, 0.0))
+    phi_start = phi0[:, None] + np.concatenate(
+        [np.zeros((len(idx), 1)), np.cumsum(rise[:, :-1], axis=1)], axis=1)
+    # the first interval whose end has φ' ≤ 0 holds the zero
+    phi_end = phi_start + rise
+    k = np.argmax(phi_end <= 0, axis=1)
+    found = np.take_along_axis(phi_end <= 0, k[:, None], axis=1)[:, 0]
+    s0 = np.take_along_axis(starts, k[:, None], axis=1)[:, 0]
+    f0 = np.take_along_axis(phi_start, k[:, None], axis=1)[:, 0]
+    sl = np.take_along_axis(slopes, k[:, None], axis=1)[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(sl < 0, s0 + f0 / -sl, s0)
+    return np.where(found, t, np.inf)
+
+
+def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
+    """The exact optimum of every frame's QP (see the module docstring)."""
+    F, n = Q.q.shape
+    m = Q.X.shape[1]
+    x, z = np.full((F, n), np.nan), np.full((F, n), np.nan)
+    mu_out = np.full((F, m), np.nan)
+    mu = np.zeros((F, m))  # the dual iterate
+    converged = np.zeros(F, dtype=bool)
+    iterations = np.zeros(F, dtype=int)
+    todo = np.arange(F)
+    for _ in range(max_iter):
+        if not len(todo):
+            break
+        iterations[todo] += 1
+        xc, state, g = _clipped(Q, todo, mu[todo])
+        # The exact KKT solution of the current pattern: the optimum if its conditions hold.
+        xs, mus, zs, ok = _solve_guess(Q, todo, state)
+        done = ok & _kkt_holds(Q, xs, zs, state)
+        x[todo[done]], mu_out[todo[done]], z[todo[done]] = xs[done], mus[done], zs[done]
+        converged[todo[done]] = True
+        todo, xc, state, g = todo[~done], xc[~done], state[~done], g[~done]
+        if not len(todo) or not m:
+            break
+        # Otherwise a semismooth Newton direction on the dual, searched exactly, moves μ
+        # towards the right pattern; a singular S gets a small ridge so it stays defined.
+        grad = np.einsum("fen,fn->fe", Q.X[todo], xc) - Q.y[todo]
+        S, _ = _schur(Q, todo, state)
+        ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
+        d = np.linalg.solve(S + ridge[:, None, None] * np.eye(m), grad[..., None])[..., 0]
+        t = _line_search(Q, todo, mu[todo], d)
+        stuck = ~np.isfinite(t)  # the dual rises forever: the frame's QP is infeasible
+        mu[todo[~stuck]] += t[~stuck, None] * d[~stuck]
+        todo = todo[~stuck]
+    return FrameSolutions(x, mu_out, z, converged, iterations)

@@ -1,0 +1,65 @@
+"""The batched active-set solve of every frame's reduced QP is the exact optimum."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mskqp
+from mskqp.qp.batch import FrameQPs, solve_frames
+from mskqp.qp.exact import exact_solve
+from mskqp.qp.problem import QPSolution, residuals
+from support import CASES
+
+
+def _frames_of(so) -> FrameQPs:
+    qps = [so.reduced(k) for k in range(so.frames)]
+    return FrameQPs(np.array([np.diag(qp.P) for qp in qps]), np.array([qp.q for qp in qps]),
+                    np.array([qp.A for qp in qps]), np.array([qp.b for qp in qps]),
+                    qps[0].lb, qps[0].ub)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_every_frame_is_the_enumerated_optimum(name):
+    Q = _frames_of(mskqp.prepare(name, form="reduced"))
+    sol = solve_frames(Q)
+    assert sol.converged.all()
+    for k in range(Q.frames):
+        ref = exact_solve(Q.frame(k))  # every active set tried, KKT decides
+        assert np.max(np.abs(sol.x[k] - ref.x)) <= 1e-13
+        # and the returned duals certify it: residuals at rounding level
+        res = residuals(Q.frame(k), QPSolution(sol.x[k], sol.mu[k], sol.z[k], True, "ok"))
+        assert max(res.values()) < 1e-12
+
+
+def test_random_problems_with_bounds_active_and_inactive():
+    rng = np.random.default_rng(7)
+    F, n, m = 300, 8, 3
+    p = rng.uniform(0.1, 10.0, (F, n))
+    q = rng.normal(0, 3, (F, n))
+    X = rng.normal(size=(F, m, n))
+    x_feasible = rng.uniform(0.1, 0.9, (F, n))  # a strictly feasible point keeps them solvable
+    y = np.einsum("fmn,fn->fm", X, x_feasible)
+    lb, ub = np.zeros(n), np.ones(n)
+    ub[-1] = np.inf  # an unbounded variable, like a reserve moment
+    lb[-1] = -np.inf
+    Q = FrameQPs(p, q, X, y, lb, ub)
+    sol = solve_frames(Q)
+    assert sol.converged.mean() > 0.95  # the rest are left to the caller, never wrong
+    for k in np.flatnonzero(sol.converged):
+        # KKT conditions, recomputed from the returned vectors, certify the optimum
+        qp = Q.frame(k)
+        res = residuals(qp, QPSolution(sol.x[k], sol.mu[k], sol.z[k], True, "ok"))
+        assert max(res.values()) < 1e-10
+        at_low, at_up = sol.z[k] < 0, sol.z[k] > 0
+        assert np.all(sol.x[k][at_low] == lb[at_low]) and np.all(sol.x[k][at_up] == ub[at_up])
+    active = (sol.x[sol.converged] <= 0) | (sol.x[sol.converged] >= 1)
+    assert 0.2 < active.mean() < 0.8  # the test exercises both kinds of variables
+
+
+def test_singular_guesses_are_reported_not_solved():
+    # one equality, but its only variable is pushed against a bound it cannot leave
+    Q = FrameQPs(np.ones((1, 1)), np.array([[5.0]]), np.ones((1, 1, 1)), np.array([[2.0]]),
+                 np.zeros(1), np.ones(1))
+    sol = solve_frames(Q)
+    assert not sol.converged[0]

@@ -137,7 +137,7 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Moti
     else:
         q, qd, qdd = (np.zeros((F, f.n)) for _ in range(3))
         todo = np.arange(F)
-    guess = f.normalize(f.initial_guess())
+    guess = f.normalize(f.initial_guess()) if bodies is None else None
     for k in todo:
         t = times[k]
         if tree is not None:

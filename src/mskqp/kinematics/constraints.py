@@ -172,7 +172,7 @@ class VectorConstraints:
         """ẋ = X q̇ of every vector, (F, nv, 3)."""
         G = self.map.constant_jacobians
         if G is not None:
-            return np.einsum("vkn,fn->fvk", G, qd)
+            return (qd @ G.reshape(-1, G.shape[-1]).T).reshape(qd.shape[0], *G.shape[:2])
         return np.einsum("fvkn,fn->fvk", self.map.jacobians(q), qd)
 
     def _gamma(self, q, qd, V, c, c1, c2) -> np.ndarray:
@@ -208,8 +208,10 @@ class VectorConstraints:
         W = self._velocities(q, qd)
         Acc = self._velocities(q, qdd) + self.map.velocity_terms(q, qd)
         c, c1, c2 = self._coefficients(t)
-        xx, vx = self._dots(V, V), self._dots(W, V) + self._dots(V, W)
-        ax = self._dots(Acc, V) + self._dots(V, Acc) + 2 * self._dots(W, W)
+        Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
+        dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
+        xx, vx = dot(Va, Vb), dot(Wa, Vb) + dot(Va, Wb)
+        ax = dot(Acc[:, self.t_a], Vb) + dot(Va, Acc[:, self.t_b]) + 2 * dot(Wa, Wb)
         return ((c * xx) @ self.S + self._lin(V) + self.const,
                 (c1 * xx + c * vx) @ self.S + self._lin(W),
                 (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + self._lin(Acc))

@@ -17,7 +17,7 @@ import numpy as np
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms, VectorTable
 from .rigid import RigidBodyFormulation
-from .rotations import rotation_from_euler_parameters
+from .rotations import cross, rotation_from_euler_parameters
 
 COORDS_PER_BODY = 12
 
@@ -46,7 +46,12 @@ class LinearVectors:
                 self.G[v, :, o + 3 * (k + 1):o + 3 * (k + 2)] = local[k] * np.eye(3)
 
     def values(self, q: np.ndarray) -> np.ndarray:
-        return np.einsum("vkn,fn->fvk", self.G, q) + self.g
+        return self.linear(q) + self.g
+
+    def linear(self, q: np.ndarray) -> np.ndarray:
+        """G q for a batch of q (F, n), as one matrix product: (F, nv, 3)."""
+        G2 = self.G.reshape(-1, self.G.shape[-1])
+        return (q @ G2.T).reshape(q.shape[0], *self.G.shape[:2])
 
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.G, (q.shape[0],) + self.G.shape)
@@ -104,14 +109,14 @@ class FCCFormulation(RigidBodyFormulation):
     def coordinates(self, motion):
         # q_i = [r; u; v; w] with u, v, w the columns of A; ë = α × e + ω × (ω × e)
         e = np.swapaxes(motion.A, -1, -2)  # (F, nb, 3 vectors, 3 components)
-        e_ddot = np.cross(motion.alpha[:, :, None], e) + np.cross(
-            motion.omega[:, :, None], np.cross(motion.omega[:, :, None], e))
+        e_ddot = cross(motion.alpha[:, :, None], e) + cross(
+            motion.omega[:, :, None], cross(motion.omega[:, :, None], e))
         return (_stack(motion.r, e), self.velocity_coordinates(motion.A, motion.v, motion.omega),
                 _stack(motion.a, e_ddot))
 
     def velocity_coordinates(self, A, v, omega):
         # ė = ω × e for each of u, v, w (the columns of A)
-        return _stack(v, np.cross(omega[..., None, :], np.swapaxes(A, -1, -2)))
+        return _stack(v, cross(omega[..., None, :], np.swapaxes(A, -1, -2)))
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
@@ -131,5 +136,5 @@ class FCCFormulation(RigidBodyFormulation):
     def frames(self, q, qd):
         e = q.reshape(q.shape[0], self.nb, 4, 3)[:, :, 1:]
         ed = qd.reshape(qd.shape[0], self.nb, 4, 3)[:, :, 1:]
-        omega = 0.5 * np.cross(e, ed).sum(axis=2)  # ω = ½ Σ e × ė over u, v, w
+        omega = 0.5 * cross(e, ed).sum(axis=2)  # ω = ½ Σ e × ė over u, v, w
         return np.swapaxes(e, -1, -2), omega

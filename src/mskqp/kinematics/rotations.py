@@ -60,6 +60,18 @@ def euler_parameters_from_rotation(A: np.ndarray) -> np.ndarray:
     return np.where(p[..., :1] < 0, -p, p)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis, broadcast; numpy's own cross costs more per call than the
+    arithmetic on these small batches."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """The matrix ṽ with ṽ x = v × x (last axis of v)."""
     v = np.asarray(v, dtype=float)

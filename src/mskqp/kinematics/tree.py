@@ -22,7 +22,7 @@ import numpy as np
 
 from ..model.schema import GROUND, Case, Joint
 from .drivers import driver_angle
-from .rotations import rotation_from_euler_parameters
+from .rotations import cross, rotation_from_euler_parameters
 
 
 @dataclass(frozen=True)
@@ -49,19 +49,19 @@ class BodyMotion:
         v (F, nd, nb, 3) m/s and ω (F, nd, nb, 3) rad/s (∂r/∂θ_d and ∂π/∂θ_d)."""
         mask = self.distal[None, :, :, None]
         omega = mask * self.axes[:, :, None, :]
-        v = np.cross(omega, self.r[:, None] - self.centres[:, :, None])
+        v = cross(omega, self.r[:, None] - self.centres[:, :, None])
         return v, omega
 
 
 def _rotate(axis: np.ndarray, theta: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """Rodrigues: ``vector`` turned about unit ``axis`` by angles ``theta`` (F,) -> (F, 3)."""
     c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
-    return vector * c + np.cross(axis, vector) * s + axis * (axis @ vector) * (1 - c)
+    return vector * c + cross(axis, vector) * s + axis * (axis @ vector) * (1 - c)
 
 
 def _frame(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Orthonormal columns [a, b, a × b] (F, 3, 3) of perpendicular unit vectors."""
-    return np.stack([a, b, np.cross(a, b)], axis=-1)
+    return np.stack([a, b, cross(a, b)], axis=-1)
 
 
 class TreeKinematics:
@@ -75,6 +75,8 @@ class TreeKinematics:
     def __init__(self, case: Case, order: list[Joint]):
         self.case, self.order = case, order
         self.drivers = {(d.joint, d.coordinate): d for d in case.drivers}
+        self.fixed = {j.name: rotation_from_euler_parameters(np.asarray(j.rotation))
+                      for j in order if j.type == "fixed"}
 
     @classmethod
     def of(cls, case: Case) -> "TreeKinematics | None":
@@ -136,8 +138,7 @@ class TreeKinematics:
         s1 = A1 @ np.asarray(joint.point1)
         centre = r1 + s1
         if joint.type == "fixed":
-            R = np.broadcast_to(rotation_from_euler_parameters(np.asarray(joint.rotation)), (F, 3, 3))
-            A2 = A1 @ R
+            A2 = A1 @ self.fixed[joint.name]
             w2, al2 = w1, al1
         elif joint.type == "revolute":
             th, thd, thdd = self._angles(joint, "axis1", t)
@@ -150,7 +151,7 @@ class TreeKinematics:
             n = A1 @ ax1
             axes[(joint.name, "axis1")] = (n, centre)
             w2 = w1 + thd[:, None] * n
-            al2 = al1 + thdd[:, None] * n + thd[:, None] * np.cross(w1, n)
+            al2 = al1 + thdd[:, None] * n + thd[:, None] * cross(w1, n)
         else:  # universal
             ph, phd, phdd = self._angles(joint, "axis1", t)
             th, thd, thdd = self._angles(joint, "axis2", t)
@@ -165,11 +166,11 @@ class TreeKinematics:
             axes[(joint.name, "axis1")], axes[(joint.name, "axis2")] = (n1, centre), (n2, centre)
             w_cross = w1 + phd[:, None] * n1
             w2 = w_cross + thd[:, None] * n2
-            al2 = (al1 + phdd[:, None] * n1 + phd[:, None] * np.cross(w1, n1)
-                   + thdd[:, None] * n2 + thd[:, None] * np.cross(w2, n2))
+            al2 = (al1 + phdd[:, None] * n1 + phd[:, None] * cross(w1, n1)
+                   + thdd[:, None] * n2 + thd[:, None] * cross(w2, n2))
         s2 = A2 @ np.asarray(joint.point2)
         r2 = centre - s2
-        v2 = v1 + np.cross(w1, s1) - np.cross(w2, s2)
-        a2 = (a1 + np.cross(al1, s1) + np.cross(w1, np.cross(w1, s1))
-              - np.cross(al2, s2) - np.cross(w2, np.cross(w2, s2)))
+        v2 = v1 + cross(w1, s1) - cross(w2, s2)
+        a2 = (a1 + cross(al1, s1) + cross(w1, cross(w1, s1))
+              - cross(al2, s2) - cross(w2, cross(w2, s2)))
         return r2, A2, v2, w2, a2, al2

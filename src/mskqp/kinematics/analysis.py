@@ -36,8 +36,11 @@ class Motion:
     newton_iterations: np.ndarray
 
 
-def check_square(f: Formulation) -> None:
-    """Inverse dynamics needs a fully driven model: as many constraints as coordinates."""
+def check_square(f: Formulation, J: np.ndarray) -> None:
+    """Inverse dynamics needs a fully driven model: as many constraints as coordinates.
+
+    ``J``: the constraint Jacobian at the initial pose, to name redundant rows.
+    """
     m, n = len(f.constraints), f.n
     if m < n:
         raise KinematicsError(
@@ -45,37 +48,67 @@ def check_square(f: Formulation) -> None:
             f"{n} coordinates, {m} constraints; drive every joint angle")
     if m > n:
         raise KinematicsError(
-            f"the model has {m - n} constraint(s) more than coordinates ({m} for {n}): "
-            "it is over-constrained (a redundant joint or driver)")
+            f"the model is over-constrained, {m} constraints for {n} coordinates; "
+            f"dependent constraints at the initial pose: {_dependencies(f, J)}; remove the "
+            "redundant joint or driver")
 
 
-def dependent_constraints(f: Formulation, J: np.ndarray) -> list[str]:
-    """Names of constraints whose Jacobian rows depend on the others (rank tests)."""
-    u, s, vt = np.linalg.svd(J)
-    tol = max(J.shape) * np.finfo(float).eps * (s[0] if s.size else 1.0) * 1e3
-    null_left = u[:, s < tol] if s.size else u
-    if null_left.shape[1] == 0:
-        return []
-    weight = np.abs(null_left).max(axis=1)
-    return [f.constraints[i].name for i in np.flatnonzero(weight > 1e-6)]
+def dependent_constraints(f: Formulation, J: np.ndarray) -> list[tuple[str, list[str]]]:
+    """Constraints whose Jacobian rows are combinations of earlier rows.
+
+    Rows are taken in order; a row that does not raise the rank of the rows kept
+    so far is dependent, and is listed with the kept rows that combine into it
+    (least-squares coefficients above 1e-8 of the largest). For a doubled joint
+    this names the second copy and the first, the copy to remove.
+    """
+    scale = float(np.max(np.abs(J), initial=0.0)) or 1.0
+    tol = max(J.shape) * np.finfo(float).eps * scale * 1e3
+    kept: list[int] = []
+    out = []
+    for i in range(J.shape[0]):
+        if kept:
+            basis = J[kept].T
+            coef = np.linalg.lstsq(basis, J[i], rcond=None)[0]
+            remainder = float(np.max(np.abs(basis @ coef - J[i])))
+        else:
+            coef, remainder = np.zeros(0), float(np.max(np.abs(J[i])))
+        if remainder > tol:
+            kept.append(i)
+            continue
+        big = np.abs(coef) > 1e-8 * max(float(np.max(np.abs(coef), initial=0.0)), 1e-300)
+        out.append((f.constraints[i].name, [f.constraints[kept[j]].name
+                                            for j in np.flatnonzero(big)]))
+    return out
 
 
-def _solve(f: Formulation, J: np.ndarray, rhs: np.ndarray, t: float) -> np.ndarray:
+def _dependencies(f: Formulation, J: np.ndarray, most: int = 6) -> str:
+    deps = dependent_constraints(f, J)
+    text = "; ".join(f"{name} (on {', '.join(on) or 'nothing: a zero row'})"
+                     for name, on in deps[:most])
+    return (text + (f"; and {len(deps) - most} more" if len(deps) > most else "")) or "none found"
+
+
+def _where(k: int | None, t: float) -> str:
+    return f"frame {k} (t = {t:.6g} s)" if k is not None else f"t = {t:.6g} s"
+
+
+def _solve(f: Formulation, J: np.ndarray, rhs: np.ndarray, t: float,
+           k: int | None = None) -> np.ndarray:
     try:
         x = np.linalg.solve(J, rhs)
     except np.linalg.LinAlgError:
         x = None
     if x is None or not np.all(np.isfinite(x)) or np.linalg.cond(J) > 1e12:
-        names = dependent_constraints(f, J)
         raise KinematicsError(
-            f"singular constraint Jacobian at t = {t:.6g} s: dependent constraints "
-            f"among {', '.join(names) or 'unknown'}; remove a redundant joint equation "
-            "or driver")
+            f"singular constraint Jacobian at {_where(k, t)}: dependent constraints "
+            f"{_dependencies(f, J)}; remove a redundant joint or driver, or drive the "
+            "motion the constraints leave free")
     return x
 
 
-def assemble(f: Formulation, q_guess: np.ndarray, t: float) -> tuple[np.ndarray, int]:
-    """Positions at time t by Newton-Raphson from ``q_guess``."""
+def assemble(f: Formulation, q_guess: np.ndarray, t: float,
+             k: int | None = None) -> tuple[np.ndarray, int]:
+    """Positions at time t (frame ``k``, for messages) by Newton-Raphson from ``q_guess``."""
     q = q_guess.copy()
     tt = np.array([t])
     for it in range(MAX_NEWTON + 1):
@@ -85,34 +118,57 @@ def assemble(f: Formulation, q_guess: np.ndarray, t: float) -> tuple[np.ndarray,
             return q, it
         if it == MAX_NEWTON or not np.isfinite(res):
             break
-        q = q - _solve(f, f.phi_q(q[None], tt)[0], phi, t)
-    worst = f.constraints[int(np.nanargmax(np.abs(phi)))].name if np.isfinite(res) else "?"
+        q = q - _solve(f, f.phi_q(q[None], tt)[0], phi, t, k)
+    if not np.isfinite(res):
+        raise KinematicsError(
+            f"position analysis diverged at {_where(k, t)} (non-finite positions after "
+            f"{it} Newton iterations); check the magnitudes of the initial pose and the "
+            "joint points")
+    worst = f.constraints[int(np.argmax(np.abs(phi)))].name
     raise KinematicsError(
-        f"position analysis did not converge at t = {t:.6g} s: max |Φ| = {res:.3g} "
-        f"(largest in '{worst}') after {MAX_NEWTON} Newton iterations; the drivers "
-        "contradict the joints or the initial pose is far from an assembled one")
+        f"position analysis did not converge at {_where(k, t)}: residual max |Φ| = "
+        f"{res:.3g} (largest in '{worst}') after {MAX_NEWTON} Newton iterations; the "
+        "drivers contradict the joints, or the initial pose is far from an assembled one")
+
+
+def _check_branch(f: Formulation, q: np.ndarray, times: np.ndarray) -> None:
+    """Refuse an assembly with a driver half a turn from its angle (sin(θ - θ(t)) = 0 there too)."""
+    cosines = getattr(f, "driver_cosines", None)  # cos(θ_actual - θ(t)) per driver
+    if cosines is None:
+        return
+    c = cosines(q, times)
+    bad = np.argwhere(c < 0.0)
+    if bad.size:
+        k, d = bad[0]
+        name = [c.name for c in f.constraints if c.kind == "driver"][d]
+        raise KinematicsError(
+            f"position analysis at {_where(int(k), float(times[k]))} assembled driver "
+            f"'{name}' {np.degrees(np.arccos(np.clip(c[k, d], -1, 1))):.0f}° away from its "
+            "prescribed angle: the initial pose is flipped; give body orientations close "
+            "to the pose the drivers prescribe at t_start")
 
 
 def analyse(f: Formulation, times: np.ndarray) -> Motion:
     """Positions, velocities and accelerations of formulation ``f`` at ``times``."""
-    check_square(f)
     times = np.asarray(times, dtype=float)
+    guess = f.normalize(f.initial_guess())
+    check_square(f, f.phi_q(guess[None], times[:1])[0])
     F = len(times)
     q = np.zeros((F, f.n))
     qd = np.zeros((F, f.n))
     qdd = np.zeros((F, f.n))
     J = np.zeros((F, len(f.constraints), f.n))
     iterations = np.zeros(F, dtype=int)
-    guess = f.normalize(f.initial_guess())
     for k, t in enumerate(times):
         if k > 0:
             h = t - times[k - 1]
             guess = q[k - 1] + h * qd[k - 1] + 0.5 * h * h * qdd[k - 1]
-        q[k], iterations[k] = assemble(f, guess, t)
+        q[k], iterations[k] = assemble(f, guess, t, k)
         tt = np.array([t])
         J[k] = f.phi_q(q[k][None], tt)[0]
-        qd[k] = _solve(f, J[k], -f.phi_t(q[k][None], tt)[0], t)
-        qdd[k] = _solve(f, J[k], f.gamma(q[k][None], qd[k][None], tt)[0], t)
+        qd[k] = _solve(f, J[k], -f.phi_t(q[k][None], tt)[0], t, k)
+        qdd[k] = _solve(f, J[k], f.gamma(q[k][None], qd[k][None], tt)[0], t, k)
+    _check_branch(f, q, times)
     violation = np.stack([
         np.abs(f.phi(q, times)).max(axis=1),
         np.abs(np.einsum("fmn,fn->fm", J, qd) + f.phi_t(q, times)).max(axis=1),

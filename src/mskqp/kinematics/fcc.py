@@ -147,6 +147,7 @@ class FCCFormulation:
             f"{b.name}.{a}_{k}" for b in case.bodies for a in _AXIS_NAMES for k in "xyz"
         )
         self._build = BilinearConstraints(self.n)
+        self._driver_terms: list[tuple[int, int, int, float]] = []  # a, b, c, sign of b·c sin θ
         self._body_constraints()
         for joint in case.joints:
             self._joint(joint)
@@ -238,6 +239,23 @@ class FCCFormulation:
         c = self._build.add(ConstraintInfo(driver.name, "driver", driver.name, "N·m"))
         self._build.dot(c, vb, vc, s_cos, kind=1, driver=d)
         self._build.dot(c, va, vc, s_sin, kind=2, driver=d)
+        self._driver_terms.append((va, vb, vc, -s_cos * s_sin))
+
+    def driver_cosines(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """cos(θ_actual - θ(t)) of every driver (F, nd): 1 on the assembled branch, -1
+        half a turn away, where sin(θ_actual - θ(t)) = 0 holds as well.
+
+        About axis 1 it is (a·c)cos θ + (b·c)sin θ; about a universal joint's arm 2,
+        where body 1 turns by -θ, (a·c)cos θ - (b·c)sin θ.
+        """
+        V = self._c.vectors(q)
+        out = np.empty((q.shape[0], len(self._driver_terms)))
+        for d, (va, vb, vc, sign) in enumerate(self._driver_terms):
+            theta = driver_angle(self.case.drivers[d], t)[0]
+            ac = np.einsum("fk,fk->f", V[:, va], V[:, vc])
+            bc = np.einsum("fk,fk->f", V[:, vb], V[:, vc])
+            out[:, d] = ac * np.cos(theta) + sign * bc * np.sin(theta)
+        return out
 
     def _mass_matrix(self) -> np.ndarray:
         M = np.zeros((self.n, self.n))

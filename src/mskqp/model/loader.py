@@ -30,9 +30,11 @@ from .schema import (
     Joint,
     PathPoint,
     PointForce,
+    RESERVED_MTU_NAMES,
 )
 
 _MISSING = object()
+MAX_FRAMES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -231,6 +233,10 @@ def parse_case(
         a.fail("t_end", f"must be greater than t_start ({analysis.t_start} s)")
     if analysis.rate <= 0:
         a.fail("rate", "must be positive (Hz)")
+    frames = (analysis.t_end - analysis.t_start) * analysis.rate
+    if not frames <= MAX_FRAMES:
+        a.fail("rate", f"gives {frames:.3g} frames over [t_start, t_end]; at most {MAX_FRAMES} "
+               "per run: lower the rate or shorten the time window")
     sigma = top.get("specific_tension")
     if sigma <= 0:
         top.fail("specific_tension", "must be positive (Pa)")
@@ -257,10 +263,16 @@ def parse_case(
     forces = tuple(_force(source, i, t, names) for i, t in enumerate(top.get("forces")))
     _unique(source, "forces", [f.name for f in forces])
     mtus = tuple(_mtu(source, i, t, names) for i, t in enumerate(top.get("mtus")))
+    if not mtus:
+        top.fail("mtus", "at least one MTU is needed: static optimization shares the joint "
+                 "moments among muscles")
     _unique(source, "mtus", [m.name for m in mtus])
+    _file_names(source, "mtus", [m.name for m in mtus], RESERVED_MTU_NAMES)
+    name = top.get("name") or default_name
+    _file_names(source, "name", [name], ())
 
     return Case(
-        name=top.get("name") or default_name,
+        name=name,
         description=top.get("description"),
         bodies=bodies,
         joints=joints,
@@ -288,6 +300,26 @@ def _unique(source: str, section: str, names: list[str], reserved: set[str] = se
             raise ModelError(source, f"{section}.{name}", f"duplicate name '{name}'")
         seen.add(name)
     return seen
+
+
+def _file_names(source: str, section: str, names: list[str], reserved: tuple[str, ...]) -> None:
+    """Names that become file or folder names of the data report: plain, and distinct
+    on case-insensitive file systems."""
+    seen: dict[str, str] = {}
+    for name in names:
+        key = section if section == "name" else f"{section}.{name}"
+        if name.startswith(".") or any(ch in name for ch in '/\\:*?"<>|') or \
+                not name.isprintable():
+            raise ModelError(source, key, f"'{name}' becomes a file name of the data report: "
+                             "use no path separators, no leading '.', no control characters "
+                             "and none of :*?\"<>|")
+        if name.lower() in reserved:
+            raise ModelError(source, key, f"'{name}' is reserved (the data report has a file "
+                             f"of that name); reserved: {', '.join(reserved)}")
+        if name.lower() in seen:
+            raise ModelError(source, key, f"'{name}' and '{seen[name.lower()]}' differ only in "
+                             "case: their report files would collide on some file systems")
+        seen[name.lower()] = name
 
 
 def _body_ref(r: _Reader, key: str, names: set[str], allow_ground: bool = True) -> str:

@@ -1,0 +1,77 @@
+"""Checks of a prepared case that turn numerical trouble into a located user error.
+
+The pipeline's stages compute with floating point; a model whose numbers overflow
+(a mass of 1e308 kg), or whose muscle path folds onto itself (two consecutive path
+points on different bodies meeting during the motion), would otherwise carry NaN
+or inf into the QP. These checks run before any QP is solved and raise a
+:class:`ModelError` naming the model file, the item, the frame and the fix.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+from .errors import KinematicsError, ModelError
+from .kinematics.analysis import Motion
+from .kinematics.base import Formulation
+from .model.schema import Case
+from .muscles.path import PathKinematics
+
+# A path segment shorter than this (m) has no direction: its MTU force has no line of action.
+MIN_SEGMENT = 1e-9
+
+
+def source(case: Case) -> str:
+    return str(case.source) if case.source else case.name
+
+
+@contextmanager
+def located(case: Case) -> Iterator[None]:
+    """Prefix kinematic errors with the model file they come from."""
+    try:
+        yield
+    except KinematicsError as exc:
+        raise KinematicsError(f"{source(case)}: {exc}") from None
+
+
+def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematics) -> None:
+    """Every MTU path has segments of positive length and finite length and Jacobian."""
+    for i, mtu in enumerate(case.mtus):
+        bodies = np.array([case.body_index(p.body) for p in mtu.points])
+        local = np.array([p.local for p in mtu.points], dtype=float)
+        seg = np.linalg.norm(np.diff(f.points(motion.q, bodies, local), axis=1), axis=2)
+        short = np.argwhere(~(seg >= MIN_SEGMENT))
+        if short.size:
+            k, s = short[0]
+            raise ModelError(
+                source(case), f"mtus.{mtu.name}.points[{s + 1}]",
+                f"meets points[{s}] at frame {k} (t = {motion.t[k]:.6g} s; segment length "
+                f"{seg[k, s]:.3g} m): the path has no direction there; move one of the points")
+        bad = np.flatnonzero(~(np.isfinite(paths.l_mt[:, i])
+                               & np.all(np.isfinite(paths.L[:, i]), axis=1)))
+        if bad.size:
+            k = bad[0]
+            raise ModelError(
+                source(case), f"mtus.{mtu.name}",
+                f"path length or Jacobian is not finite at frame {k} (t = {motion.t[k]:.6g} s); "
+                "check the magnitudes of its points and of the body poses (SI units, m)")
+
+
+def check_equations(case: Case, f: Formulation, motion: Motion, B: np.ndarray,
+                    c: np.ndarray) -> None:
+    """The equations of motion B a + Φ_qᵀ λ = c of every frame have finite terms."""
+    for label, values in (("known forces (gravity, loads, inertia)", c),
+                          ("muscle force directions", B)):
+        flat = values.reshape(values.shape[0], values.shape[1], -1)
+        bad = np.argwhere(~np.all(np.isfinite(flat), axis=2))
+        if bad.size:
+            k, j = bad[0]
+            coordinate = f.coordinate_names[j]
+            raise ModelError(
+                source(case), f"bodies.{coordinate.split('.')[0]}",
+                f"the {label} overflow at frame {k} (t = {motion.t[k]:.6g} s) in coordinate "
+                f"{coordinate}; check the magnitudes of this body's mass, inertia, forces "
+                "and points (SI units)")

@@ -16,6 +16,10 @@ benchmark's bound) or λ* removed and fixed at 0 (``lambda_star="fixed"``), the
 other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B a), and
 the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
 coordinate.
+
+Reserves (``reserves=WEIGHT``, :mod:`.reserves`): one reserve moment τ (N·m) per
+muscle-driven coordinate, appended to x in both forms and penalised by
+WEIGHT·Σ τ² in the objective; the λ* bounds stay as they are.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
 from .problem import QP
+from .reserves import check_weight, with_reserves
 
 LAMBDA_STAR_BOUND = 1e-15
 FORMS = ("full", "reduced")
@@ -46,6 +51,7 @@ class FrameTerms:
     f_hat: np.ndarray  # (nm,) N
     F_pe: np.ndarray  # (nm,) N
     F0: np.ndarray  # (nm,) N
+    R: np.ndarray | None = None  # (n, nr): generalized force of unit reserve moments
 
 
 class StaticOptimization:
@@ -53,7 +59,8 @@ class StaticOptimization:
 
     def __init__(self, case: Case, formulation: Formulation, motion: Motion,
                  paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
-                 form: str = "full", lambda_star: str = "bound"):
+                 form: str = "full", lambda_star: str = "bound",
+                 reserves: float | None = None):
         if form not in FORMS:
             raise ValueError(f"form must be one of {FORMS}, got {form!r}")
         if lambda_star not in LAMBDA_STAR_MODES:
@@ -64,6 +71,9 @@ class StaticOptimization:
         self.star = np.asarray(lambda_star_rows, dtype=int)
         self.nm, self.m = len(case.mtus), motion.phi_q.shape[1]
         self.free = np.setdiff1d(np.arange(self.m), self.star)
+        self.reserve_weight = check_weight(reserves)
+        self.nr = len(self.star) if reserves is not None else 0
+        self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
         cos_a = muscles.cos_alpha
         self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
         Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
@@ -76,7 +86,12 @@ class StaticOptimization:
     def terms(self, k: int) -> FrameTerms:
         s = self.muscles
         return FrameTerms(self.B[k], self.c[k], self.motion.phi_q[k], s.f_hat_ce[k],
-                          s.F_pe[k], s.F0[k])
+                          s.F_pe[k], s.F0[k], self._reserve_columns(k) if self.nr else None)
+
+    def _reserve_columns(self, k: int) -> np.ndarray:
+        """-Φ_q*ᵀ: a reserve moment τ about a driven angle θ adds τ ∂θ/∂q = τ Φ_q*ᵀ
+        to the generalized forces (∂Φ*/∂θ = 1 on the assembled branch)."""
+        return -self.motion.phi_q[k][self.star].T
 
     def objective(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
         """P_a, q_a and the constant of Σ ((a f̂ + F_PE)/F0)² = ½aᵀP_a a + q_aᵀa + const."""
@@ -87,14 +102,18 @@ class StaticOptimization:
 
     def variables(self) -> int:
         if self.form == "reduced":
-            return self.nm
-        return self.nm + (self.m if self.lambda_star == "bound" else len(self.free))
+            return self.nm + self.nr
+        return self.nm + (self.m if self.lambda_star == "bound" else len(self.free)) + self.nr
 
     def reduced(self, k: int) -> QP:
-        """The reduced QP of frame k (activations only), whatever ``form`` is."""
+        """The reduced QP of frame k (activations, and reserves if any), whatever ``form`` is.
+
+        With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ = y*.
+        """
         P_a, q_a, _ = self.objective(k)
         X, y = self._multiplier_map(k)
-        return QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), np.ones(self.nm))
+        qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), np.ones(self.nm))
+        return with_reserves(qp, -np.eye(self.nr), self.reserve_weight) if self.nr else qp
 
     def build(self, k: int) -> QP:
         """The QP of frame k in this builder's form."""
@@ -112,7 +131,8 @@ class StaticOptimization:
         ub = np.concatenate([np.ones(nm), np.full(len(cols), np.inf)])
         if self.lambda_star == "bound":
             lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
-        return QP(P, q, A, self.c[k].copy(), lb, ub)
+        qp = QP(P, q, A, self.c[k].copy(), lb, ub)
+        return with_reserves(qp, self._reserve_columns(k), self.reserve_weight) if self.nr else qp
 
     def _multiplier_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """X, y with λ(a) = y - X a = Φ_q⁻ᵀ (c - B a)."""
@@ -130,22 +150,42 @@ class StaticOptimization:
         """
         a = x[: self.nm]
         lam = np.zeros(self.m)
+        multipliers = x[self.nm:len(x) - self.nr]
         if self.form == "full" and self.lambda_star == "bound":
-            lam[:] = x[self.nm:]
+            lam[:] = multipliers
         elif self.form == "full":
-            lam[self.free] = x[self.nm:]
+            lam[self.free] = multipliers
         else:
-            JT_free = self.motion.phi_q[k][self.free].T
-            rhs = self.c[k] - self.B[k] @ a
-            lam[self.free] = np.linalg.lstsq(JT_free, rhs, rcond=None)[0]
+            lam = self._multipliers(k, a, self.reserve_moments(x))
         return a, lam
 
-    def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """The x of this form from a previous frame's activations and multipliers."""
+    def _multipliers(self, k: int, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """λ with λ* = 0 and λ_free from the equations of motion by least squares."""
+        lam = np.zeros(self.m)
+        rhs = self.c[k] - self.B[k] @ a
+        if self.nr:
+            rhs = rhs - self._reserve_columns(k) @ tau
+        lam[self.free] = np.linalg.lstsq(self.motion.phi_q[k][self.free].T, rhs, rcond=None)[0]
+        return lam
+
+    def from_reduced(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Activations, multipliers and reserves of frame k from a solution [a; τ] of its
+        reduced QP (the exact optimum, say), whatever ``form`` is."""
+        a, tau = x[:self.nm].copy(), x[self.nm:].copy()
+        return a, self._multipliers(k, a, tau), tau
+
+    def reserve_moments(self, x: np.ndarray) -> np.ndarray:
+        """Reserve moments τ (N·m, positive along each driven angle) of a solution x."""
+        return x[len(x) - self.nr:].copy()
+
+    def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray,
+                   tau: np.ndarray | None = None) -> np.ndarray:
+        """The x of this form from a previous frame's activations, multipliers and reserves."""
+        tail = [np.zeros(self.nr) if tau is None else tau] if self.nr else []
         if self.form == "reduced":
-            return a.copy()
+            return np.concatenate([a, *tail])
         cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
-        return np.concatenate([a, lam[cols]])
+        return np.concatenate([a, lam[cols], *tail])
 
 
 def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:

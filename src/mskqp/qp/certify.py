@@ -3,7 +3,8 @@
 Checks, each against a tolerance of :class:`Tolerances`:
   status       the solver claims success
   finite       the solution has no NaN or inf
-  eom          |B a + Φ_qᵀ λ - c|∞, the equations-of-motion residual (N; N·m rows)
+  eom          |B a + Φ_qᵀ λ + R τ - c|∞, the equations-of-motion residual (N; N·m
+               rows), R τ the reserve moments' generalized force when there are reserves
   bounds       how far a leaves [0, 1] (-)
   lambda_star  max |λ*|, the moment drivers supply where only muscles may (N·m)
   dual, gap    KKT stationarity residual and duality gap of the QP, recomputed
@@ -48,6 +49,7 @@ class FrameCheck:
     activation_error: float
     found: bool
     failures: list[str] = field(default_factory=list)
+    optimum: np.ndarray | None = None  # the verified optimum of the reduced QP, [a; τ]
 
     @property
     def ok(self) -> bool:
@@ -55,24 +57,31 @@ class FrameCheck:
 
 
 def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarray | None,
-            lam: np.ndarray | None, star: np.ndarray, tol: Tolerances) -> FrameCheck:
+            lam: np.ndarray | None, star: np.ndarray, tol: Tolerances,
+            tau: np.ndarray | None = None) -> FrameCheck:
     """Check one frame.
 
     ``qp``/``sol``: the problem solved and the backend's answer; ``reduced``: the
-    frame's reduced QP; ``a``/``lam``: the unpacked activations and multipliers.
+    frame's reduced QP; ``a``/``lam``: the unpacked activations and multipliers;
+    ``tau``: the reserve moments (N·m) when the problem has reserves.
     """
-    if a is None or lam is None or not (np.all(np.isfinite(a)) and np.all(np.isfinite(lam))):
+    tau = np.zeros(0) if tau is None else tau
+    if a is None or lam is None or not (np.all(np.isfinite(a)) and np.all(np.isfinite(lam))
+                                        and np.all(np.isfinite(tau))):
         return FrameCheck(np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, sol.found,
                           ["finite: the solver returned no finite solution"]
                           + ([] if sol.found else [f"status: {sol.status}"]))
-    eom = float(np.max(np.abs(terms.B @ a + terms.phi_q.T @ lam - terms.c), initial=0.0))
+    force = terms.B @ a + terms.phi_q.T @ lam - terms.c
+    if terms.R is not None:
+        force = force + terms.R @ tau
+    eom = float(np.max(np.abs(force), initial=0.0))
     bounds = float(max(np.max(-a, initial=0.0), np.max(a - 1.0, initial=0.0), 0.0))
     lstar = float(np.max(np.abs(lam[star]), initial=0.0))
     res = residuals(qp, sol)
-    optimum = exact_solve(reduced, guess=a)
-    error = float(np.max(np.abs(a - optimum.x))) if optimum.found else np.inf
+    optimum = exact_solve(reduced, guess=np.concatenate([a, tau]))
+    error = float(np.max(np.abs(a - optimum.x[:len(a)]), initial=0.0)) if optimum.found else np.inf
     check = FrameCheck(eom, bounds, lstar, res["primal"], res["dual"], res["gap"], error,
-                       sol.found)
+                       sol.found, optimum=optimum.x if optimum.found else None)
     if not sol.found:
         check.failures.append(f"status: solver reports '{sol.status}'")
     for label, value, limit, unit in (

@@ -5,7 +5,9 @@ system; its solution is *the* optimum when it is primal feasible and every
 bound multiplier has the right sign (KKT conditions are sufficient for a convex
 QP). We try the active set suggested by a guess first, then every assignment of
 the variables to {free, lower, upper}, so the answer is exact to the accuracy of
-one dense linear solve (about 1e-15 relative) or an error is raised.
+one dense linear solve (about 1e-15 relative) or an error is raised. A variable
+without a finite bound (a reserve moment) is always free; the objective must be
+strictly convex in such variables.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def _kkt(qp: QP, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         sol = np.linalg.solve(K, rhs)
     except np.linalg.LinAlgError:
         return None
-    if np.linalg.cond(K) > 1e12:
+    if K.size and np.linalg.cond(K) > 1e12:
         return None
     x[free] = sol[: len(free)]
     y = sol[len(free):]
@@ -55,23 +57,24 @@ def _optimal(qp: QP, x: np.ndarray, z: np.ndarray, state: np.ndarray) -> bool:
 
 
 def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
-    """The optimum of ``qp`` (finite bounds on every variable), certified by KKT."""
+    """The optimum of ``qp``, certified by KKT (every variable with some finite bound may be
+    enumerated; at most :data:`MAX_ENUMERATED` of them)."""
     n = qp.n
-    if not (np.all(np.isfinite(qp.lb)) and np.all(np.isfinite(qp.ub))):
-        raise ValueError("exact_solve needs finite bounds on every variable (the reduced form)")
+    low, up = np.isfinite(qp.lb), np.isfinite(qp.ub)
     candidates = []
     if guess is not None:
-        span = qp.ub - qp.lb
+        span = np.where(low & up, qp.ub - qp.lb, 1.0)
         state = np.zeros(n, dtype=int)
-        state[guess <= qp.lb + 1e-7 * span] = -1
-        state[guess >= qp.ub - 1e-7 * span] = 1
+        state[low & (guess <= qp.lb + 1e-7 * span)] = -1
+        state[up & (guess >= qp.ub - 1e-7 * span)] = 1
         candidates.append(state)
-    if n > MAX_ENUMERATED:
+    choices = [(0,) + ((-1,) if low[i] else ()) + ((1,) if up[i] else ()) for i in range(n)]
+    if sum(len(c) > 1 for c in choices) > MAX_ENUMERATED:
         enumerated = iter(())
     else:
         # Fewest active bounds first: interior optima are found at once.
-        enumerated = (np.array(s) for s in sorted(itertools.product((0, -1, 1), repeat=n),
-                                                  key=lambda s: sum(map(abs, s))))
+        enumerated = (np.array(s, dtype=int) for s in sorted(itertools.product(*choices),
+                                                             key=lambda s: sum(map(abs, s))))
     tried = 0
     for state in itertools.chain(candidates, enumerated):
         tried += 1

@@ -15,7 +15,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .backends.base import SolverSpec, known_backends
+from .diagnose import Infeasibility, required_moments
+from .fallback import Attempt
 from .qp.certify import FrameCheck, Tolerances
+from .qp.reserves import flags
 
 if TYPE_CHECKING:
     from .qp.build import StaticOptimization
@@ -30,9 +33,10 @@ class FrameMetrics:
     solver: str
     status: str
     iterations: int
-    solve_time: float  # s, the backend call
-    objective: float  # Pa², Σ (F_M/PCSA)²
+    solve_time: float  # s, wall time of the call that gave this answer, measured by mskqp
+    objective: float  # Pa², Σ (F_M/PCSA)² (the muscle term; reserve penalties excluded)
     check: FrameCheck
+    rejected: tuple[Attempt, ...] = ()  # earlier backends of the chain that failed this frame
 
 
 @dataclass(frozen=True)
@@ -51,7 +55,9 @@ class Result:
     def __init__(self, so: "StaticOptimization", activations: np.ndarray,
                  multipliers: np.ndarray, metrics: list[FrameMetrics], spec: SolverSpec,
                  options: dict[str, Any], formulation: str, tolerances: Tolerances,
-                 timings: dict[str, float]):
+                 timings: dict[str, float], reserves: np.ndarray | None = None,
+                 infeasible: tuple[Infeasibility, ...] = (), fallback: tuple[str, ...] = (),
+                 time_limit: float | None = None, polished: bool = False):
         self.problem = so
         self.case = so.case
         self.spec, self.options, self.formulation = spec, options, formulation
@@ -62,6 +68,11 @@ class Result:
         self.certified = ok
         self._activations = np.where(ok[:, None], activations, np.nan)
         self._multipliers = np.where(ok[:, None], multipliers, np.nan)
+        tau = np.zeros((len(metrics), so.nr)) if reserves is None else reserves
+        self._reserves = np.where(ok[:, None], tau, np.nan)
+        self.infeasible = infeasible  # frames whose muscles lack capacity (no reserves)
+        self.fallback, self.time_limit = fallback, time_limit  # solver chain after spec
+        self.polished = polished  # arrays hold the verified exact optimum, not the backend's x
 
     # -- identification ----------------------------------------------------------
     @property
@@ -81,8 +92,16 @@ class Result:
         return [c.name for c in self.problem.formulation.constraints]
 
     def solver_version(self) -> str:
-        info = known_backends()[self.spec.backend]
-        return f"{info.distribution} {info.version()}"
+        info = known_backends().get(self.spec.backend)
+        return f"{info.distribution} {info.version()}" if info else "version unknown"
+
+    def frames_by_solver(self) -> dict[str, int]:
+        """How many certified frames each backend of the chain produced."""
+        counts: dict[str, int] = {}
+        for m in self.metrics:
+            if m.check.ok:
+                counts[m.solver] = counts.get(m.solver, 0) + 1
+        return counts
 
     # -- per-frame arrays ------------------------------------------------------------
     @property
@@ -102,6 +121,36 @@ class Result:
     @property
     def lambda_star(self) -> np.ndarray:
         return self._multipliers[:, self.problem.star]
+
+    @property
+    def eom_residual(self) -> np.ndarray:
+        """(F,) |B a + Φ_qᵀ λ + R τ - c|∞ of the reported arrays (N; N·m rows), NaN on
+        failed frames: the equations of motion checked on what the report holds."""
+        so, out = self.problem, np.full(len(self.metrics), np.nan)
+        for k in np.flatnonzero(self.certified):
+            t = so.terms(k)
+            force = t.B @ self.a[k] + t.phi_q.T @ self.multipliers[k] - t.c
+            if t.R is not None:
+                force = force + t.R @ self.reserves[k]
+            out[k] = float(np.max(np.abs(force), initial=0.0))
+        return out
+
+    @property
+    def reserves(self) -> np.ndarray:
+        """Reserve moments τ (F, nr), N·m along each driven angle; NaN on failed frames,
+        no columns without reserves."""
+        return self._reserves
+
+    @property
+    def reserve_names(self) -> tuple[str, ...]:
+        """The drivers whose angles carry reserves, in column order of :attr:`reserves`."""
+        return self.problem.reserve_names
+
+    def reserve_flags(self) -> dict[str, dict]:
+        """Per reserve: peak |τ|, the negligible level and whether it is exceeded."""
+        if not self.problem.nr:
+            return {}
+        return flags(self.reserves, required_moments(self.problem), self.reserve_names)
 
     @property
     def muscles(self):
@@ -133,8 +182,9 @@ class Result:
     # -- certification -------------------------------------------------------------
     @property
     def failures(self) -> list[Failure]:
-        return [Failure(m.frame, m.t, tuple(m.check.failures)) for m in self.metrics
-                if not m.check.ok]
+        return [Failure(m.frame, m.t, tuple(m.check.failures)
+                        + tuple(f"earlier {a}" for a in m.rejected))
+                for m in self.metrics if not m.check.ok]
 
     @property
     def ok(self) -> bool:

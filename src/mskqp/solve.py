@@ -6,17 +6,22 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .backends import make_solver, parse_spec
+from .backends import FrameSolver
+from .backends.base import SolverSpec
+from .checks import check_equations, check_paths, located
+from .diagnose import diagnose_frame
+from .fallback import SolverChain
 from .kinematics.analysis import analyse
 from .kinematics.base import Formulation
 from .model import Case, load_case
 from .muscles import muscle_state, path_kinematics
 from .qp.build import StaticOptimization, lambda_star_rows
-from .qp.certify import Tolerances, certify
+from .qp.certify import Tolerances
 from .result import FrameMetrics, Result
 
 DEFAULT_SOLVER = "proxqp:tight"
@@ -33,55 +38,86 @@ def formulation_for(case: Case, name: str = "fcc") -> Formulation:
 
 
 def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc",
-            lambda_star: str = "bound") -> StaticOptimization:
-    """Kinematics and muscle states of every frame, and the QP builder over them."""
+            lambda_star: str = "bound", reserves: float | None = None) -> StaticOptimization:
+    """Kinematics and muscle states of every frame, and the QP builder over them.
+
+    Every user mistake the computation reveals raises a located :class:`MskqpError`
+    here, before any QP is solved.
+    """
     case = load_case(case)
     f = formulation_for(case, formulation)
-    motion = analyse(f, case.analysis.times)
-    paths = path_kinematics(case, f, motion.q, motion.qd)
-    muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
-    return StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
-                              form=form, lambda_star=lambda_star)
+    with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
+        motion = analyse(f, case.analysis.times)
+        paths = path_kinematics(case, f, motion.q, motion.qd)
+        check_paths(case, f, motion, paths)
+        muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
+        so = StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
+                                form=form, lambda_star=lambda_star, reserves=reserves)
+        check_equations(case, f, motion, so.B, so.c)
+    return so
 
 
-def solve(case: Case | str | Path, solver: str | None = None, form: str = "full",
+def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form: str = "full",
           formulation: str = "fcc", lambda_star: str = "bound",
-          tolerances: Tolerances | None = None) -> Result:
+          tolerances: Tolerances | None = None, reserves: float | None = None,
+          fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
+          polish: bool = True) -> Result:
     """Muscle activations and forces of every frame of ``case``, each frame certified.
 
-    ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`);
-    ``form``: ``"full"`` (activations and multipliers) or ``"reduced"``
-    (activations only); ``lambda_star``: ``"bound"`` (|λ*| ≤ 1e-15, the
-    benchmark's setting) or ``"fixed"`` (λ* removed, fixed at 0).
-    Frames that fail a check are kept and listed in ``Result.failures``.
+    ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`) or a
+    :class:`~mskqp.backends.FrameSolver`; ``form``: ``"full"`` (activations and
+    multipliers) or ``"reduced"`` (activations only); ``lambda_star``: ``"bound"``
+    (|λ*| ≤ 1e-15, the benchmark's setting) or ``"fixed"`` (λ* removed, fixed at 0).
+    ``reserves``: WEIGHT of one reserve moment per muscle-driven angle, penalised by
+    WEIGHT·τ² (τ in N·m; :mod:`mskqp.qp.reserves`); None for none.
+    ``fallback``: backends tried in order on a frame the previous ones fail;
+    ``time_limit``: wall seconds per backend call, slower answers are rejected
+    (:mod:`mskqp.fallback`). ``polish``: report each certified frame's exact optimum
+    on the active set the backend found, the one certification verifies (accurate to
+    rounding and bit-reproducible); False reports the backend's own answer, whose
+    last digits may vary from run to run. Either way ``metrics`` measure the
+    backend's own answer.
+    Frames that fail a check are kept and listed in ``Result.failures``; frames the
+    muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
-    spec = parse_spec(solver or DEFAULT_SOLVER)
-    backend = make_solver(spec)
+    chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
+    primary = chain.solvers[0]
+    spec = SolverSpec(primary.backend, primary.path, primary.profile)
     tol = tolerances or Tolerances()
     start = time.perf_counter()
-    so = prepare(case, form=form, formulation=formulation, lambda_star=lambda_star)
+    so = prepare(case, form=form, formulation=formulation, lambda_star=lambda_star,
+                 reserves=reserves)
     prepared = time.perf_counter()
     F, nm, m = so.frames, so.nm, so.m
     activations = np.full((F, nm), np.nan)
     multipliers = np.full((F, m), np.nan)
+    tau = np.full((F, so.nr), np.nan)
     metrics: list[FrameMetrics] = []
+    infeasible = []
     x0 = None
     for k in range(F):
-        qp = so.build(k)
-        sol = backend.solve(qp, x0)
-        a = lam = None
-        if sol.x is not None and sol.x.shape == (qp.n,) and np.all(np.isfinite(sol.x)):
-            a, lam = so.unpack(k, sol.x)
-            activations[k], multipliers[k] = a, lam
-            x0 = sol.x
-        check = certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol)
-        _, _, const = so.objective(k)
-        objective = (np.nan if a is None else
-                     so.case.specific_tension**2 * float(0.5 * a @ qp.P[:nm, :nm] @ a
-                                                         + qp.q[:nm] @ a + const))
-        metrics.append(FrameMetrics(k, float(so.motion.t[k]), str(spec), sol.status,
-                                    sol.iterations, sol.solve_time, objective, check))
+        out = chain.solve(so, k, x0, tol)
+        if out.check.ok:
+            x0 = out.x  # only certified answers warm-start the next frame
+        answer = (so.from_reduced(k, out.check.optimum) if out.check.ok and polish
+                  else (out.a, out.lam, out.tau))
+        if answer[0] is not None:
+            activations[k], multipliers[k] = answer[0], answer[1]
+            if so.nr:
+                tau[k] = answer[2]
+        diagnosis = None if out.check.ok or so.nr else diagnose_frame(so, k, tol.eom)
+        if diagnosis is not None:
+            out.check.failures.insert(0, str(diagnosis))
+            infeasible.append(diagnosis)
+        P_a, q_a, const = so.objective(k)
+        objective = (np.nan if out.a is None else
+                     so.case.specific_tension**2 * float(0.5 * out.a @ P_a @ out.a
+                                                         + q_a @ out.a + const))
+        metrics.append(FrameMetrics(k, float(so.motion.t[k]), out.solver,
+                                    str(out.solution.status), out.solution.iterations,
+                                    out.seconds, objective, out.check, out.rejected))
     timings = {"kinematics_s": prepared - start,
                "optimization_s": time.perf_counter() - prepared}
-    return Result(so, activations, multipliers, metrics, spec, backend.options,
-                  formulation, tol, timings)
+    return Result(so, activations, multipliers, metrics, spec, primary.options,
+                  formulation, tol, timings, reserves=tau, infeasible=tuple(infeasible),
+                  fallback=tuple(chain.labels[1:]), time_limit=chain.time_limit, polished=polish)

@@ -1,0 +1,153 @@
+"""Frame after frame through a chain of backends; only certified answers are kept.
+
+Each frame goes to the first backend of the chain. Its answer is accepted only when
+certified (:mod:`mskqp.qp.certify`). Otherwise the next backend gets the same frame:
+when the backend raised, returned no finite vector (or vectors of the wrong size),
+failed a check (a wrong claim of success included), or took longer than the time
+limit. A frame that no backend solves is reported failed with every attempt's
+reason (the last backend's checks, and the earlier ones as rejected attempts), and
+its values are NaN. Only certified solutions warm-start the next frame.
+
+Time limit: each backend call is timed here (wall time) and an answer that took
+longer is rejected after the call returns; a call is never interrupted and nothing
+is killed. Backends with a wall-time option of their own (OSQP and Clarabel:
+``time_limit``, s) also get the limit, so they stop near it; ProxQP has none (its
+profiles' ``max_iter`` bounds it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .backends import FrameSolver, make_solver
+from .errors import MskqpError
+from .qp.build import StaticOptimization
+from .qp.certify import FrameCheck, Tolerances, certify
+from .qp.problem import QP, QPSolution
+
+OWN_TIME_LIMIT = {"osqp": "time_limit", "clarabel": "time_limit"}
+_INF = float("inf")
+
+
+def label(solver: FrameSolver) -> str:
+    """``backend/path:profile`` of a frame solver."""
+    return f"{solver.backend}/{solver.path}:{solver.profile}"
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """A backend's answer that was not accepted, and why; ``seconds`` of wall time."""
+
+    solver: str
+    reason: str
+    seconds: float
+
+    def __str__(self) -> str:
+        return f"{self.solver}: {self.reason}"
+
+
+@dataclass
+class FrameOutcome:
+    """One frame: the accepted answer, or the last one tried when every backend failed."""
+
+    a: np.ndarray | None
+    lam: np.ndarray | None
+    tau: np.ndarray | None
+    x: np.ndarray | None
+    solution: QPSolution
+    check: FrameCheck
+    solver: str
+    seconds: float
+    rejected: tuple[Attempt, ...]
+
+
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def _shape_problems(qp: QP, sol: QPSolution) -> list[str]:
+    out = []
+    for name, vec, size in (("x", sol.x, qp.n), ("y", sol.y, qp.A.shape[0]),
+                            ("z_box", sol.z_box, qp.n)):
+        if vec is not None and np.shape(vec) != (size,):
+            out.append(f"shape: {name} has shape {np.shape(vec)}, expected ({size},)")
+    return out
+
+
+class SolverChain:
+    """A primary backend and its fallbacks, with an optional per-frame time limit (s)."""
+
+    def __init__(self, solvers: Sequence[FrameSolver], time_limit: float | None = None):
+        if not solvers:
+            raise MskqpError("the solver chain is empty")
+        if time_limit is not None and not (isinstance(time_limit, (int, float))
+                                           and math.isfinite(time_limit) and time_limit > 0):
+            raise MskqpError(f"time limit must be a positive number of seconds, got {time_limit!r}")
+        self.solvers = list(solvers)
+        self.labels = [label(s) for s in self.solvers]
+        self.time_limit = None if time_limit is None else float(time_limit)
+        if self.time_limit is not None:
+            for s in self.solvers:
+                option = OWN_TIME_LIMIT.get(s.backend)
+                if option is not None:
+                    s.options.setdefault(option, self.time_limit)
+
+    @classmethod
+    def of(cls, solver: str | FrameSolver, fallback: Sequence[str | FrameSolver] = (),
+           time_limit: float | None = None) -> "SolverChain":
+        """A chain from solver specifications (``backend[/path][:profile]``) or solvers."""
+        return cls([make_solver(s) if isinstance(s, str) else s for s in (solver, *fallback)],
+                   time_limit)
+
+    def solve(self, so: StaticOptimization, k: int, x0: np.ndarray | None,
+              tol: Tolerances) -> FrameOutcome:
+        """Frame k of ``so``, warm-started from ``x0``."""
+        qp = so.build(k)
+        rejected: list[Attempt] = []
+        last: FrameOutcome | None = None
+        for name, solver in zip(self.labels, self.solvers):
+            start = time.perf_counter()
+            try:
+                sol = solver.solve(qp, x0)
+            except Exception as exc:  # noqa: BLE001 - any backend fault sends the frame on
+                rejected.append(Attempt(name, f"raised {_one_line(exc)}",
+                                        time.perf_counter() - start))
+                last = None
+                continue
+            seconds = time.perf_counter() - start
+            outcome = self._judge(so, k, qp, sol, tol, name, seconds)
+            if outcome.check.ok:
+                outcome.rejected = tuple(rejected)
+                return outcome
+            rejected.append(Attempt(name, "; ".join(outcome.check.failures), seconds))
+            last = outcome
+        if last is None:  # the last backend raised
+            reason = rejected[-1].reason
+            check = FrameCheck(*[_INF] * 7, found=False, failures=[reason])
+            last = FrameOutcome(None, None, None, None,
+                                QPSolution(None, None, None, False, reason.split(":")[0]),
+                                check, rejected[-1].solver, rejected[-1].seconds, ())
+        last.rejected = tuple(rejected[:-1])
+        return last
+
+    def _judge(self, so: StaticOptimization, k: int, qp: QP, sol: QPSolution, tol: Tolerances,
+               name: str, seconds: float) -> FrameOutcome:
+        problems = _shape_problems(qp, sol)
+        x = None if problems or sol.x is None else np.asarray(sol.x, dtype=float)
+        a = lam = tau = None
+        if x is not None and np.all(np.isfinite(x)):
+            a, lam = so.unpack(k, x)
+            tau = so.reserve_moments(x) if so.nr else None
+        if problems:
+            sol = QPSolution(None, None, None, sol.found, str(sol.status), sol.iterations)
+        check = certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol, tau)
+        check.failures[:0] = problems
+        if self.time_limit is not None and seconds > self.time_limit:
+            check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
+        return FrameOutcome(a, lam, tau, x, sol, check, name, seconds, ())

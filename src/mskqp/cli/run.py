@@ -7,9 +7,11 @@ import sys
 import time
 from pathlib import Path
 
-from ..model import shipped_cases
+from ..model import load_case, shipped_cases
 from ..qp.build import FORMS
+from ..report.folder import check_target
 from ..solve import DEFAULT_SOLVER, solve
+from . import robustness
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,6 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
     p.add_argument("--form", choices=FORMS, default="full",
                    help="full: activations and multipliers; reduced: activations only")
+    robustness.add_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -34,8 +37,11 @@ def case_list(name: str) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     failed = 0
     start = time.perf_counter()
-    for name in case_list(args.case):
-        result = solve(name, solver=args.solver, form=args.form)
+    cases = [load_case(name) for name in case_list(args.case)]
+    for case in cases:  # refuse before computing anything, so nothing is written
+        check_target(args.out / case.name)
+    for case in cases:
+        result = solve(case, solver=args.solver, form=args.form, **robustness.options(args))
         folder = result.write(args.out)
         bad = result.failures
         failed += len(bad)
@@ -48,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
         if len(bad) > 10:
             print(f"  … and {len(bad) - 10} more failed frames (see optimization.txt)",
                   file=sys.stderr)
+        robustness.report(result)
     print(f"done in {time.perf_counter() - start:.2f} s")
     if failed:
         print(f"mskqp: {failed} frame(s) failed certification; their activation-dependent "

@@ -4,7 +4,14 @@
 and settings, certification, then the column names with units), one row per frame.
 ``<dir>/<case>/optimization.txt``: per-frame solver and certification metrics.
 ``<dir>/<case>/summary.json``: the case in one document (peaks, maxima, failures).
-Each file is written to a temporary name and renamed, so none is ever half written.
+``<dir>/<case>/reserves.txt``: with reserves, their moments per frame (N·m).
+
+Determinism: ``optimization.txt`` is the run record, the one file that holds what
+was measured while solving: wall times, and the residuals of each backend's own
+answer, whose last digits vary from run to run (ProxQP's do, with identical
+input). Every other file holds the reported answer (by default the verified exact
+optimum of each frame, see :func:`mskqp.solve`) and is bit-identical for the same
+inputs. The case folder is staged and renamed into place as a whole (:mod:`.folder`).
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
+from .folder import SUMMARY, staged
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -34,8 +42,12 @@ OPTIMIZATION_COLUMNS = (
     ("max_abs_lambda_star", "N*m"), ("bound_violation", "-"), ("primal_residual", "-"),
     ("dual_residual", "-"), ("duality_gap", "-"), ("activation_error", "-"),
     ("phi", "-"), ("phi_dot", "-"), ("phi_ddot", "-"), ("newton_iterations", "-"),
-    ("certified", "-"), ("failures", "-"),
+    ("rejected", "-"), ("certified", "-"), ("failures", "-"),
 )
+OPTIMIZATION = "optimization.txt"
+RESERVES = "reserves.txt"
+BACKEND_MAXIMA = ("eom_residual", "lambda_star_max", "bound_violation", "primal_residual",
+                  "dual_residual", "duality_gap", "activation_error")
 
 
 def _fmt(value: float) -> str:
@@ -62,8 +74,14 @@ def provenance(result: "Result") -> list[str]:
         f"model file: {case.source}" if case.source else f"model: {case.name}",
         f"solver: {result.spec} ({result.solver_version()}); options: "
         + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
+        f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
+        + (f"{result.time_limit:g} s" if result.time_limit is not None else "none"),
         f"form: {result.form}; formulation: {result.formulation}; "
-        f"lambda_star: {result.problem.lambda_star}",
+        f"lambda_star: {result.problem.lambda_star}; reported: "
+        + ("exact optimum on the verified active set" if result.polished else "backend answers")
+        + "; reserves: "
+        + (f"weight {result.problem.reserve_weight:g} /(N*m)^2 on {', '.join(result.reserve_names)}"
+           if result.problem.nr else "none"),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
@@ -101,14 +119,39 @@ def optimization_rows(result: "Result") -> list[list[str]]:
     for m in result.metrics:
         c = m.check
         out.append([
-            str(m.frame), _fmt(m.t), m.solver, m.status.replace("\t", " "), str(m.iterations),
+            str(m.frame), _fmt(m.t), m.solver, _cell(m.status), str(m.iterations),
             _fmt(m.solve_time), _fmt(m.objective), _fmt(c.eom_residual), _fmt(c.lambda_star_max),
             _fmt(c.bound_violation), _fmt(c.primal_residual), _fmt(c.dual_residual),
             _fmt(c.duality_gap), _fmt(c.activation_error), *(_fmt(v) for v in kin[m.frame]),
-            str(int(newton[m.frame])), "yes" if c.ok else "FAILED",
-            "; ".join(c.failures) or "-",
+            str(int(newton[m.frame])), _cell("; ".join(map(str, m.rejected))),
+            "yes" if c.ok else "FAILED", _cell("; ".join(c.failures)),
         ])
     return out
+
+
+def _cell(text: str) -> str:
+    """Free text as one tab-separated cell: no tabs or line breaks, '-' when empty."""
+    return " ".join(str(text).split()) or "-"
+
+
+def run_record(result: "Result") -> list[str]:
+    """Header lines of ``optimization.txt``: what makes it differ from run to run."""
+    answer = ("the verified exact optimum of each certified frame" if result.polished
+              else "the backends' own answers")
+    return [
+        "run record: measured while solving (wall times; the residuals of each backend's "
+        "own answer, whose last digits can vary from run to run); the other files hold "
+        f"{answer} and are bit-identical for the same inputs",
+        "wall time: " + "; ".join(f"{k} {v:.6g}" for k, v in result.timings.items()),
+        "largest over frames, backend answers: " + ", ".join(
+            f"{n} {_fmt(result.max_metric(n))}" for n in BACKEND_MAXIMA),
+    ]
+
+
+def reserve_table(result: "Result") -> tuple[list[tuple[str, str]], np.ndarray]:
+    """Columns and rows (F, 1 + nr) of the reserve moments, N·m along each driven angle."""
+    names = [("t", "s")] + [(f"tau_{n}", "N*m") for n in result.reserve_names]
+    return names, np.column_stack([result.t, result.reserves])
 
 
 def summary(result: "Result") -> dict[str, Any]:
@@ -126,43 +169,80 @@ def summary(result: "Result") -> dict[str, Any]:
         "frames": len(result.t),
         "certified_frames": int(result.certified.sum()),
         "ok": result.ok,
-        "failed_frames": [{"frame": f.frame, "t": f.t, "checks": list(f.checks)}
-                          for f in result.failures],
+        "failed_frames": [  # the checks by name; their values are in optimization.txt
+            {"frame": m.frame, "t": m.t, "solver": m.solver,
+             "checks": [f.split(":", 1)[0] for f in m.check.failures],
+             "earlier_solvers": [a.solver for a in m.rejected]}
+            for m in result.metrics if not m.check.ok],
+        "infeasible_frames": [
+            {"frame": d.frame, "t": d.t,
+             "missing_Nm": {s.coordinate: s.missing for s in d.shortfalls},
+             "required_Nm": {s.coordinate: s.required for s in d.shortfalls},
+             "muscle_range_Nm": {s.coordinate: [s.low, s.high] for s in d.shortfalls}}
+            for d in result.infeasible],
         "solver": {"spec": str(result.spec), "package": result.solver_version(),
-                   "options": result.options},
+                   "options": result.options, "fallback": list(result.fallback),
+                   "time_limit_s": result.time_limit,
+                   "frames_by_solver": result.frames_by_solver(),
+                   "frames_after_rejection": sum(1 for m in result.metrics
+                                                 if m.rejected and m.check.ok)},
+        "reserves": None if not result.problem.nr else {
+            "weight_per_Nm2": result.problem.reserve_weight,
+            "coordinates": result.reserve_flags(),
+            "non_negligible": any(f["non_negligible"] for f in result.reserve_flags().values()),
+        },
         "form": result.form,
         "formulation": result.formulation,
         "lambda_star": result.problem.lambda_star,
         "tolerances": vars(result.tolerances),
         "peak_activation": {k: num(v) for k, v in result.peak_activation().items()},
-        "max": {
-            "eom_residual_N": num(result.max_metric("eom_residual")),
-            "abs_lambda_star_Nm": num(result.max_metric("lambda_star_max")),
-            "bound_violation": num(result.max_metric("bound_violation")),
-            "primal_residual": num(result.max_metric("primal_residual")),
-            "dual_residual": num(result.max_metric("dual_residual")),
-            "duality_gap": num(result.max_metric("duality_gap")),
-            "activation_error": num(result.max_metric("activation_error")),
+        "max": {  # of the reported answer; the backends' own residuals: optimization.txt
+            "eom_residual_N": num(_nanmax(result.eom_residual)),
+            "abs_lambda_star_Nm": num(_nanmax(np.abs(result.lambda_star))),
+            "bound_violation": num(_nanmax(np.maximum(-result.a, result.a - 1.0).clip(0.0))),
             "kinematic_position": float(kin[:, 0].max()),
             "kinematic_velocity": float(kin[:, 1].max()),
             "kinematic_acceleration": float(kin[:, 2].max()),
         },
-        "timing_s": result.timings,
+        "answer": "exact optimum on the verified active set" if result.polished
+                  else "backend answers",
+        "run_record": OPTIMIZATION,
+        "files": report_files(result),
     }
 
 
+def _nanmax(values: np.ndarray) -> float:
+    return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
+
+
+def report_files(result: "Result") -> list[str]:
+    """Every file of the case's folder, summary included."""
+    return sorted([f"{n}.txt" for n in result.mtu_names] + [OPTIMIZATION, SUMMARY]
+                  + ([RESERVES] if result.problem.nr else []))
+
+
 def write_case(result: "Result", directory: Path) -> Path:
-    """Write the whole data report of ``result`` into ``directory/<case>/``."""
+    """Write the whole data report of ``result`` into ``directory/<case>/``, replacing an
+    earlier report of mskqp's there as a whole (:mod:`.folder`); returns that folder."""
     out = directory / result.case.name
-    out.mkdir(parents=True, exist_ok=True)
     head = provenance(result)
-    for i, name in enumerate(result.mtu_names):
-        columns, rows = mtu_table(result, i)
-        _atomic_write(out / f"{name}.txt",
-                      _header(head + [f"MTU {name}"], columns) + _table_text(rows))
-    opt = optimization_rows(result)
-    _atomic_write(out / "optimization.txt",
-                  _header(head, list(OPTIMIZATION_COLUMNS))
-                  + "".join("\t".join(r) + "\n" for r in opt))
-    _atomic_write(out / "summary.json", json.dumps(summary(result), indent=2) + "\n")
+    with staged(out) as stage:
+        for i, name in enumerate(result.mtu_names):
+            columns, rows = mtu_table(result, i)
+            _atomic_write(stage / f"{name}.txt",
+                          _header(head + [f"MTU {name}"], columns) + _table_text(rows))
+        _atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
+                                                    list(OPTIMIZATION_COLUMNS))
+                      + _rows_text(optimization_rows(result)))
+        if result.problem.nr:
+            columns, rows = reserve_table(result)
+            _atomic_write(stage / RESERVES, _header(
+                head + ["reserve moments, positive along each driven angle; nan on failed frames"],
+                columns) + _table_text(rows))
+        # summary.json last: a folder with it is a complete report
+        _atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")
     return out
+
+
+def _rows_text(rows: list[list[str]]) -> str:
+    return "".join("\t".join(r) + "\n" for r in rows)

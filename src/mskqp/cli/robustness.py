@@ -1,0 +1,70 @@
+"""The robustness options of ``mskqp run`` (reserves, fallback chain, time limit) and
+the lines that report what they did."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from ..errors import MskqpError
+from ..qp.reserves import NEGLIGIBLE_SHARE
+from ..result import Result
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--reserves", metavar="WEIGHT",
+                   help="add one reserve moment per muscle-driven angle, penalised by "
+                        "WEIGHT·τ² (τ in N·m; WEIGHT = 1/τ_opt² for an OpenSim reserve of "
+                        "optimal force τ_opt)")
+    p.add_argument("--fallback", metavar="SOLVERS",
+                   help="comma-separated backend[/path][:profile] list, tried in order on "
+                        "a frame the solver fails")
+    p.add_argument("--time-limit", metavar="SECONDS",
+                   help="wall time allowed per backend call; slower answers are rejected")
+
+
+def _positive(option: str, text: str | None) -> float | None:
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise MskqpError(f"{option} needs a positive number, got '{text}'")
+    return value
+
+
+def options(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments of :func:`mskqp.solve` from the parsed command line."""
+    fallback = [s.strip() for s in (args.fallback or "").split(",") if s.strip()]
+    return {"reserves": _positive("--reserves", args.reserves), "fallback": fallback,
+            "time_limit": _positive("--time-limit", args.time_limit)}
+
+
+def report(result: Result) -> None:
+    """Infeasible frames and non-negligible reserves on stderr, fallbacks used on stdout."""
+    name = result.case.name
+    if result.infeasible:
+        first = result.infeasible[0]
+        worst = max(result.infeasible, key=lambda d: d.missing)
+        print(f"  INFEASIBLE {name}: {len(result.infeasible)} frame(s) need more moment than "
+              f"the muscles can give; first frame {first.frame} (t = {first.t:.2f} s): "
+              f"{'; '.join(map(str, first.shortfalls))}; largest at frame {worst.frame} "
+              f"(t = {worst.t:.2f} s): {'; '.join(map(str, worst.shortfalls))}; add reserve "
+              "moments with --reserves WEIGHT", file=sys.stderr)
+    for coordinate, f in result.reserve_flags().items():
+        if f["non_negligible"]:
+            print(f"  RESERVE {name}: {coordinate} supplies up to {f['max_abs_Nm']:.4g} N·m, "
+                  f"above {NEGLIGIBLE_SHARE:.0%} of the {f['peak_required_Nm']:.4g} N·m the motion needs in "
+                  f"{f['frames_above']} frame(s): the muscles alone do not produce this "
+                  "motion (see reserves.txt)", file=sys.stderr)
+    rescued = [m for m in result.metrics if m.rejected and m.check.ok]
+    if rescued:
+        by = {}
+        for m in rescued:
+            by[m.solver] = by.get(m.solver, 0) + 1
+        print(f"  fallback {name}: {len(rescued)} frame(s) solved after an earlier backend "
+              f"failed: " + ", ".join(f"{n} by {s}" for s, n in sorted(by.items())))

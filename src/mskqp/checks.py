@@ -17,6 +17,7 @@ import numpy as np
 from .errors import KinematicsError, ModelError
 from .kinematics.analysis import Motion
 from .kinematics.base import Formulation
+from .kinematics.drivers import driver_angle
 from .model.schema import Case
 from .muscles.path import PathKinematics
 
@@ -35,6 +36,30 @@ def located(case: Case) -> Iterator[None]:
         yield
     except KinematicsError as exc:
         raise KinematicsError(f"{source(case)}: {exc}") from None
+
+
+def check_drivers(case: Case) -> None:
+    """Every driver's angle, rate and acceleration are finite over the time window."""
+    t = case.analysis.times
+    for d in case.drivers:
+        for label, values in zip(("angle", "rate", "acceleration"), driver_angle(d, t)):
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise ModelError(source(case), f"drivers.{d.name}",
+                                 f"the prescribed {label} overflows at frame {bad[0]} "
+                                 f"(t = {t[bad[0]]:.6g} s); check amplitude_deg and period")
+
+
+def check_motion(case: Case, motion: Motion) -> None:
+    """Positions, velocities and accelerations of every frame are finite."""
+    for label, values in (("positions", motion.q), ("velocities", motion.qd),
+                          ("accelerations", motion.qdd)):
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        if bad.size:
+            raise ModelError(source(case), "drivers",
+                             f"the {label} of the motion overflow at frame {bad[0]} (t = "
+                             f"{motion.t[bad[0]]:.6g} s); check the drivers' amplitude_deg "
+                             "and period and the model's lengths")
 
 
 def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematics) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 
 from .backends import FrameSolver
 from .backends.base import SolverSpec
-from .checks import check_equations, check_paths, located
+from .checks import check_drivers, check_equations, check_motion, check_paths, located
 from .diagnose import diagnose_frame
 from .fallback import SolverChain
 from .kinematics.analysis import analyse
@@ -45,9 +45,11 @@ def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc
     here, before any QP is solved.
     """
     case = load_case(case)
-    f = formulation_for(case, formulation)
     with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
+        check_drivers(case)
+        f = formulation_for(case, formulation)
         motion = analyse(f, case.analysis.times)
+        check_motion(case, motion)
         paths = path_kinematics(case, f, motion.q, motion.qd)
         check_paths(case, f, motion, paths)
         muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)

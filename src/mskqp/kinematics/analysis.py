@@ -82,6 +82,8 @@ def dependent_constraints(f: Formulation, J: np.ndarray) -> list[tuple[str, list
 
 
 def _dependencies(f: Formulation, J: np.ndarray, most: int = 6) -> str:
+    if not np.all(np.isfinite(J)):
+        return "not computable (the Jacobian overflows: check the magnitudes of the pose)"
     deps = dependent_constraints(f, J)
     text = "; ".join(f"{name} (on {', '.join(on) or 'nothing: a zero row'})"
                      for name, on in deps[:most])
@@ -92,13 +94,28 @@ def _where(k: int | None, t: float) -> str:
     return f"frame {k} (t = {t:.6g} s)" if k is not None else f"t = {t:.6g} s"
 
 
-def _solve(f: Formulation, J: np.ndarray, rhs: np.ndarray, t: float,
-           k: int | None = None) -> np.ndarray:
+def _overflow(k: int | None, t: float, *arrays: np.ndarray) -> None:
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise KinematicsError(
+            f"the motion overflows at {_where(k, t)} (non-finite positions, velocities or "
+            "accelerations); check the drivers' amplitude_deg and period and the magnitudes "
+            "of the initial pose and joint points")
+
+
+def _linear_solve(J: np.ndarray, rhs: np.ndarray, t: float, k: int | None) -> np.ndarray | None:
+    """J⁻¹ rhs, or None when J is singular (condition number above 1e12)."""
+    _overflow(k, t, J, rhs)
     try:
         x = np.linalg.solve(J, rhs)
     except np.linalg.LinAlgError:
-        x = None
-    if x is None or not np.all(np.isfinite(x)) or np.linalg.cond(J) > 1e12:
+        return None
+    return x if np.all(np.isfinite(x)) and np.linalg.cond(J) <= 1e12 else None
+
+
+def _solve(f: Formulation, J: np.ndarray, rhs: np.ndarray, t: float,
+           k: int | None = None) -> np.ndarray:
+    x = _linear_solve(J, rhs, t, k)
+    if x is None:
         raise KinematicsError(
             f"singular constraint Jacobian at {_where(k, t)}: dependent constraints "
             f"{_dependencies(f, J)}; remove a redundant joint or driver, or drive the "
@@ -118,17 +135,29 @@ def assemble(f: Formulation, q_guess: np.ndarray, t: float,
             return q, it
         if it == MAX_NEWTON or not np.isfinite(res):
             break
-        q = q - _solve(f, f.phi_q(q[None], tt)[0], phi, t, k)
+        J = f.phi_q(q[None], tt)[0]
+        step = _linear_solve(J, phi, t, k)
+        if step is None:
+            raise KinematicsError(
+                f"position analysis failed at {_where(k, t)}: residual max |Φ| = {res:.3g} "
+                f"(largest in '{_worst(f, phi)}') where the constraint Jacobian is singular "
+                f"(dependent: {_dependencies(f, J, most=3)}): the drivers move the joints to "
+                "a pose they cannot reach (a dead point of a closed loop), or constraints "
+                "are redundant")
+        q = q - step
     if not np.isfinite(res):
         raise KinematicsError(
             f"position analysis diverged at {_where(k, t)} (non-finite positions after "
             f"{it} Newton iterations); check the magnitudes of the initial pose and the "
             "joint points")
-    worst = f.constraints[int(np.argmax(np.abs(phi)))].name
     raise KinematicsError(
         f"position analysis did not converge at {_where(k, t)}: residual max |Φ| = "
-        f"{res:.3g} (largest in '{worst}') after {MAX_NEWTON} Newton iterations; the "
-        "drivers contradict the joints, or the initial pose is far from an assembled one")
+        f"{res:.3g} (largest in '{_worst(f, phi)}') after {MAX_NEWTON} Newton iterations; "
+        "the drivers contradict the joints, or the initial pose is far from an assembled one")
+
+
+def _worst(f: Formulation, phi: np.ndarray) -> str:
+    return f.constraints[int(np.argmax(np.abs(phi)))].name
 
 
 def _check_branch(f: Formulation, q: np.ndarray, times: np.ndarray) -> None:

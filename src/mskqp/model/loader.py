@@ -74,9 +74,10 @@ class _Reader:
 
 
 def _type_name(value: Any) -> str:
-    return {dict: "a table", list: "an array", str: "a string", bool: "a boolean"}.get(
-        type(value), f"a {type(value).__name__}"
-    )
+    if value == "":
+        return "an empty string"
+    return {dict: "a table", list: "an array", str: "a string", bool: "a boolean",
+            int: "an integer", float: "a float"}.get(type(value), f"a {type(value).__name__}")
 
 
 def _number(r: _Reader, key: str, value: Any) -> float:

@@ -157,6 +157,7 @@ def reserve_table(result: "Result") -> tuple[list[tuple[str, str]], np.ndarray]:
 def summary(result: "Result") -> dict[str, Any]:
     """The case's summary document (also written as ``summary.json``)."""
     kin = result.kinematic_violation
+    flags = result.reserve_flags()
 
     def num(v: float) -> float | None:
         return v if math.isfinite(v) else None
@@ -188,8 +189,8 @@ def summary(result: "Result") -> dict[str, Any]:
                                                  if m.rejected and m.check.ok)},
         "reserves": None if not result.problem.nr else {
             "weight_per_Nm2": result.problem.reserve_weight,
-            "coordinates": result.reserve_flags(),
-            "non_negligible": any(f["non_negligible"] for f in result.reserve_flags().values()),
+            "coordinates": flags,
+            "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },
         "form": result.form,
         "formulation": result.formulation,

@@ -144,3 +144,16 @@ def test_cli_reports_infeasibility_and_reserves(tmp_path, capsys):
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["reserves"]["non_negligible"] is True
     assert summary["reserves"]["coordinates"]["theta_J1"]["frames_above"] > 150
+
+
+def test_an_mtu_without_active_force_is_held_inactive():
+    # v0 = 0.05 m/s: the fibres shorten faster than v0 in many frames, where f_v = 0 and
+    # the MTU's activation would be arbitrary; it is held at 0 there, and frames certify.
+    text = Path(mskqp.load_case("case1").source).read_text().replace(
+        "alpha0_deg = 10.0", "alpha0_deg = 10.0\nv0 = 0.05")
+    path = weak_path().parent / "slow.toml"
+    path.write_text(text)
+    r = mskqp.solve(path, reserves=1e-2)
+    no_force = r.muscles.f_hat_ce == 0.0
+    assert no_force.sum() > 50 and np.all(r.muscles.v_tilde[no_force] < -1.0)
+    assert r.ok and np.all(r.a[no_force] == 0.0)

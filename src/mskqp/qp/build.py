@@ -17,6 +17,10 @@ other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B 
 the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
 coordinate.
 
+An MTU whose maximum active force vanishes in a frame (f̂_CE ≤ 1e-12·F0, e.g.
+shortening faster than v0) has no say in the objective or the equations there:
+its activation would be arbitrary, so it is held at 0 (upper bound 0) in that frame.
+
 Reserves (``reserves=WEIGHT``, :mod:`.reserves`): one reserve moment τ (N·m) per
 muscle-driven coordinate, appended to x in both forms and penalised by
 WEIGHT·Σ τ² in the objective; the λ* bounds stay as they are.
@@ -37,6 +41,7 @@ from .problem import QP
 from .reserves import check_weight, with_reserves
 
 LAMBDA_STAR_BOUND = 1e-15
+NO_FORCE = 1e-12  # f̂_CE/F0 at or below which an MTU is held inactive
 FORMS = ("full", "reduced")
 LAMBDA_STAR_MODES = ("bound", "fixed")
 
@@ -78,6 +83,7 @@ class StaticOptimization:
         self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
         Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
         self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * cos_a)
+        self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
 
     @property
     def frames(self) -> int:
@@ -112,7 +118,7 @@ class StaticOptimization:
         """
         P_a, q_a, _ = self.objective(k)
         X, y = self._multiplier_map(k)
-        qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), np.ones(self.nm))
+        qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), self.a_max[k].copy())
         return with_reserves(qp, -np.eye(self.nr), self.reserve_weight) if self.nr else qp
 
     def build(self, k: int) -> QP:
@@ -128,7 +134,7 @@ class StaticOptimization:
         q = np.concatenate([q_a, np.zeros(len(cols))])
         A = np.hstack([self.B[k], self.motion.phi_q[k][cols].T])
         lb = np.concatenate([np.zeros(nm), np.full(len(cols), -np.inf)])
-        ub = np.concatenate([np.ones(nm), np.full(len(cols), np.inf)])
+        ub = np.concatenate([self.a_max[k], np.full(len(cols), np.inf)])
         if self.lambda_star == "bound":
             lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
         qp = QP(P, q, A, self.c[k].copy(), lb, ub)

@@ -117,7 +117,7 @@ FAULTS = [
     ("path in a name", edit(('name = "case1"', 'name = "../elsewhere"')), "name",
      "no path separators"),
     ("reserved MTU name", edit(('name = "F"', 'name = "optimization"')), "mtus.optimization",
-     "is reserved"),
+     "is reserved (the data report has a file of that name); reserved: optimization, reserves"),
     ("names equal but for case", edit(('name = "E"', 'name = "f"')), "mtus.f",
      "differ only in case"),
     ("no MTU", CASE1[:CASE1.index("[[mtus]]")], "mtus", "at least one MTU is needed"),

@@ -40,8 +40,9 @@ H = 1e-6
 FAST = settings(deadline=None, derandomize=True, database=None,
                 phases=(Phase.explicit, Phase.generate),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-# ProxQP at its tight profile (absolute 1e-12) cannot meet its own duality-gap test when
-# large reserve moments make the objective large; the chain recovers those frames.
+# A fallback chain, as users are advised to give: ProxQP's tight profile alone passed 400
+# random examples (with reserves unscaled and λ* boxed beside them, it missed frames in
+# about 1 of 100: the examples that made mskqp scale them and drop the box).
 CHAIN = ["proxqp:high", "clarabel:tight"]
 
 

@@ -144,10 +144,10 @@ class SolverChain:
         if x is not None and np.all(np.isfinite(x)):
             a, lam = so.unpack(k, x)
             tau = so.reserve_moments(x) if so.nr else None
-        if problems:
-            sol = QPSolution(None, None, None, sol.found, str(sol.status), sol.iterations)
-        check = certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol, tau)
-        check.failures[:0] = problems
+        if problems:  # vectors of the wrong size: nothing to certify
+            check = FrameCheck(*[_INF] * 7, found=bool(sol.found), failures=problems)
+        else:
+            check = certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol, tau)
         if self.time_limit is not None and seconds > self.time_limit:
             check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
         return FrameOutcome(a, lam, tau, x, sol, check, name, seconds, ())

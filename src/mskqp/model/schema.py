@@ -20,7 +20,7 @@ Vec3 = tuple[float, float, float]
 JOINT_TYPES = ("fixed", "revolute", "universal", "spherical")
 DRIVER_LAWS = ("sine", "half_sine", "constant")
 # MTU names become <name>.txt in the data report: these stems are the report's own files.
-RESERVED_MTU_NAMES = ("optimization", "reserves", "timings")
+RESERVED_MTU_NAMES = ("optimization", "reserves")
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,11 @@ shortening faster than v0) has no say in the objective or the equations there:
 its activation would be arbitrary, so it is held at 0 (upper bound 0) in that frame.
 
 Reserves (``reserves=WEIGHT``, :mod:`.reserves`): one reserve moment τ (N·m) per
-muscle-driven coordinate, appended to x in both forms and penalised by
-WEIGHT·Σ τ² in the objective; the λ* bounds stay as they are.
+muscle-driven coordinate, penalised by WEIGHT·Σ τ² in the objective, appended to x
+in both forms as u = τ/τ_opt (τ_opt = 1/√WEIGHT), scaled like the activations. The
+full form then holds λ* at 0 (as ``lambda_star="fixed"``): the reserve is the driven
+row's moment, and a ±1e-15 box on a column collinear with it only costs the solvers
+accuracy (ProxQP then reports feasible frames primal infeasible).
 """
 
 from __future__ import annotations
@@ -78,6 +81,8 @@ class StaticOptimization:
         self.free = np.setdiff1d(np.arange(self.m), self.star)
         self.reserve_weight = check_weight(reserves)
         self.nr = len(self.star) if reserves is not None else 0
+        self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u
+        self.bounded_star = lambda_star == "bound" and not self.nr  # λ* are variables
         self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
         cos_a = muscles.cos_alpha
         self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
@@ -109,17 +114,21 @@ class StaticOptimization:
     def variables(self) -> int:
         if self.form == "reduced":
             return self.nm + self.nr
-        return self.nm + (self.m if self.lambda_star == "bound" else len(self.free)) + self.nr
+        return self.nm + len(self._lambda_columns()) + self.nr
+
+    def _lambda_columns(self) -> np.ndarray:
+        """The multipliers that are variables of the full form."""
+        return np.arange(self.m) if self.bounded_star else self.free
 
     def reduced(self, k: int) -> QP:
         """The reduced QP of frame k (activations, and reserves if any), whatever ``form`` is.
 
-        With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ = y*.
+        With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ_opt u = y*.
         """
         P_a, q_a, _ = self.objective(k)
         X, y = self._multiplier_map(k)
         qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), self.a_max[k].copy())
-        return with_reserves(qp, -np.eye(self.nr), self.reserve_weight) if self.nr else qp
+        return with_reserves(qp, -self.tau_opt * np.eye(self.nr)) if self.nr else qp
 
     def build(self, k: int) -> QP:
         """The QP of frame k in this builder's form."""
@@ -127,7 +136,7 @@ class StaticOptimization:
             return self.reduced(k)
         P_a, q_a, _ = self.objective(k)
         nm = self.nm
-        cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
+        cols = self._lambda_columns()
         nx = nm + len(cols)
         P = np.zeros((nx, nx))
         P[:nm, :nm] = P_a
@@ -135,10 +144,10 @@ class StaticOptimization:
         A = np.hstack([self.B[k], self.motion.phi_q[k][cols].T])
         lb = np.concatenate([np.zeros(nm), np.full(len(cols), -np.inf)])
         ub = np.concatenate([self.a_max[k], np.full(len(cols), np.inf)])
-        if self.lambda_star == "bound":
+        if self.bounded_star:
             lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
         qp = QP(P, q, A, self.c[k].copy(), lb, ub)
-        return with_reserves(qp, self._reserve_columns(k), self.reserve_weight) if self.nr else qp
+        return with_reserves(qp, self.tau_opt * self._reserve_columns(k)) if self.nr else qp
 
     def _multiplier_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """X, y with λ(a) = y - X a = Φ_q⁻ᵀ (c - B a)."""
@@ -157,7 +166,7 @@ class StaticOptimization:
         a = x[: self.nm]
         lam = np.zeros(self.m)
         multipliers = x[self.nm:len(x) - self.nr]
-        if self.form == "full" and self.lambda_star == "bound":
+        if self.form == "full" and self.bounded_star:
             lam[:] = multipliers
         elif self.form == "full":
             lam[self.free] = multipliers
@@ -175,23 +184,22 @@ class StaticOptimization:
         return lam
 
     def from_reduced(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Activations, multipliers and reserves of frame k from a solution [a; τ] of its
-        reduced QP (the exact optimum, say), whatever ``form`` is."""
-        a, tau = x[:self.nm].copy(), x[self.nm:].copy()
+        """Activations, multipliers and reserve moments of frame k from a solution [a; u] of
+        its reduced QP (the exact optimum, say), whatever ``form`` is."""
+        a, tau = x[:self.nm].copy(), self.reserve_moments(x)
         return a, self._multipliers(k, a, tau), tau
 
     def reserve_moments(self, x: np.ndarray) -> np.ndarray:
-        """Reserve moments τ (N·m, positive along each driven angle) of a solution x."""
-        return x[len(x) - self.nr:].copy()
+        """Reserve moments τ = τ_opt u (N·m, positive along each driven angle) of a solution x."""
+        return self.tau_opt * x[len(x) - self.nr:]
 
     def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray,
                    tau: np.ndarray | None = None) -> np.ndarray:
         """The x of this form from a previous frame's activations, multipliers and reserves."""
-        tail = [np.zeros(self.nr) if tau is None else tau] if self.nr else []
+        tail = [np.zeros(self.nr) if tau is None else tau / self.tau_opt] if self.nr else []
         if self.form == "reduced":
             return np.concatenate([a, *tail])
-        cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
-        return np.concatenate([a, lam[cols], *tail])
+        return np.concatenate([a, lam[self._lambda_columns()], *tail])
 
 
 def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:

@@ -78,7 +78,7 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
     bounds = float(max(np.max(-a, initial=0.0), np.max(a - 1.0, initial=0.0), 0.0))
     lstar = float(np.max(np.abs(lam[star]), initial=0.0))
     res = residuals(qp, sol)
-    optimum = exact_solve(reduced, guess=np.concatenate([a, tau]))
+    optimum = exact_solve(reduced, guess=np.concatenate([a, np.zeros(reduced.n - len(a))]))
     error = float(np.max(np.abs(a - optimum.x[:len(a)]), initial=0.0)) if optimum.found else np.inf
     check = FrameCheck(eom, bounds, lstar, res["primal"], res["dual"], res["gap"], error,
                        sol.found, optimum=optimum.x if optimum.found else None)

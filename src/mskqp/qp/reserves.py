@@ -9,8 +9,11 @@ positive along θ_d), free in sign and size, and the objective gains
 
 next to the dimensionless muscle term Σ ((a f̂ + F_PE)/F0)², where a muscle at
 its full isometric force costs 1. WEIGHT = 1/τ_opt² matches an OpenSim reserve
-of optimal force τ_opt. A quadratic penalty always shares a little moment with
-the reserves; :func:`flags` says when that share stops being negligible.
+of optimal force τ_opt. In the QP a reserve is OpenSim's control u = τ/τ_opt,
+penalised u²: the same objective, with variables of the activations' scale (a
+reserve of hundreds of N·m would otherwise sit beside activations of order 1 and
+cost solvers their accuracy). A quadratic penalty always shares a little moment
+with the reserves; :func:`flags` says when that share stops being negligible.
 """
 
 from __future__ import annotations
@@ -39,13 +42,13 @@ def check_weight(weight: float | None) -> float | None:
     return float(weight)
 
 
-def with_reserves(qp: QP, columns: np.ndarray, weight: float) -> QP:
-    """``qp`` with one more variable per column: A gains ``columns``, the variables are
-    free and add weight·τ² to the objective (½ xᵀP x: P gains 2·weight)."""
+def with_reserves(qp: QP, columns: np.ndarray) -> QP:
+    """``qp`` with one more variable u per column: A gains ``columns``, the variables are
+    free and add u² to the objective (½ xᵀP x: P gains 2)."""
     nr, nx = columns.shape[1], qp.n
     P = np.zeros((nx + nr, nx + nr))
     P[:nx, :nx] = qp.P
-    P[nx:, nx:] = 2.0 * weight * np.eye(nr)
+    P[nx:, nx:] = 2.0 * np.eye(nr)
     return QP(P, np.concatenate([qp.q, np.zeros(nr)]), np.hstack([qp.A, columns]), qp.b,
               np.concatenate([qp.lb, np.full(nr, -np.inf)]),
               np.concatenate([qp.ub, np.full(nr, np.inf)]))

@@ -77,7 +77,9 @@ def provenance(result: "Result") -> list[str]:
         f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
         + (f"{result.time_limit:g} s" if result.time_limit is not None else "none"),
         f"form: {result.form}; formulation: {result.formulation}; "
-        f"lambda_star: {result.problem.lambda_star}; reported: "
+        f"lambda_star: {result.problem.lambda_star}"
+        + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
+           else "") + "; reported: "
         + ("exact optimum on the verified active set" if result.polished else "backend answers")
         + "; reserves: "
         + (f"weight {result.problem.reserve_weight:g} /(N*m)^2 on {', '.join(result.reserve_names)}"

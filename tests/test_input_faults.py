@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from mskqp import KinematicsError, load_case
+from mskqp.backends import available_backends
 from mskqp.cli import main
 from mskqp.kinematics.analysis import dependent_constraints
 from mskqp.kinematics.fcc import FCCFormulation
@@ -111,7 +112,7 @@ FAULTS = [
                                              "\nradius = 0.025\n\n[[joints]]")),
      "", "assembled driver 'theta_J1' 180° away from its prescribed angle"),
     ("overflow", edit(("mass = 1.0", "mass = 1e308")), "bodies.body1",
-     "overflow at frame 0 (t = 0 s) in coordinate body1.r_z"),
+     "overflow at frame 0 (t = 0 s) in coordinate body1."),
     ("too many frames", edit(("rate = 100.0", "rate = 1e308")), "analysis.rate",
      "gives inf frames"),
     ("path in a name", edit(('name = "case1"', 'name = "../elsewhere"')), "name",
@@ -161,7 +162,8 @@ def test_a_driver_past_a_dead_point_names_the_frame_and_the_residual(tmp_path, c
 
 
 @pytest.mark.parametrize("extra, expected", [
-    (("--solver", "nosolver"), "unknown solver 'nosolver'; available here: clarabel, osqp, proxqp"),
+    (("--solver", "nosolver"),
+     f"unknown solver 'nosolver'; available here: {', '.join(available_backends())}"),
     (("--solver", "proxqp:ultra"), "solver 'proxqp' has no profile 'ultra'; profiles: default, "
                                    "low, mid, high, tight"),
     (("--fallback", "osqp:high,nosolver"), "unknown solver 'nosolver'"),
@@ -200,3 +202,12 @@ def test_library_raises_the_same_located_error(tmp_path):
 
     with pytest.raises(KinematicsError, match=re.escape(f"{path}: the model is over-constrained")):
         mskqp.solve(path)
+
+
+@pytest.mark.parametrize("label", ["driver on a locked angle", "free spin (singular)",
+                                   "flipped pose", "points meet in motion", "overflow"])
+def test_kinematic_faults_read_the_same_in_euler_parameters(tmp_path, capsys, label):
+    _, text, key, expected = next(f for f in FAULTS if f[0] == label)
+    err = _run_fault(tmp_path, text, capsys, ("--formulation", "euler"))
+    where = f"mskqp: error: {tmp_path / 'model.toml'}: " + (f"{key}: " if key else "")
+    assert err.startswith(where) and expected in err, err

@@ -119,13 +119,13 @@ def test_cli_fallback_rescues_frames_a_loose_solver_gets_wrong(tmp_path, capsys)
     # a real backend reporting success wrongly.
     assert main(["run", "case1", "--solver", "osqp", "--fallback", "proxqp:tight",
                  "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
+    err = capsys.readouterr().err
     rows = [ln.split("\t") for ln in (tmp_path / "case1" / "optimization.txt").read_text()
             .splitlines() if not ln.startswith("#")]
     rescued = [row for row in rows if row[2] == "proxqp/qpsolvers:tight"]
     assert rescued and all(row[-3].startswith("osqp/qpsolvers:default: ") for row in rescued)
     assert all(row[-3] == "-" for row in rows if row[2] == "osqp/qpsolvers:default")
-    assert f"fallback case1: {len(rescued)} frame(s) solved after an earlier backend failed" in out
+    assert f"fallback case1: {len(rescued)} frame(s) solved after an earlier backend failed" in err
     summary = json.loads((tmp_path / "case1" / "summary.json").read_text())
     assert summary["solver"]["frames_by_solver"]["proxqp/qpsolvers:tight"] == len(rescued)
     assert summary["solver"]["fallback"] == ["proxqp/qpsolvers:tight"]

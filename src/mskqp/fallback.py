@@ -27,7 +27,7 @@ import numpy as np
 from .backends import FrameSolver, make_solver
 from .errors import MskqpError
 from .qp.build import StaticOptimization
-from .qp.certify import FrameCheck, Tolerances, certify
+from .qp.certify import FrameCheck, Tolerances, certify_frame
 from .qp.problem import QP, QPSolution
 
 OWN_TIME_LIMIT = {"osqp": "time_limit", "clarabel": "time_limit"}
@@ -69,15 +69,6 @@ class FrameOutcome:
 def _one_line(exc: BaseException, limit: int = 200) -> str:
     text = " ".join(f"{type(exc).__name__}: {exc}".split())
     return text if len(text) <= limit else text[:limit - 1] + "…"
-
-
-def _shape_problems(qp: QP, sol: QPSolution) -> list[str]:
-    out = []
-    for name, vec, size in (("x", sol.x, qp.n), ("y", sol.y, qp.A.shape[0]),
-                            ("z_box", sol.z_box, qp.n)):
-        if vec is not None and np.shape(vec) != (size,):
-            out.append(f"shape: {name} has shape {np.shape(vec)}, expected ({size},)")
-    return out
 
 
 class SolverChain:
@@ -138,16 +129,9 @@ class SolverChain:
 
     def _judge(self, so: StaticOptimization, k: int, qp: QP, sol: QPSolution, tol: Tolerances,
                name: str, seconds: float) -> FrameOutcome:
-        problems = _shape_problems(qp, sol)
-        x = None if problems or sol.x is None else np.asarray(sol.x, dtype=float)
-        a = lam = tau = None
-        if x is not None and np.all(np.isfinite(x)):
-            a, lam = so.unpack(k, x)
-            tau = so.reserve_moments(x) if so.nr else None
-        if problems:  # vectors of the wrong size: nothing to certify
-            check = FrameCheck(*[_INF] * 7, found=bool(sol.found), failures=problems)
-        else:
-            check = certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol, tau)
+        a, lam, check = certify_frame(so, k, qp, sol, tol)
+        x = None if a is None else np.asarray(sol.x, dtype=float)
+        tau = so.reserve_moments(x) if so.nr and x is not None else None
         if self.time_limit is not None and seconds > self.time_limit:
             check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
         return FrameOutcome(a, lam, tau, x, sol, check, name, seconds, ())

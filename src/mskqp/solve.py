@@ -25,15 +25,20 @@ from .qp.certify import Tolerances
 from .result import FrameMetrics, Result
 
 DEFAULT_SOLVER = "proxqp:tight"
-FORMULATIONS = ("fcc",)
+FORMULATIONS = ("fcc", "euler")
 
 
 def formulation_for(case: Case, name: str = "fcc") -> Formulation:
-    """The multibody formulation ``name`` of a case."""
+    """The multibody formulation ``name`` of a case: ``"fcc"`` (FCC-GRB) or ``"euler"``
+    (Cartesian coordinates with Euler parameters)."""
     if name == "fcc":
         from .kinematics.fcc import FCCFormulation
 
         return FCCFormulation(case)
+    if name == "euler":
+        from .kinematics.euler import EulerFormulation
+
+        return EulerFormulation(case)
     raise ValueError(f"unknown formulation '{name}'; choose one of {', '.join(FORMULATIONS)}")
 
 
@@ -68,8 +73,9 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form
 
     ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`) or a
     :class:`~mskqp.backends.FrameSolver`; ``form``: ``"full"`` (activations and
-    multipliers) or ``"reduced"`` (activations only); ``lambda_star``: ``"bound"``
-    (|λ*| ≤ 1e-15, the benchmark's setting) or ``"fixed"`` (λ* removed, fixed at 0).
+    multipliers) or ``"reduced"`` (activations only); ``formulation``: one of
+    :data:`FORMULATIONS`; ``lambda_star``: ``"bound"`` (|λ*| ≤ 1e-15, the benchmark's
+    setting) or ``"fixed"`` (λ* removed, fixed at 0).
     ``reserves``: WEIGHT of one reserve moment per muscle-driven angle, penalised by
     WEIGHT·τ² (τ in N·m; :mod:`mskqp.qp.reserves`); None for none.
     ``fallback``: backends tried in order on a frame the previous ones fail;

@@ -14,7 +14,8 @@ import sys
 from .. import __version__
 from ..errors import MskqpError
 
-COMMANDS = ("run",)
+COMMANDS = ("run", "bench", "compare", "plot", "cases", "show", "export-osim")
+_MODULES = {"export-osim": "export"}  # command name -> module, where they differ
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 
@@ -27,13 +28,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mskqp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+        importlib.import_module(f"{__name__}.{_MODULES.get(name, name)}").register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .bench import with_default_mode
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(with_default_mode(list(sys.argv[1:] if argv is None else argv)))
     try:
         return int(args.func(args))
     except MskqpError as exc:

@@ -45,7 +45,7 @@ def options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def report(result: Result) -> None:
-    """Infeasible frames and non-negligible reserves on stderr, fallbacks used on stdout."""
+    """Infeasible frames, non-negligible reserves and fallbacks used, on stderr."""
     name = result.case.name
     if result.infeasible:
         first = result.infeasible[0]
@@ -67,4 +67,5 @@ def report(result: Result) -> None:
         for m in rescued:
             by[m.solver] = by.get(m.solver, 0) + 1
         print(f"  fallback {name}: {len(rescued)} frame(s) solved after an earlier backend "
-              f"failed: " + ", ".join(f"{n} by {s}" for s, n in sorted(by.items())))
+              f"failed: " + ", ".join(f"{n} by {s}" for s, n in sorted(by.items())),
+              file=sys.stderr)

@@ -162,10 +162,7 @@ def _worst(f: Formulation, phi: np.ndarray) -> str:
 
 def _check_branch(f: Formulation, q: np.ndarray, times: np.ndarray) -> None:
     """Refuse an assembly with a driver half a turn from its angle (sin(θ - θ(t)) = 0 there too)."""
-    cosines = getattr(f, "driver_cosines", None)  # cos(θ_actual - θ(t)) per driver
-    if cosines is None:
-        return
-    c = cosines(q, times)
+    c = f.driver_cosines(q, times)
     bad = np.argwhere(c < 0.0)
     if bad.size:
         k, d = bad[0]

@@ -4,7 +4,8 @@ The muscle, QP and report layers see a formulation only through this interface:
 constraint terms, mass and force terms, and body-fixed point kinematics, each
 evaluated on a batch of frames (leading axis F). Two formulations implement it:
 fully Cartesian coordinates with a generic rigid body (:mod:`.fcc`) and Cartesian
-coordinates with Euler parameters.
+coordinates with Euler parameters (:mod:`.euler`), on a shared part (:mod:`.rigid`)
+that writes their joints and drivers alike.
 
 Shapes: q, q̇, q̈ (F, n); Φ (F, m); Φ_q (F, m, n); M (F, n, n) or (n, n).
 """
@@ -24,7 +25,8 @@ class ConstraintInfo:
     ``kind``: ``"body"`` (a formulation's own normalisation constraints),
     ``"joint"`` or ``"driver"``. ``owner``: the body, joint or driver it belongs to.
     ``unit``: of the Lagrange multiplier (N for joint point constraints, N·m for
-    angle constraints written as sin(θ_actual - θ), "-" for normalisations).
+    angle constraints written as sin(θ_actual - θ), for perpendicularities and for
+    the normalisations of dimensionless coordinates).
     """
 
     name: str
@@ -55,6 +57,10 @@ class Formulation(Protocol):
 
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Right-hand side γ of Φ_q q̈ = γ."""
+
+    def driver_cosines(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """cos(θ_actual - θ(t)) of every driver (F, nd): 1 when assembled on the
+        prescribed angle, -1 half a turn away (where the driver equation holds too)."""
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""

@@ -5,6 +5,7 @@ Checks, each against a tolerance of :class:`Tolerances`:
   finite       the solution has no NaN or inf
   eom          |B a + Φ_qᵀ λ + R τ - c|∞, the equations-of-motion residual (N; N·m
                rows), R τ the reserve moments' generalized force when there are reserves
+  primal       the QP's own primal residual: max(|A x - b|∞, bound violation)
   bounds       how far a leaves [0, 1] (-)
   lambda_star  max |λ*|, the moment drivers supply where only muscles may (N·m)
   dual, gap    KKT stationarity residual and duality gap of the QP, recomputed
@@ -17,11 +18,11 @@ Checks, each against a tolerance of :class:`Tolerances`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .build import FrameTerms
+from .build import FrameTerms, StaticOptimization
 from .exact import exact_solve
 from .problem import QP, QPSolution, residuals
 
@@ -29,11 +30,17 @@ from .problem import QP, QPSolution, residuals
 @dataclass(frozen=True)
 class Tolerances:
     eom: float = 1e-8
+    primal: float = 1e-8
     bounds: float = 1e-9
     lambda_star: float = 1e-9
     dual: float = 1e-8
     gap: float = 1e-8
     activation: float = 1e-9
+
+    @classmethod
+    def uniform(cls, tolerance: float) -> "Tolerances":
+        """Every check at one tolerance: how a solver is judged at an accuracy profile."""
+        return cls(**{f.name: tolerance for f in fields(cls)})
 
 
 @dataclass
@@ -86,6 +93,7 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
         check.failures.append(f"status: solver reports '{sol.status}'")
     for label, value, limit, unit in (
         ("eom", eom, tol.eom, "N"),
+        ("primal", res["primal"], tol.primal, ""),
         ("bounds", bounds, tol.bounds, ""),
         ("lambda_star", lstar, tol.lambda_star, "N·m"),
         ("dual", res["dual"], tol.dual, ""),
@@ -97,3 +105,30 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
     if not optimum.found:
         check.failures[-1] = f"activation: optimum not verified ({optimum.status})"
     return check
+
+
+def certify_frame(so: StaticOptimization, k: int, qp: QP, sol: QPSolution,
+                  tol: Tolerances) -> tuple[np.ndarray | None, np.ndarray | None, FrameCheck]:
+    """Unpack and check frame ``k``'s answer ``sol`` to ``qp`` (built by ``so``).
+
+    Returns the activations and multipliers (None when the solver returned no
+    usable x) and the frame's check; vectors of the wrong size fail it outright.
+    """
+    problems = shape_problems(qp, sol)
+    if problems:
+        return None, None, FrameCheck(*[np.inf] * 7, found=bool(sol.found), failures=problems)
+    a = lam = tau = None
+    if sol.x is not None and np.all(np.isfinite(sol.x)):
+        a, lam = so.unpack(k, sol.x)
+        tau = so.reserve_moments(sol.x) if so.nr else None
+    return a, lam, certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol, tau)
+
+
+def shape_problems(qp: QP, sol: QPSolution) -> list[str]:
+    """What is wrong with the sizes of a backend's x, y and z_box."""
+    out = []
+    for name, vec, size in (("x", sol.x, qp.n), ("y", sol.y, qp.A.shape[0]),
+                            ("z_box", sol.z_box, qp.n)):
+        if vec is not None and np.shape(vec) != (size,):
+            out.append(f"shape: {name} has shape {np.shape(vec)}, expected ({size},)")
+    return out

@@ -4,8 +4,9 @@ A case is written into a hidden staging folder ``OUT/.<case>.partial-*`` beside 
 target, then renamed into place: an interrupted run (Ctrl-C, a crash, a kill)
 never leaves a folder that looks complete, and a folder is never a mix of two
 runs. A folder from an earlier run is replaced only when everything in it was
-written by mskqp (the files its ``summary.json`` lists); a folder holding anything
-else is refused, so no file of the user's is ever deleted. Staging folders left by
+written by mskqp (the files its ``summary.json`` lists, and the figures ``mskqp
+plot`` draws from them into it, stale once the data are replaced); a folder holding
+anything else is refused, so no file of the user's is ever deleted. Staging folders left by
 a killed run are removed by the next run into the same place.
 """
 
@@ -22,6 +23,8 @@ from pathlib import Path
 from ..errors import MskqpError
 
 SUMMARY = "summary.json"
+# Files other mskqp commands derive from a case folder into it: mskqp plot's figures.
+DERIVED = ("{case}-forces.png", "{case}-kinematics.png")
 
 
 class OutputError(MskqpError):
@@ -35,7 +38,9 @@ def _written_by_mskqp(folder: Path) -> set[str] | None:
     except (OSError, ValueError):
         return None
     files = data.get("files") if isinstance(data, dict) and "mskqp_version" in data else None
-    return set(files) | {SUMMARY} if isinstance(files, list) else None
+    if not isinstance(files, list):
+        return None
+    return set(files) | {SUMMARY} | {d.format(case=data.get("case")) for d in DERIVED}
 
 
 def check_target(folder: Path) -> None:

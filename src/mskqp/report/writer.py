@@ -4,6 +4,8 @@
 and settings, certification, then the column names with units), one row per frame.
 ``<dir>/<case>/optimization.txt``: per-frame solver and certification metrics.
 ``<dir>/<case>/summary.json``: the case in one document (peaks, maxima, failures).
+``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
+the same results as OpenSim storage files (:mod:`mskqp.interop.results`).
 ``<dir>/<case>/reserves.txt``: with reserves, their moments per frame (N·m).
 
 Determinism: ``optimization.txt`` is the run record, the one file that holds what
@@ -18,14 +20,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import __version__
+from ..interop.results import storage_names, write_result_storage
+from .files import atomic_write
 from .folder import SUMMARY, staged
 
 if TYPE_CHECKING:
@@ -52,17 +54,6 @@ BACKEND_MAXIMA = ("eom_residual", "lambda_star_max", "bound_violation", "primal_
 
 def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def provenance(result: "Result") -> list[str]:
@@ -95,14 +86,17 @@ def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
     return "".join(f"# {line}\n" for line in lines) + f"# {names}\n"
 
 
+def mtu_quantities(result: "Result") -> list[np.ndarray]:
+    """The (F, nm) arrays of the MTU columns after t, in :data:`MTU_COLUMNS` order."""
+    s = result.muscles
+    return [result.a, result.F_mt, result.F_ce, result.F_pe, s.f_hat_ce, s.l_mt, s.l_tilde,
+            s.alpha, s.f_l, s.f_v]
+
+
 def mtu_table(result: "Result", i: int) -> tuple[list[tuple[str, str]], np.ndarray]:
     """Columns and rows (F, 11 + 6 nb) of MTU ``i``'s data report."""
-    s = result.muscles
     pos, vel = result.com
-    cols = [
-        result.t, result.a[:, i], result.F_mt[:, i], result.F_ce[:, i], result.F_pe[:, i],
-        s.f_hat_ce[:, i], s.l_mt[:, i], s.l_tilde[:, i], s.alpha[:, i], s.f_l[:, i], s.f_v[:, i],
-    ]
+    cols = [result.t, *(x[:, i] for x in mtu_quantities(result))]
     names = list(MTU_COLUMNS)
     for b, body in enumerate(result.body_names):
         cols += [pos[:, b, 0], pos[:, b, 1], pos[:, b, 2], vel[:, b, 0], vel[:, b, 1], vel[:, b, 2]]
@@ -221,6 +215,7 @@ def _nanmax(values: np.ndarray) -> float:
 def report_files(result: "Result") -> list[str]:
     """Every file of the case's folder, summary included."""
     return sorted([f"{n}.txt" for n in result.mtu_names] + [OPTIMIZATION, SUMMARY]
+                  + list(storage_names(result.case.name).values())
                   + ([RESERVES] if result.problem.nr else []))
 
 
@@ -232,18 +227,19 @@ def write_case(result: "Result", directory: Path) -> Path:
     with staged(out) as stage:
         for i, name in enumerate(result.mtu_names):
             columns, rows = mtu_table(result, i)
-            _atomic_write(stage / f"{name}.txt",
-                          _header(head + [f"MTU {name}"], columns) + _table_text(rows))
-        _atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
-                                                    list(OPTIMIZATION_COLUMNS))
-                      + _rows_text(optimization_rows(result)))
+            atomic_write(stage / f"{name}.txt",
+                         _header(head + [f"MTU {name}"], columns) + _table_text(rows))
+        atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
+                                                   list(OPTIMIZATION_COLUMNS))
+                     + _rows_text(optimization_rows(result)))
         if result.problem.nr:
             columns, rows = reserve_table(result)
-            _atomic_write(stage / RESERVES, _header(
+            atomic_write(stage / RESERVES, _header(
                 head + ["reserve moments, positive along each driven angle; nan on failed frames"],
                 columns) + _table_text(rows))
+        write_result_storage(result, stage, head)
         # summary.json last: a folder with it is a complete report
-        _atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")
+        atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")
     return out
 
 

@@ -100,6 +100,13 @@ def test_a_user_file_inside_a_report_is_never_deleted(tmp_path):
     assert (folder / "plot.png").read_bytes() == b"\x89PNG" and complete_but(folder, "plot.png")
 
 
+def test_figures_mskqp_plot_drew_go_with_the_data_they_show(tmp_path):
+    folder = solved("case1").write(tmp_path)
+    (folder / "case1-forces.png").write_bytes(b"\x89PNG")  # as mskqp plot names it
+    solved("case1").write(tmp_path)
+    assert not (folder / "case1-forces.png").exists() and complete(folder)
+
+
 def complete_but(folder: Path, extra: str) -> bool:
     listed = set(json.loads((folder / "summary.json").read_text())["files"])
     return listed | {extra} == {p.name for p in folder.iterdir()}

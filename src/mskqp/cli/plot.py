@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import MskqpError
+from ..report.folder import DERIVED
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _targets(folder: Path, case: str, out: Path | None, several: bool) -> tuple[Path, Path]:
     if out is None:
-        return folder / f"{case}-forces.png", folder / f"{case}-kinematics.png"
+        forces, kinematics = DERIVED  # beside the data, replaced with them by mskqp run
+        return folder / forces.format(case=case), folder / kinematics.format(case=case)
     stem = f"{out.stem}-{case}" if several else out.stem
     suffix = out.suffix or ".png"
     return out.with_name(stem + suffix), out.with_name(f"{stem}-kinematics{suffix}")

@@ -7,10 +7,11 @@ import sys
 import time
 from pathlib import Path
 
-from ..model import shipped_cases
+from ..model import load_case, shipped_cases
 from ..qp.build import FORMS
+from ..report.folder import check_target
 from ..solve import DEFAULT_SOLVER, FORMULATIONS, solve
-from . import progress, summary
+from . import progress, robustness, summary
 
 OUTPUT_FORMATS = ("report", "tidy")
 
@@ -30,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")
+    robustness.add_arguments(p)  # --reserves, --fallback, --time-limit (issue 6)
     # -- output options (issue 5) --
     p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
                    help="report: the data report (always written); tidy: also OUT/tidy.csv, "
@@ -49,14 +51,17 @@ def case_list(name: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
-    names = case_list(args.case)
+    options = robustness.options(args)
+    cases = [load_case(name) for name in case_list(args.case)]
+    for case in cases:  # refuse before computing anything, so nothing is written (issue 6)
+        check_target(args.out / case.name)
     done = []
-    with progress.progress(len(names), "mskqp run",
+    with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:
-        for name in names:
-            bar.set_postfix_str(name)
-            result = solve(name, solver=args.solver, form=args.form,
-                           formulation=args.formulation)
+        for case in cases:
+            bar.set_postfix_str(case.name)
+            result = solve(case, solver=args.solver, form=args.form,
+                           formulation=args.formulation, **options)
             done.append((result, result.write(args.out)))
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)
@@ -80,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         if len(bad) > 10:
             print(f"  … and {len(bad) - 10} more failed frames of {result.case.name} "
                   "(see optimization.txt)", file=sys.stderr)
+        robustness.report(result)
     # -- end reporting --
     if failed:
         print(f"mskqp: {failed} frame(s) failed certification; their activation-dependent "

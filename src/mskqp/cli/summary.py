@@ -13,14 +13,14 @@ from ..report.writer import summary
 if TYPE_CHECKING:
     from ..result import Result
 
-# (label, summary["max"] key, unit) of the residual line
-_RESIDUALS = (("EOM", "eom_residual_N", " N"), ("|λ*|", "abs_lambda_star_Nm", " N·m"),
+# (label, FrameCheck field, unit) of the residual line: the backends' own answers
+_RESIDUALS = (("EOM", "eom_residual", " N"), ("|λ*|", "lambda_star_max", " N·m"),
               ("dual", "dual_residual", ""), ("gap", "duality_gap", ""),
               ("|a - a_opt|", "activation_error", ""))
 
 
-def _g(v: float | None) -> str:
-    return "n/a" if v is None else f"{v:.1e}"
+def _g(v: float) -> str:
+    return "n/a" if np.isnan(v) else f"{v:.1e}"
 
 
 def case_table(result: "Result", folder: Path) -> str:
@@ -39,11 +39,12 @@ def case_table(result: "Result", folder: Path) -> str:
         k = int(np.nanargmax(a))
         lines.append(f"  {name:<{width}}  {a[k]:6.4f}  {result.t[k]:8.2f}")
     lines.append("  max residuals: " + ", ".join(
-        f"{label} {_g(s['max'][key])}{unit}" for label, key, unit in _RESIDUALS))
+        f"{label} {_g(result.max_metric(key))}{unit}" for label, key, unit in _RESIDUALS))
     return "\n".join(lines)
 
 
 def json_document(done: list[tuple["Result", Path]]) -> str:
     """Every case's summary (as in summary.json) with its output folder, as one JSON list."""
-    docs: list[dict[str, Any]] = [{**summary(r), "folder": str(folder)} for r, folder in done]
+    docs: list[dict[str, Any]] = [{**summary(r), "timing_s": r.timings, "folder": str(folder)}
+                                  for r, folder in done]
     return json.dumps(docs, indent=2)

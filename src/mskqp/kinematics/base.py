@@ -58,6 +58,10 @@ class Formulation(Protocol):
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Right-hand side γ of Φ_q q̈ = γ."""
 
+    def driver_cosines(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """cos(θ_actual - θ(t)) of every driver (F, nd): 1 when assembled on the
+        prescribed angle, -1 half a turn away (where the driver equation holds too)."""
+
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""
 

@@ -16,6 +16,17 @@ benchmark's bound) or λ* removed and fixed at 0 (``lambda_star="fixed"``), the
 other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B a), and
 the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
 coordinate.
+
+An MTU whose maximum active force vanishes in a frame (f̂_CE ≤ 1e-12·F0, e.g.
+shortening faster than v0) has no say in the objective or the equations there:
+its activation would be arbitrary, so it is held at 0 (upper bound 0) in that frame.
+
+Reserves (``reserves=WEIGHT``, :mod:`.reserves`): one reserve moment τ (N·m) per
+muscle-driven coordinate, penalised by WEIGHT·Σ τ² in the objective, appended to x
+in both forms as u = τ/τ_opt (τ_opt = 1/√WEIGHT), scaled like the activations. The
+full form then holds λ* at 0 (as ``lambda_star="fixed"``): the reserve is the driven
+row's moment, and a ±1e-15 box on a column collinear with it only costs the solvers
+accuracy (ProxQP then reports feasible frames primal infeasible).
 """
 
 from __future__ import annotations
@@ -30,8 +41,10 @@ from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
 from .problem import QP
+from .reserves import check_weight, with_reserves
 
 LAMBDA_STAR_BOUND = 1e-15
+NO_FORCE = 1e-12  # f̂_CE/F0 at or below which an MTU is held inactive
 FORMS = ("full", "reduced")
 LAMBDA_STAR_MODES = ("bound", "fixed")
 
@@ -46,6 +59,7 @@ class FrameTerms:
     f_hat: np.ndarray  # (nm,) N
     F_pe: np.ndarray  # (nm,) N
     F0: np.ndarray  # (nm,) N
+    R: np.ndarray | None = None  # (n, nr): generalized force of unit reserve moments
 
 
 class StaticOptimization:
@@ -53,7 +67,8 @@ class StaticOptimization:
 
     def __init__(self, case: Case, formulation: Formulation, motion: Motion,
                  paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
-                 form: str = "full", lambda_star: str = "bound"):
+                 form: str = "full", lambda_star: str = "bound",
+                 reserves: float | None = None):
         if form not in FORMS:
             raise ValueError(f"form must be one of {FORMS}, got {form!r}")
         if lambda_star not in LAMBDA_STAR_MODES:
@@ -64,10 +79,16 @@ class StaticOptimization:
         self.star = np.asarray(lambda_star_rows, dtype=int)
         self.nm, self.m = len(case.mtus), motion.phi_q.shape[1]
         self.free = np.setdiff1d(np.arange(self.m), self.star)
+        self.reserve_weight = check_weight(reserves)
+        self.nr = len(self.star) if reserves is not None else 0
+        self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u
+        self.bounded_star = lambda_star == "bound" and not self.nr  # λ* are variables
+        self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
         cos_a = muscles.cos_alpha
         self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
         Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
         self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * cos_a)
+        self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
 
     @property
     def frames(self) -> int:
@@ -76,7 +97,12 @@ class StaticOptimization:
     def terms(self, k: int) -> FrameTerms:
         s = self.muscles
         return FrameTerms(self.B[k], self.c[k], self.motion.phi_q[k], s.f_hat_ce[k],
-                          s.F_pe[k], s.F0[k])
+                          s.F_pe[k], s.F0[k], self._reserve_columns(k) if self.nr else None)
+
+    def _reserve_columns(self, k: int) -> np.ndarray:
+        """-Φ_q*ᵀ: a reserve moment τ about a driven angle θ adds τ ∂θ/∂q = τ Φ_q*ᵀ
+        to the generalized forces (∂Φ*/∂θ = 1 on the assembled branch)."""
+        return -self.motion.phi_q[k][self.star].T
 
     def objective(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
         """P_a, q_a and the constant of Σ ((a f̂ + F_PE)/F0)² = ½aᵀP_a a + q_aᵀa + const."""
@@ -87,14 +113,22 @@ class StaticOptimization:
 
     def variables(self) -> int:
         if self.form == "reduced":
-            return self.nm
-        return self.nm + (self.m if self.lambda_star == "bound" else len(self.free))
+            return self.nm + self.nr
+        return self.nm + len(self._lambda_columns()) + self.nr
+
+    def _lambda_columns(self) -> np.ndarray:
+        """The multipliers that are variables of the full form."""
+        return np.arange(self.m) if self.bounded_star else self.free
 
     def reduced(self, k: int) -> QP:
-        """The reduced QP of frame k (activations only), whatever ``form`` is."""
+        """The reduced QP of frame k (activations, and reserves if any), whatever ``form`` is.
+
+        With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ_opt u = y*.
+        """
         P_a, q_a, _ = self.objective(k)
         X, y = self._multiplier_map(k)
-        return QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), np.ones(self.nm))
+        qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), self.a_max[k].copy())
+        return with_reserves(qp, -self.tau_opt * np.eye(self.nr)) if self.nr else qp
 
     def build(self, k: int) -> QP:
         """The QP of frame k in this builder's form."""
@@ -102,17 +136,18 @@ class StaticOptimization:
             return self.reduced(k)
         P_a, q_a, _ = self.objective(k)
         nm = self.nm
-        cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
+        cols = self._lambda_columns()
         nx = nm + len(cols)
         P = np.zeros((nx, nx))
         P[:nm, :nm] = P_a
         q = np.concatenate([q_a, np.zeros(len(cols))])
         A = np.hstack([self.B[k], self.motion.phi_q[k][cols].T])
         lb = np.concatenate([np.zeros(nm), np.full(len(cols), -np.inf)])
-        ub = np.concatenate([np.ones(nm), np.full(len(cols), np.inf)])
-        if self.lambda_star == "bound":
+        ub = np.concatenate([self.a_max[k], np.full(len(cols), np.inf)])
+        if self.bounded_star:
             lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
-        return QP(P, q, A, self.c[k].copy(), lb, ub)
+        qp = QP(P, q, A, self.c[k].copy(), lb, ub)
+        return with_reserves(qp, self.tau_opt * self._reserve_columns(k)) if self.nr else qp
 
     def _multiplier_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """X, y with λ(a) = y - X a = Φ_q⁻ᵀ (c - B a)."""
@@ -130,22 +165,41 @@ class StaticOptimization:
         """
         a = x[: self.nm]
         lam = np.zeros(self.m)
-        if self.form == "full" and self.lambda_star == "bound":
-            lam[:] = x[self.nm:]
+        multipliers = x[self.nm:len(x) - self.nr]
+        if self.form == "full" and self.bounded_star:
+            lam[:] = multipliers
         elif self.form == "full":
-            lam[self.free] = x[self.nm:]
+            lam[self.free] = multipliers
         else:
-            JT_free = self.motion.phi_q[k][self.free].T
-            rhs = self.c[k] - self.B[k] @ a
-            lam[self.free] = np.linalg.lstsq(JT_free, rhs, rcond=None)[0]
+            lam = self._multipliers(k, a, self.reserve_moments(x))
         return a, lam
 
-    def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """The x of this form from a previous frame's activations and multipliers."""
+    def _multipliers(self, k: int, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """λ with λ* = 0 and λ_free from the equations of motion by least squares."""
+        lam = np.zeros(self.m)
+        rhs = self.c[k] - self.B[k] @ a
+        if self.nr:
+            rhs = rhs - self._reserve_columns(k) @ tau
+        lam[self.free] = np.linalg.lstsq(self.motion.phi_q[k][self.free].T, rhs, rcond=None)[0]
+        return lam
+
+    def from_reduced(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Activations, multipliers and reserve moments of frame k from a solution [a; u] of
+        its reduced QP (the exact optimum, say), whatever ``form`` is."""
+        a, tau = x[:self.nm].copy(), self.reserve_moments(x)
+        return a, self._multipliers(k, a, tau), tau
+
+    def reserve_moments(self, x: np.ndarray) -> np.ndarray:
+        """Reserve moments τ = τ_opt u (N·m, positive along each driven angle) of a solution x."""
+        return self.tau_opt * x[len(x) - self.nr:]
+
+    def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray,
+                   tau: np.ndarray | None = None) -> np.ndarray:
+        """The x of this form from a previous frame's activations, multipliers and reserves."""
+        tail = [np.zeros(self.nr) if tau is None else tau / self.tau_opt] if self.nr else []
         if self.form == "reduced":
-            return a.copy()
-        cols = np.arange(self.m) if self.lambda_star == "bound" else self.free
-        return np.concatenate([a, lam[cols]])
+            return np.concatenate([a, *tail])
+        return np.concatenate([a, lam[self._lambda_columns()], *tail])
 
 
 def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:

@@ -72,6 +72,10 @@ class Formulation(Protocol):
         """q̇ (..., n) of bodies with orientations A (..., nb, 3, 3), CoM velocities v and
         angular velocities ω (..., nb, 3); leading axes broadcast."""
 
+    def driver_cosines(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """cos(θ_actual - θ(t)) of every driver (F, nd): 1 when assembled on the
+        prescribed angle, -1 half a turn away (where the driver equation holds too)."""
+
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""
 

@@ -13,12 +13,14 @@ import numpy as np
 from ..model.schema import Case, Driver, Joint
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms
+from .drivers import driver_angle
 from .rotations import rotation_from_euler_parameters
 
 
 class _Writer:
     def __init__(self, case: Case, terms: ConstraintTerms):
         self.case, self.terms = case, terms
+        self.driver_vectors: list[tuple[int, int, int, float]] = []
 
     def vec(self, body_name: str, local, point: bool = False) -> int:
         return self.terms.vector(self.case.body_index(body_name), local, point)
@@ -76,12 +78,33 @@ class _Writer:
         c = self.terms.add(ConstraintInfo(driver.name, "driver", driver.name, "N·m"))
         self.terms.dot(c, vb, vc, s_cos, kind=1, driver=d)
         self.terms.dot(c, va, vc, s_sin, kind=2, driver=d)
+        # cos(θ_actual - θ) = (a·c)cos θ + (b·c)sin θ; about arm 2, (a·c)cos θ - (b·c)sin θ
+        self.driver_vectors.append((va, vb, vc, -s_cos * s_sin))
 
 
-def add_joints_and_drivers(case: Case, terms: ConstraintTerms) -> None:
-    """Append the equations of every joint, then of every driver, of ``case`` to ``terms``."""
+def add_joints_and_drivers(case: Case, terms: ConstraintTerms) -> list[tuple[int, int, int, float]]:
+    """Append the equations of every joint, then of every driver, of ``case`` to ``terms``.
+
+    Returns per driver the vectors (a, b, c) of its equation and the sign of the b·c
+    term of cos(θ_actual - θ(t)) (see :func:`driver_cosines`).
+    """
     w = _Writer(case, terms)
     for joint in case.joints:
         w.joint(joint)
     for d, driver in enumerate(case.drivers):
         w.driver(d, driver)
+    return w.driver_vectors
+
+
+def driver_cosines(drivers: tuple[Driver, ...], vectors: np.ndarray,
+                   terms: list[tuple[int, int, int, float]], t: np.ndarray) -> np.ndarray:
+    """cos(θ_actual - θ(t)) per driver (F, nd), from the vectors x (F, nv, 3) of the
+    equations: 1 on the assembled branch, -1 half a turn away, where
+    sin(θ_actual - θ(t)) = 0 holds as well."""
+    out = np.empty((vectors.shape[0], len(terms)))
+    for d, (va, vb, vc, sign) in enumerate(terms):
+        theta = driver_angle(drivers[d], t)[0]
+        ac = np.einsum("fk,fk->f", vectors[:, va], vectors[:, vc])
+        bc = np.einsum("fk,fk->f", vectors[:, vb], vectors[:, vc])
+        out[:, d] = ac * np.cos(theta) + sign * bc * np.sin(theta)
+    return out

@@ -17,7 +17,7 @@ import numpy as np
 from ..model.schema import Case
 from .base import ConstraintInfo
 from .constraints import ConstraintBlock, ConstraintTerms, VectorConstraints, VectorMap, VectorTable
-from .joints import add_joints_and_drivers
+from .joints import add_joints_and_drivers, driver_cosines
 
 
 class RigidBodyFormulation(ABC):
@@ -40,9 +40,10 @@ class RigidBodyFormulation(ABC):
                                       for c in self.coordinate_labels)
         terms = ConstraintTerms()
         own = self._body_constraints(terms)
-        add_joints_and_drivers(case, terms)
+        self._driver_terms = add_joints_and_drivers(case, terms)
+        self._vectors = self.vector_map(terms.table())
         self._blocks: tuple[ConstraintBlock, ...] = (
-            *own, VectorConstraints(terms, case.drivers, self.vector_map(terms.table())))
+            *own, VectorConstraints(terms, case.drivers, self._vectors))
         self.constraints: tuple[ConstraintInfo, ...] = tuple(
             info for block in self._blocks for info in block.info)
         self._loads = self._applied_loads()
@@ -83,6 +84,9 @@ class RigidBodyFormulation(ABC):
         if len(parts) == 1:
             return parts[0]
         return tuple(np.concatenate(level, axis=1) for level in zip(*parts))
+
+    def driver_cosines(self, q, t):
+        return driver_cosines(self.case.drivers, self._vectors.values(q), self._driver_terms, t)
 
     # -- points and forces ------------------------------------------------------------
     def points(self, q, bodies, local):

@@ -116,9 +116,10 @@ class TreeKinematics:
             for array, value in zip(out, state[body.name]):
                 array[:, i] = value
         keys = [(d.joint, d.coordinate) for d in self.case.drivers]
-        return BodyMotion(*out, axes=np.stack([axes[k][0] for k in keys], axis=1),
-                          centres=np.stack([axes[k][1] for k in keys], axis=1),
-                          distal=self._distal())
+        per_driver = [np.stack([axes[k][i] for k in keys], axis=1) if keys
+                      else np.zeros((F, 0, 3)) for i in (0, 1)]
+        return BodyMotion(*out, axes=per_driver[0], centres=per_driver[1],
+                          distal=self._distal().reshape(len(keys), nb))
 
     def _distal(self) -> np.ndarray:
         """(nd, nb): the bodies below each driver's joint."""

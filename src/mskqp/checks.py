@@ -85,13 +85,13 @@ def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematic
                 "check the magnitudes of its points and of the body poses (SI units, m)")
 
 
-def check_equations(case: Case, f: Formulation, motion: Motion, B: np.ndarray,
+def check_equations(case: Case, f: Formulation, motion: Motion, L: np.ndarray,
                     c: np.ndarray) -> None:
-    """The equations of motion B a + Φ_qᵀ λ = c of every frame have finite terms."""
-    for label, values in (("known forces (gravity, loads, inertia)", c),
-                          ("muscle force directions", B)):
-        flat = values.reshape(values.shape[0], values.shape[1], -1)
-        bad = np.argwhere(~np.all(np.isfinite(flat), axis=2))
+    """The equations of motion B a + Φ_qᵀ λ = c of every frame have finite terms:
+    the known forces c (F, n) and the path Jacobians L (F, nm, n) that make B."""
+    for label, finite in (("known forces (gravity, loads, inertia)", np.isfinite(c)),
+                          ("muscle force directions", np.all(np.isfinite(L), axis=1))):
+        bad = np.argwhere(~finite)
         if bad.size:
             k, j = bad[0]
             coordinate = f.coordinate_names[j]

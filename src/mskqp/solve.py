@@ -60,7 +60,7 @@ def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc
         muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
         so = StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
                                 form=form, lambda_star=lambda_star, reserves=reserves)
-        check_equations(case, f, motion, so.B, so.c)
+        check_equations(case, f, motion, paths.L, so.c)
     return so
 
 

@@ -37,7 +37,7 @@ _GROUND_P = np.array([1.0, 0.0, 0.0, 0.0])
 def _join(r: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Per-body [r; p] from r (..., nb, 3) and p (..., nb, 4), flattened to (..., n)."""
     out = np.concatenate([r, p], axis=-1)
-    return out.reshape(out.shape[:-2] + (-1,))
+    return out.reshape(out.shape[:-2] + (out.shape[-2] * COORDS_PER_BODY,))
 
 
 class EulerVectors:

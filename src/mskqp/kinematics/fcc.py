@@ -25,7 +25,7 @@ COORDS_PER_BODY = 12
 def _stack(r: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Per-body [r; u; v; w] from r (..., nb, 3) and e (..., nb, 3, 3), flattened to (..., n)."""
     out = np.concatenate([r[..., None, :], e], axis=-2)
-    return out.reshape(out.shape[:-3] + (-1,))
+    return out.reshape(out.shape[:-3] + (out.shape[-3] * COORDS_PER_BODY,))
 
 
 class LinearVectors:

@@ -15,7 +15,12 @@ Full form: x = [a; λ], with 0 ≤ a ≤ 1, |λ*| ≤ ``LAMBDA_STAR_BOUND`` (1e-
 benchmark's bound) or λ* removed and fixed at 0 (``lambda_star="fixed"``), the
 other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B a), and
 the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
-coordinate.
+coordinate. Its rows are D*ᵀ(B a - c) with D* = ∂q/∂θ* the coordinate rates per
+unit rate of each muscle-driven angle (Φ_q D* = the λ* columns of the identity,
+:attr:`Motion.driver_jacobian`), so that X* = Rᵀ diag(f̂_CE cos α) and
+y* = D*ᵀ c with R = L D* = ∂l_MT/∂θ* (m/rad, minus the moment arms): built for
+all frames at once without Φ_q, which, with B, is only formed when a full-form
+QP or the multipliers ask for it.
 
 An MTU whose maximum active force vanishes in a frame (f̂_CE ≤ 1e-12·F0, e.g.
 shortening faster than v0) has no say in the objective or the equations there:
@@ -32,6 +37,7 @@ accuracy (ProxQP then reports feasible frames primal infeasible).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -40,6 +46,7 @@ from ..kinematics.base import Formulation
 from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
+from .batch import FrameQPs
 from .problem import QP
 from .reserves import check_weight, with_reserves
 
@@ -77,18 +84,28 @@ class StaticOptimization:
         self.formulation = formulation
         self.motion, self.muscles = motion, muscles
         self.star = np.asarray(lambda_star_rows, dtype=int)
-        self.nm, self.m = len(case.mtus), motion.phi_q.shape[1]
+        self.nm, self.m = len(case.mtus), len(formulation.constraints)
         self.free = np.setdiff1d(np.arange(self.m), self.star)
         self.reserve_weight = check_weight(reserves)
         self.nr = len(self.star) if reserves is not None else 0
         self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u
         self.bounded_star = lambda_star == "bound" and not self.nr  # λ* are variables
         self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
-        cos_a = muscles.cos_alpha
-        self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
+        self.paths = paths
         Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
-        self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * cos_a)
+        self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * muscles.cos_alpha)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
+        drivers = [i for i, c in enumerate(formulation.constraints) if c.kind == "driver"]
+        D_star = motion.driver_jacobian[:, :, [drivers.index(i) for i in self.star]]
+        self.R = np.einsum("fin,fnd->fid", paths.L, D_star)  # ∂l_MT/∂θ*, m/rad
+        self.X_star = np.swapaxes(self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None], 1, 2)
+        self.y_star = np.einsum("fn,fnd->fd", self.c, D_star)
+
+    @cached_property
+    def B(self) -> np.ndarray:
+        """(F, n, nm): generalized force per unit activation, Lᵀ diag(f̂_CE cos α)."""
+        s = self.muscles
+        return np.einsum("fin,fi->fni", self.paths.L, s.f_hat_ce * s.cos_alpha)
 
     @property
     def frames(self) -> int:
@@ -126,9 +143,20 @@ class StaticOptimization:
         With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ_opt u = y*.
         """
         P_a, q_a, _ = self.objective(k)
-        X, y = self._multiplier_map(k)
-        qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), self.a_max[k].copy())
+        qp = QP(P_a, q_a, self.X_star[k], self.y_star[k], np.zeros(self.nm), self.a_max[k].copy())
         return with_reserves(qp, -self.tau_opt * np.eye(self.nr)) if self.nr else qp
+
+    def reduced_frames(self) -> FrameQPs:
+        """The reduced QPs of all frames at once (the same problems as :meth:`reduced`)."""
+        s, F, nr = self.muscles, self.frames, self.nr
+        w = 1.0 / s.F0**2
+        p = np.concatenate([2.0 * w * s.f_hat_ce**2, np.full((F, nr), 2.0)], axis=1)
+        q = np.concatenate([2.0 * w * s.f_hat_ce * s.F_pe, np.zeros((F, nr))], axis=1)
+        X = np.concatenate([self.X_star, np.broadcast_to(-self.tau_opt * np.eye(nr),
+                                                         (F, len(self.star), nr))], axis=2)
+        lb = np.concatenate([np.zeros((F, self.nm)), np.full((F, nr), -np.inf)], axis=1)
+        ub = np.concatenate([self.a_max, np.full((F, nr), np.inf)], axis=1)
+        return FrameQPs(p, q, X, self.y_star, lb, ub)
 
     def build(self, k: int) -> QP:
         """The QP of frame k in this builder's form."""
@@ -148,12 +176,6 @@ class StaticOptimization:
             lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
         qp = QP(P, q, A, self.c[k].copy(), lb, ub)
         return with_reserves(qp, self.tau_opt * self._reserve_columns(k)) if self.nr else qp
-
-    def _multiplier_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """X, y with λ(a) = y - X a = Φ_q⁻ᵀ (c - B a)."""
-        JT = self.motion.phi_q[k].T
-        sol = np.linalg.solve(JT, np.column_stack([self.B[k], self.c[k]]))
-        return sol[:, :-1], sol[:, -1]
 
     def unpack(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Activations a and all multipliers λ (λ* included) from a solution x of frame k.
@@ -188,6 +210,20 @@ class StaticOptimization:
         its reduced QP (the exact optimum, say), whatever ``form`` is."""
         a, tau = x[:self.nm].copy(), self.reserve_moments(x)
         return a, self._multipliers(k, a, tau), tau
+
+    def multipliers_of(self, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """λ (F, m) of every frame from activations (F, nm) and reserves (F, nr): the
+        equations of motion solved with Φ_q square, then λ* held at 0 as the problem
+        holds it (what it was is the moment imbalance, left to the EOM residual)."""
+        rhs = self.c - np.einsum("fni,fi->fn", self.B, a)
+        if self.nr:
+            rhs = rhs + np.einsum("fdn,fd->fn", self.motion.phi_q[:, self.star[:self.nr]], tau)  # -R τ
+        good = np.all(np.isfinite(rhs), axis=1)
+        lam = np.full((self.frames, self.m), np.nan)
+        JT = np.swapaxes(self.motion.phi_q[good], 1, 2)
+        lam[good] = np.linalg.solve(JT, rhs[good][..., None])[..., 0]
+        lam[:, self.star] = np.where(good[:, None], 0.0, np.nan)
+        return lam
 
     def reserve_moments(self, x: np.ndarray) -> np.ndarray:
         """Reserve moments τ = τ_opt u (N·m, positive along each driven angle) of a solution x."""

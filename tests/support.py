@@ -10,9 +10,13 @@ CASES = ("case1", "case2", "case3", "case4", "case5")
 FORMULATIONS = ("fcc", "euler")
 
 
+FULL_FORM_SOLVER = "proxqp:tight"  # the default exact backend solves the reduced form only
+
+
 @cache
-def solved(case: str, form: str = "full", formulation: str = "fcc") -> mskqp.Result:
-    return mskqp.solve(case, form=form, formulation=formulation)
+def solved(case: str, form: str = mskqp.DEFAULT_FORM, formulation: str = "fcc") -> mskqp.Result:
+    solver = FULL_FORM_SOLVER if form == "full" else None
+    return mskqp.solve(case, solver=solver, form=form, formulation=formulation)
 
 
 def opensim_or_skip():

@@ -12,11 +12,18 @@ from mskqp.qp.problem import QPSolution, residuals
 from support import CASES
 
 
+def test_the_builder_gives_the_same_problems_all_at_once():
+    so = mskqp.prepare("case5", form="reduced", reserves=0.5)
+    Q, ref = so.reduced_frames(), _frames_of(so)
+    for name in ("p", "q", "X", "y", "lb", "ub"):
+        assert np.array_equal(getattr(Q, name), getattr(ref, name)), name
+
+
 def _frames_of(so) -> FrameQPs:
     qps = [so.reduced(k) for k in range(so.frames)]
     return FrameQPs(np.array([np.diag(qp.P) for qp in qps]), np.array([qp.q for qp in qps]),
                     np.array([qp.A for qp in qps]), np.array([qp.b for qp in qps]),
-                    qps[0].lb, qps[0].ub)
+                    np.array([qp.lb for qp in qps]), np.array([qp.ub for qp in qps]))
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -43,7 +50,7 @@ def test_random_problems_with_bounds_active_and_inactive():
     lb, ub = np.zeros(n), np.ones(n)
     ub[-1] = np.inf  # an unbounded variable, like a reserve moment
     lb[-1] = -np.inf
-    Q = FrameQPs(p, q, X, y, lb, ub)
+    Q = FrameQPs(p, q, X, y, np.broadcast_to(lb, (F, n)), np.broadcast_to(ub, (F, n)))
     sol = solve_frames(Q)
     assert sol.converged.mean() > 0.95  # the rest are left to the caller, never wrong
     for k in np.flatnonzero(sol.converged):
@@ -60,6 +67,6 @@ def test_random_problems_with_bounds_active_and_inactive():
 def test_singular_guesses_are_reported_not_solved():
     # one equality, but its only variable is pushed against a bound it cannot leave
     Q = FrameQPs(np.ones((1, 1)), np.array([[5.0]]), np.ones((1, 1, 1)), np.array([[2.0]]),
-                 np.zeros(1), np.ones(1))
+                 np.zeros((1, 1)), np.ones((1, 1)))
     sol = solve_frames(Q)
     assert not sol.converged[0]

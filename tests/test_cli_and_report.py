@@ -29,7 +29,7 @@ def test_run_writes_the_data_report(tmp_path, capsys):
     columns = header[-1].lstrip("# ").split("\t")
     assert columns[:3] == ["t [s]", "a [-]", "F_MT [N]"]
     assert columns[-1] == "body3.v_z [m/s]"
-    assert any("solver: proxqp" in h and "eps_abs" in h for h in header)
+    assert any("solver: exact" in h and "max_iter" in h for h in header)
     # the file holds what the library computed
     r = solved("case5")
     i = r.mtu_names.index("E12")

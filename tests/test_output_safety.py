@@ -19,7 +19,7 @@ import mskqp
 import mskqp.report.writer as writer
 from mskqp.cli import main
 from mskqp.report.folder import OutputError
-from support import solved
+from support import FULL_FORM_SOLVER, solved
 
 CASE1 = Path(mskqp.load_case("case1").source).read_text()
 
@@ -156,7 +156,9 @@ def test_same_inputs_give_bit_identical_files(tmp_path, capsys, args):
 
 
 def test_reported_answer_is_the_verified_optimum_within_the_backends_tolerance():
-    polished, raw = solved("case5"), mskqp.solve("case5", polish=False)
+    # a backend whose own answer differs from the optimum in its last digits
+    polished = solved("case5", "full")
+    raw = mskqp.solve("case5", solver=FULL_FORM_SOLVER, form="full", polish=False)
     assert polished.polished and not raw.polished
     err = np.array([m.check.activation_error for m in raw.metrics])
     assert np.all(np.abs(polished.a - raw.a).max(axis=1) <= err + 1e-15)

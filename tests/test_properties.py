@@ -29,6 +29,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import mskqp
+from support import FULL_FORM_SOLVER
 from mskqp.cli import main
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.model import parse_case, shipped_cases
@@ -139,7 +140,8 @@ def test_random_chains_certify_and_their_derivatives_match(text, weight, seed):
 
     answers = {}
     for form in ("full", "reduced"):
-        r = mskqp.solve(case, form=form, reserves=weight, polish=False, fallback=CHAIN)
+        r = mskqp.solve(case, solver=FULL_FORM_SOLVER if form == "full" else None, form=form,
+                        reserves=weight, polish=False, fallback=CHAIN)
         assert r.ok, r.failures[:2]
         assert np.max(r.kinematic_violation) < 1e-10
         answers[form] = (r.a, r.reserves)

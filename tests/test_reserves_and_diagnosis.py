@@ -16,6 +16,7 @@ import pytest
 from scipy.optimize import minimize
 
 import mskqp
+from support import FULL_FORM_SOLVER
 from mskqp.cli import main
 from test_physics import muscle_moment, required_moment
 
@@ -33,7 +34,8 @@ def weak_path() -> Path:
 
 @cache
 def weak(reserves: float | None = None, form: str = "full") -> mskqp.Result:
-    return mskqp.solve(weak_path(), reserves=reserves, form=form)
+    return mskqp.solve(weak_path(), reserves=reserves, form=form,
+                       solver=FULL_FORM_SOLVER if form == "full" else None)
 
 
 def joint_space(result: mskqp.Result, k: int) -> tuple[float, float, float, float]:

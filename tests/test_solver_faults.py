@@ -67,7 +67,8 @@ REASONS = {
 
 
 def test_every_faulty_frame_is_caught_and_solved_by_the_fallback():
-    r = mskqp.solve("case1", solver=FaultySolver(), fallback=["proxqp:tight"], time_limit=LIMIT)
+    r = mskqp.solve("case1", solver=FaultySolver(), fallback=["proxqp:tight"], time_limit=LIMIT,
+                    form="full")
     assert r.ok, r.failures[:3]
     faults = [fault_of(k) for k in range(201)]
     bad = sum(f != "ok" for f in faults)
@@ -86,12 +87,13 @@ def test_every_faulty_frame_is_caught_and_solved_by_the_fallback():
         if fault == "slow":
             assert attempt.seconds >= SLEEP
     # the answer is the one a healthy backend gives, frame by frame
-    assert np.max(np.abs(r.a - solved("case1").a)) < 1e-12
+    assert np.max(np.abs(r.a - solved("case1", "full").a)) < 1e-12
 
 
 def test_a_frame_no_backend_solves_is_failed_with_every_reason(tmp_path):
     always = lambda fault: FaultySolver(lambda k: fault)  # noqa: E731
-    r = mskqp.solve("case1", solver=always("raise"), fallback=[always("nan"), always("wrong")])
+    r = mskqp.solve("case1", solver=always("raise"), fallback=[always("nan"), always("wrong")],
+                    form="full")
     assert not r.ok and len(r.failures) == 201
     assert np.isnan(r.a).all() and np.isnan(r.F_mt).all() and np.isnan(r.multipliers).all()
     m = r.metrics[10]

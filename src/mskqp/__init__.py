@@ -22,10 +22,10 @@ from .errors import KinematicsError, ModelError, MskqpError, SolverUnavailable  
 from .model import Case, load_case, shipped_cases  # noqa: E402
 from .qp.certify import Tolerances  # noqa: E402
 from .result import Result  # noqa: E402
-from .solve import DEFAULT_SOLVER, prepare, solve  # noqa: E402
+from .solve import DEFAULT_FORM, DEFAULT_SOLVER, prepare, solve  # noqa: E402
 
 __all__ = [
-    "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError", "Result",
+    "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError", "Result",
     "SolverUnavailable", "Tolerances", "__version__", "load_case", "prepare",
     "shipped_cases", "solve",
 ]

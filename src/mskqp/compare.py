@@ -19,7 +19,7 @@ import numpy as np
 from .model import Case
 from .report.writer import mtu_table
 from .result import Result
-from .solve import solve
+from .solve import DEFAULT_FORM, solve
 
 ACTIVATION_TOLERANCE = 1e-8  # -, activations
 VALUE_TOLERANCE = 1e-9  # every other column and multiplier, in its own unit
@@ -119,7 +119,7 @@ def compare_results(a: Result, b: Result) -> Comparison:
 
 
 def compare_formulations(case: Case | str | Path, solver: str | None = None,
-                         form: str = "full",
+                         form: str = DEFAULT_FORM,
                          formulations: tuple[str, str] = ("fcc", "euler")) -> Comparison:
     """Solve ``case`` with both formulations and compare every reported quantity."""
     a, b = (solve(case, solver=solver, form=form, formulation=f) for f in formulations)

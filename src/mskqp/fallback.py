@@ -8,6 +8,10 @@ limit. A frame that no backend solves is reported failed with every attempt's
 reason (the last backend's checks, and the earlier ones as rejected attempts), and
 its values are NaN. Only certified solutions warm-start the next frame.
 
+A backend that solves every frame at once (``solve_frames``, the exact backend on
+the reduced form) gets them all in one call; the frames it fails then go, one by
+one, to the rest of the chain, and its time is shared evenly between the frames.
+
 Time limit: each backend call is timed here (wall time) and an answer that took
 longer is rejected after the call returns; a call is never interrupted and nothing
 is killed. Backends with a wall-time option of their own (OSQP and Clarabel:
@@ -27,7 +31,7 @@ import numpy as np
 from .backends import FrameSolver, make_solver
 from .errors import MskqpError
 from .qp.build import StaticOptimization
-from .qp.certify import FrameCheck, Tolerances, certify_frame
+from .qp.certify import FrameCheck, Tolerances, certify_frame, certify_frames
 from .qp.problem import QP, QPSolution
 
 OWN_TIME_LIMIT = {"osqp": "time_limit", "clarabel": "time_limit"}
@@ -95,6 +99,45 @@ class SolverChain:
         """A chain from solver specifications (``backend[/path][:profile]``) or solvers."""
         return cls([make_solver(s) if isinstance(s, str) else s for s in (solver, *fallback)],
                    time_limit)
+
+    def solve_all(self, so: StaticOptimization, tol: Tolerances) -> list[FrameOutcome]:
+        """Every frame of ``so``: at once where the primary backend can, else in order,
+        each frame warm-started from the last certified answer."""
+        if so.form == "reduced" and hasattr(self.solvers[0], "solve_frames"):
+            return self._solve_batch(so, tol)
+        outcomes, x0 = [], None
+        for k in range(so.frames):
+            outcomes.append(self.solve(so, k, x0, tol))
+            if outcomes[-1].check.ok:
+                x0 = outcomes[-1].x  # only certified answers warm-start the next frame
+        return outcomes
+
+    def _solve_batch(self, so: StaticOptimization, tol: Tolerances) -> list[FrameOutcome]:
+        Q = so.reduced_frames()
+        start = time.perf_counter()
+        sol = self.solvers[0].solve_frames(Q)
+        seconds = (time.perf_counter() - start) / so.frames
+        checks = certify_frames(Q, sol, so.nm, tol)
+        name, nm = self.labels[0], so.nm
+        rest = SolverChain(self.solvers[1:], self.time_limit) if len(self.solvers) > 1 else None
+        outcomes = []
+        for k, check in enumerate(checks):
+            x = sol.x[k] if np.all(np.isfinite(sol.x[k])) else None
+            if self.time_limit is not None and seconds > self.time_limit:
+                check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
+            status = "optimal (KKT verified)" if sol.converged[k] else "active set not found"
+            outcome = FrameOutcome(
+                None if x is None else x[:nm], None,
+                so.reserve_moments(x) if so.nr and x is not None else None, x,
+                QPSolution(x, sol.mu[k], sol.z[k], bool(sol.converged[k]), status,
+                           int(sol.iterations[k]), seconds), check, name, seconds, ())
+            if not check.ok and rest is not None:
+                retry = rest.solve(so, k, None, tol)
+                retry.rejected = (Attempt(name, "; ".join(check.failures), seconds),
+                                  *retry.rejected)
+                outcome = retry
+            outcomes.append(outcome)
+        return outcomes
 
     def solve(self, so: StaticOptimization, k: int, x0: np.ndarray | None,
               tol: Tolerances) -> FrameOutcome:

@@ -53,7 +53,7 @@ class Result:
     """Everything :func:`mskqp.solve` computed for one case."""
 
     def __init__(self, so: "StaticOptimization", activations: np.ndarray,
-                 multipliers: np.ndarray, metrics: list[FrameMetrics], spec: SolverSpec,
+                 multipliers: np.ndarray | None, metrics: list[FrameMetrics], spec: SolverSpec,
                  options: dict[str, Any], formulation: str, tolerances: Tolerances,
                  timings: dict[str, float], reserves: np.ndarray | None = None,
                  infeasible: tuple[Infeasibility, ...] = (), fallback: tuple[str, ...] = (),
@@ -67,9 +67,11 @@ class Result:
         ok = np.array([m.check.ok for m in metrics])
         self.certified = ok
         self._activations = np.where(ok[:, None], activations, np.nan)
-        self._multipliers = np.where(ok[:, None], multipliers, np.nan)
         tau = np.zeros((len(metrics), so.nr)) if reserves is None else reserves
         self._reserves = np.where(ok[:, None], tau, np.nan)
+        # None: derived from the reported activations and reserves on first use
+        self._multipliers = None if multipliers is None else np.where(ok[:, None], multipliers,
+                                                                      np.nan)
         self.infeasible = infeasible  # frames whose muscles lack capacity (no reserves)
         self.fallback, self.time_limit = fallback, time_limit  # solver chain after spec
         self.polished = polished  # arrays hold the verified exact optimum, not the backend's x
@@ -116,11 +118,13 @@ class Result:
     @property
     def multipliers(self) -> np.ndarray:
         """Lagrange multipliers λ (F, m) in constraint order; λ* included."""
+        if self._multipliers is None:
+            self._multipliers = self.problem.multipliers_of(self.a, self.reserves)
         return self._multipliers
 
     @property
     def lambda_star(self) -> np.ndarray:
-        return self._multipliers[:, self.problem.star]
+        return self.multipliers[:, self.problem.star]
 
     @property
     def eom_residual(self) -> np.ndarray:

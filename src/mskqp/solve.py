@@ -15,7 +15,8 @@ from .backends import FrameSolver
 from .backends.base import SolverSpec
 from .checks import check_drivers, check_equations, check_motion, check_paths, located
 from .diagnose import diagnose_frame
-from .fallback import SolverChain
+from .errors import MskqpError
+from .fallback import SolverChain, label
 from .kinematics.analysis import analyse
 from .kinematics.base import Formulation
 from .model import Case, load_case
@@ -24,7 +25,8 @@ from .qp.build import StaticOptimization, lambda_star_rows
 from .qp.certify import Tolerances
 from .result import FrameMetrics, Result
 
-DEFAULT_SOLVER = "proxqp:tight"
+DEFAULT_SOLVER = "exact"
+DEFAULT_FORM = "reduced"
 FORMULATIONS = ("fcc", "euler")
 
 
@@ -42,7 +44,7 @@ def formulation_for(case: Case, name: str = "fcc") -> Formulation:
     raise ValueError(f"unknown formulation '{name}'; choose one of {', '.join(FORMULATIONS)}")
 
 
-def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc",
+def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str = "fcc",
             lambda_star: str = "bound", reserves: float | None = None) -> StaticOptimization:
     """Kinematics and muscle states of every frame, and the QP builder over them.
 
@@ -64,7 +66,7 @@ def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc
     return so
 
 
-def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form: str = "full",
+def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form: str = DEFAULT_FORM,
           formulation: str = "fcc", lambda_star: str = "bound",
           tolerances: Tolerances | None = None, reserves: float | None = None,
           fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
@@ -90,40 +92,47 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form
     """
     chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
     primary = chain.solvers[0]
+    if form != "reduced" and hasattr(primary, "solve_frames"):
+        raise MskqpError(f"solver '{label(primary)}' solves the reduced form only; use "
+                         "form 'reduced' or a QP backend such as proxqp:tight for the full form")
     spec = SolverSpec(primary.backend, primary.path, primary.profile)
     tol = tolerances or Tolerances()
     start = time.perf_counter()
     so = prepare(case, form=form, formulation=formulation, lambda_star=lambda_star,
                  reserves=reserves)
     prepared = time.perf_counter()
-    F, nm, m = so.frames, so.nm, so.m
+    F, nm = so.frames, so.nm
     activations = np.full((F, nm), np.nan)
-    multipliers = np.full((F, m), np.nan)
     tau = np.full((F, so.nr), np.nan)
+    multipliers = None if polish else np.full((F, so.m), np.nan)
     metrics: list[FrameMetrics] = []
     infeasible = []
-    x0 = None
-    for k in range(F):
-        out = chain.solve(so, k, x0, tol)
-        if out.check.ok:
-            x0 = out.x  # only certified answers warm-start the next frame
-        answer = (so.from_reduced(k, out.check.optimum) if out.check.ok and polish
-                  else (out.a, out.lam, out.tau))
-        if answer[0] is not None:
-            activations[k], multipliers[k] = answer[0], answer[1]
+    outcomes = chain.solve_all(so, tol)
+    answered = np.array([out.a is not None for out in outcomes])
+    a_solver = np.array([out.a if out.a is not None else np.full(nm, np.nan) for out in outcomes])
+    objective = so.case.specific_tension**2 * so.stress_objective(a_solver)
+    for k, out in enumerate(outcomes):
+        if out.check.ok and polish:
+            activations[k] = out.check.optimum[:nm]
+            tau[k] = so.reserve_moments(out.check.optimum)
+        elif out.a is not None:
+            activations[k] = out.a
             if so.nr:
-                tau[k] = answer[2]
+                tau[k] = out.tau
+            if multipliers is not None:
+                multipliers[k] = out.lam
         diagnosis = None if out.check.ok or so.nr else diagnose_frame(so, k, tol.eom)
         if diagnosis is not None:
             out.check.failures.insert(0, str(diagnosis))
             infeasible.append(diagnosis)
-        P_a, q_a, const = so.objective(k)
-        objective = (np.nan if out.a is None else
-                     so.case.specific_tension**2 * float(0.5 * out.a @ P_a @ out.a
-                                                         + q_a @ out.a + const))
         metrics.append(FrameMetrics(k, float(so.motion.t[k]), out.solver,
                                     str(out.solution.status), out.solution.iterations,
-                                    out.seconds, objective, out.check, out.rejected))
+                                    out.seconds, float(objective[k]) if answered[k] else np.nan,
+                                    out.check, out.rejected))
+    if multipliers is not None:  # unpolished: the backends' own λ, else from the answer
+        derived = np.array([out.lam is None for out in outcomes]) & answered
+        if derived.any():
+            multipliers[derived] = so.multipliers_of(activations, tau)[derived]
     timings = {"kinematics_s": prepared - start,
                "optimization_s": time.perf_counter() - prepared}
     return Result(so, activations, multipliers, metrics, spec, primary.options,

@@ -9,8 +9,8 @@ from .base import (
     known_backends, make_solver, parse_spec,
 )
 
-_MODULES = ("qpsolvers_path", "osqp", "proxqp", "clarabel", "daqp", "piqp", "quadprog", "highs",
-            "cvxpy_ref")
+_MODULES = ("qpsolvers_path", "exact", "osqp", "proxqp", "clarabel", "daqp", "piqp", "quadprog",
+            "highs", "cvxpy_ref")
 
 
 def load_all() -> None:

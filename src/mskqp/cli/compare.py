@@ -7,7 +7,7 @@ import sys
 
 from ..compare import compare_formulations, format_table
 from ..qp.build import FORMS
-from ..solve import DEFAULT_SOLVER
+from ..solve import DEFAULT_FORM, DEFAULT_SOLVER
 from .run import case_list
 
 
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", help="a case file (.toml), a shipped case name or 'all'")
     p.add_argument("--solver", default=DEFAULT_SOLVER,
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
-    p.add_argument("--form", choices=FORMS, default="full", help="QP form (default: full)")
+    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM, help=f"QP form (default: {DEFAULT_FORM})")
     p.set_defaults(func=run)
 
 

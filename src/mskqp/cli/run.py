@@ -10,7 +10,7 @@ from pathlib import Path
 from ..model import load_case, shipped_cases
 from ..qp.build import FORMS
 from ..report.folder import check_target
-from ..solve import DEFAULT_SOLVER, FORMULATIONS, solve
+from ..solve import DEFAULT_FORM, DEFAULT_SOLVER, FORMULATIONS, solve
 from . import progress, robustness, summary
 
 OUTPUT_FORMATS = ("report", "tidy")
@@ -26,8 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
     p.add_argument("--solver", default=DEFAULT_SOLVER,
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
-    p.add_argument("--form", choices=FORMS, default="full",
-                   help="full: activations and multipliers; reduced: activations only")
+    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
+                   help="reduced: activations only, multipliers from the equations of motion "
+                        f"(default); full: activations and multipliers (default: {DEFAULT_FORM})")
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")

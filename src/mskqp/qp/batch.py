@@ -4,7 +4,8 @@ Each frame k poses
 
     minimise ½ xᵀ diag(p_k) x + q_kᵀ x   subject to   X_k x = y_k,   lb ≤ x ≤ ub
 
-with p_k > 0 (the stress objective and reserve penalties are diagonal). Its dual
+with p_k > 0 (the stress objective and reserve penalties are diagonal), except on
+variables pinned by lb = ub (an MTU held inactive), which never move. Its dual
 is a concave piecewise quadratic in the few equality multipliers μ: for given μ
 the best x is the clipped x(μ) = clip(-(q + Xᵀμ)/p, lb, ub), and the dual's
 gradient is X x(μ) - y. Semismooth Newton directions on μ, with the Hessian
@@ -34,8 +35,8 @@ from .problem import QP
 
 @dataclass(frozen=True)
 class FrameQPs:
-    """The reduced QPs of F frames: ``p``, ``q`` (F, n); ``X`` (F, m, n); ``y`` (F, m);
-    ``lb``, ``ub`` (n,), ±inf allowed."""
+    """The reduced QPs of F frames: ``p``, ``q``, ``lb``, ``ub`` (F, n), bounds ±inf
+    allowed; ``X`` (F, m, n); ``y`` (F, m)."""
 
     p: np.ndarray
     q: np.ndarray
@@ -50,7 +51,7 @@ class FrameQPs:
 
     def frame(self, k: int) -> QP:
         """Frame k as a general :class:`~.problem.QP`."""
-        return QP(np.diag(self.p[k]), self.q[k], self.X[k], self.y[k], self.lb, self.ub)
+        return QP(np.diag(self.p[k]), self.q[k], self.X[k], self.y[k], self.lb[k], self.ub[k])
 
 
 @dataclass(frozen=True)
@@ -64,19 +65,27 @@ class FrameSolutions:
     iterations: np.ndarray
 
 
+def _curvature(Q: FrameQPs, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p of frames ``idx`` with pinned variables (lb = ub) set to 1, and the pins."""
+    pinned = Q.lb[idx] == Q.ub[idx]
+    return np.where(pinned, 1.0, Q.p[idx]), pinned
+
+
 def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
     """x(μ), the held-state pattern and the dual value g(μ), for frames ``idx``."""
     grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)
-    free_x = -grad / Q.p[idx]
-    x = np.clip(free_x, Q.lb, Q.ub)
-    state = np.where(free_x < Q.lb, -1, np.where(free_x > Q.ub, 1, 0)).astype(np.int8)
+    p, pinned = _curvature(Q, idx)
+    free_x = -grad / p
+    lb, ub = Q.lb[idx], Q.ub[idx]
+    x = np.clip(free_x, lb, ub)
+    state = np.where(pinned | (free_x < lb), -1, np.where(free_x > ub, 1, 0)).astype(np.int8)
     g = np.sum(0.5 * Q.p[idx] * x * x + grad * x, axis=1) - np.sum(Q.y[idx] * mu, axis=1)
     return x, state, g
 
 
 def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """S = X W Xᵀ and a flag of regular ones (relative determinant above 1e-12)."""
-    w = np.where(state == 0, 1.0 / Q.p[idx], 0.0)
+    w = np.where(state == 0, 1.0 / _curvature(Q, idx)[0], 0.0)
     S = np.einsum("fen,fn,fgn->feg", Q.X[idx], w, Q.X[idx])
     scale = np.abs(S).max(axis=(1, 2), initial=0.0)
     scale = np.where(scale > 0, scale, 1.0)
@@ -87,9 +96,10 @@ def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray,
 def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     """x, μ, z of the KKT conditions with variables held as ``state`` says
     (-1 lower, +1 upper, 0 free), for frames ``idx``; ok marks a regular Schur system."""
-    p, q, X, y = Q.p[idx], Q.q[idx], Q.X[idx], Q.y[idx]
-    held = np.where(state < 0, Q.lb, np.where(state > 0, Q.ub, 0.0))
-    w = np.where(state == 0, 1.0 / p, 0.0)
+    q, X, y = Q.q[idx], Q.X[idx], Q.y[idx]
+    p = Q.p[idx]
+    held = np.where(state < 0, Q.lb[idx], np.where(state > 0, Q.ub[idx], 0.0))
+    w = np.where(state == 0, 1.0 / _curvature(Q, idx)[0], 0.0)
     m = X.shape[1]
     S, ok = _schur(Q, idx, state) if m else (np.zeros((len(idx), 0, 0)), np.ones(len(idx), bool))
     r = -(y - np.einsum("fen,fn->fe", X, held) + np.einsum("fen,fn->fe", X, w * q))
@@ -101,10 +111,13 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     return x, mu, z, ok
 
 
-def _kkt_holds(Q: FrameQPs, x: np.ndarray, z: np.ndarray, state: np.ndarray) -> np.ndarray:
-    """Free variables within bounds and bound multipliers of the right sign, per frame."""
-    inside = (x >= Q.lb) & (x <= Q.ub)
+def _kkt_holds(Q: FrameQPs, idx: np.ndarray, x: np.ndarray, z: np.ndarray,
+               state: np.ndarray) -> np.ndarray:
+    """Free variables within bounds and bound multipliers of the right sign (either
+    sign on a pinned variable), per frame."""
+    inside = (x >= Q.lb[idx]) & (x <= Q.ub[idx])
     signs = np.where(state < 0, z <= 0, np.where(state > 0, z >= 0, inside))
+    signs |= Q.lb[idx] == Q.ub[idx]
     return np.all(signs, axis=1)
 
 
@@ -117,14 +130,15 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     accumulates φ' and finds its zero.
     """
     c = np.einsum("fen,fe->fn", Q.X[idx], d)  # Xᵀ d
-    p = Q.p[idx]
-    u0 = -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) / p
-    b = -c / p
+    p, pinned = _curvature(Q, idx)
+    lb, ub = Q.lb[idx], Q.ub[idx]
+    u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) / p)
+    b = np.where(pinned, 0.0, -c / p)  # a pinned variable stays on its bound
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_low, t_up = (Q.lb - u0) / b, (Q.ub - u0) / b
+        t_low, t_up = (lb - u0) / b, (ub - u0) / b
     # free just after t = 0 (a variable exactly on a bound counts by where it is heading)
-    inside = (((u0 > Q.lb) | ((u0 == Q.lb) & (b > 0)))
-              & ((u0 < Q.ub) | ((u0 == Q.ub) & (b < 0))))
+    inside = (((u0 > lb) | ((u0 == lb) & (b > 0)))
+              & ((u0 < ub) | ((u0 == ub) & (b < 0))))
     enter = np.where(b > 0, t_low, t_up)  # where u reaches the inside (from below/above)
     leave = np.where(b > 0, t_up, t_low)  # where u leaves it
     moving = b != 0
@@ -132,7 +146,7 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     leave = np.where(moving & (leave > 0), leave, np.inf)
     slope_i = c * b  # ≤ 0
     slope0 = np.sum(np.where(inside, slope_i, 0.0), axis=1)
-    phi0 = np.sum(c * np.clip(u0, Q.lb, Q.ub), axis=1) - np.sum(Q.y[idx] * d, axis=1)
+    phi0 = np.sum(c * np.clip(u0, lb, ub), axis=1) - np.sum(Q.y[idx] * d, axis=1)
     times = np.concatenate([enter, leave], axis=1)
     change = np.concatenate([np.where(np.isfinite(enter), slope_i, 0.0),
                              np.where(np.isfinite(leave), -slope_i, 0.0)], axis=1)
@@ -179,7 +193,7 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
         xc, state, g = _clipped(Q, todo, mu[todo])
         # The exact KKT solution of the current pattern: the optimum if its conditions hold.
         xs, mus, zs, ok = _solve_guess(Q, todo, state)
-        done = ok & _kkt_holds(Q, xs, zs, state)
+        done = ok & _kkt_holds(Q, todo, xs, zs, state)
         x[todo[done]], mu_out[todo[done]], z[todo[done]] = xs[done], mus[done], zs[done]
         converged[todo[done]] = True
         todo, xc, state, g = todo[~done], xc[~done], state[~done], g[~done]

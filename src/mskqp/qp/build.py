@@ -128,6 +128,11 @@ class StaticOptimization:
         f_hat, F_pe = s.f_hat_ce[k], s.F_pe[k]
         return np.diag(2.0 * w * f_hat**2), 2.0 * w * f_hat * F_pe, float(w @ F_pe**2)
 
+    def stress_objective(self, a: np.ndarray) -> np.ndarray:
+        """Σ ((a f̂ + F_PE)/F0)² of activations a (F, nm) in every frame (F,)."""
+        s = self.muscles
+        return np.sum(((a * s.f_hat_ce + s.F_pe) / s.F0) ** 2, axis=1)
+
     def variables(self) -> int:
         if self.form == "reduced":
             return self.nm + self.nr
@@ -152,8 +157,9 @@ class StaticOptimization:
         w = 1.0 / s.F0**2
         p = np.concatenate([2.0 * w * s.f_hat_ce**2, np.full((F, nr), 2.0)], axis=1)
         q = np.concatenate([2.0 * w * s.f_hat_ce * s.F_pe, np.zeros((F, nr))], axis=1)
-        X = np.concatenate([self.X_star, np.broadcast_to(-self.tau_opt * np.eye(nr),
-                                                         (F, len(self.star), nr))], axis=2)
+        reserve_columns = np.zeros((F, len(self.star), nr))
+        reserve_columns[:, np.arange(nr), np.arange(nr)] = -self.tau_opt  # as reduced(k)
+        X = np.concatenate([self.X_star, reserve_columns], axis=2)
         lb = np.concatenate([np.zeros((F, self.nm)), np.full((F, nr), -np.inf)], axis=1)
         ub = np.concatenate([self.a_max, np.full((F, nr), np.inf)], axis=1)
         return FrameQPs(p, q, X, self.y_star, lb, ub)

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .batch import FrameQPs, FrameSolutions
 from .build import FrameTerms, StaticOptimization
 from .exact import exact_solve
 from .problem import QP, QPSolution, residuals
@@ -105,6 +106,73 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
     if not optimum.found:
         check.failures[-1] = f"activation: optimum not verified ({optimum.status})"
     return check
+
+
+def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -> list[FrameCheck]:
+    """Check the answers to every frame's reduced QP at once (the exact backend's answers).
+
+    The checks are those of :func:`certify` for the reduced form, from the returned
+    x, μ and z: ``eom`` is the moment balance of every muscle-driven coordinate,
+    |X x - y|∞ (N·m), the equations of motion along the driven angles (the reduced
+    form holds λ* at 0, so ``lambda_star`` is 0); ``dual`` and ``gap`` as
+    :func:`~.problem.residuals`. ``activation`` bounds the distance to the true
+    optimum a posteriori, as :func:`~.exact.error_bound` does: moving the free
+    variables by the least-norm Δ that makes X x = y exact leaves the exact optimum of
+    the QP with q shifted by r = P(x + Δ) + q + Xᵀμ + z, which the true one differs
+    from by at most ‖r‖₂/min p; so |x - x*| ≤ |Δ|∞ + ‖r‖₂/min p (inf when the
+    premises fail: a bound multiplier off its bound or of the wrong sign).
+    """
+    x, mu, z = sol.x, sol.mu, sol.z
+    finite = np.all(np.isfinite(x), axis=1) & np.all(np.isfinite(mu), axis=1)
+    F = len(x)
+    with np.errstate(invalid="ignore"):
+        balance = np.einsum("fen,fn->fe", Q.X, x) - Q.y
+        eom = np.max(np.abs(balance), axis=1, initial=0.0)
+        a = x[:, :nm]
+        bounds = np.maximum(np.max(-a, axis=1, initial=0.0), np.max(a - 1.0, axis=1, initial=0.0))
+        outside = np.maximum(np.max(Q.lb - x, axis=1, initial=0.0),
+                             np.max(x - Q.ub, axis=1, initial=0.0))
+        primal = np.maximum(eom, outside)
+        grad = Q.p * x + Q.q + np.einsum("fen,fe->fn", Q.X, mu)
+        dual = np.max(np.abs(grad + z), axis=1, initial=0.0)
+        support = (np.where(np.isfinite(Q.ub), Q.ub, 0.0) * np.maximum(z, 0.0)
+                   + np.where(np.isfinite(Q.lb), Q.lb, 0.0) * np.minimum(z, 0.0)).sum(axis=1)
+        gap = np.abs(np.sum(Q.p * x * x + Q.q * x, axis=1) + np.sum(Q.y * mu, axis=1) + support)
+        free = (z == 0) & (Q.lb != Q.ub)  # pinned variables (lb = ub) cannot move
+        premises = (np.all(np.where(z < 0, x == Q.lb, True), axis=1)
+                    & np.all(np.where(z > 0, x == Q.ub, True), axis=1))
+        Xf = Q.X * free[:, None, :]
+        S = np.einsum("fen,fgn->feg", Xf, Xf)
+        m = Q.X.shape[1]
+        regular = np.abs(np.linalg.det(S)) > 0 if m else np.ones(F, dtype=bool)
+        S = np.where(regular[:, None, None], S, np.eye(m))
+        delta = (np.einsum("fen,fe->fn", Xf, np.linalg.solve(S, -balance[..., None])[..., 0])
+                 if m else np.zeros_like(x))
+        moved = x + delta
+        inside = np.all(np.where(free, (moved >= Q.lb) & (moved <= Q.ub), True), axis=1)
+        r = Q.p * moved + Q.q + np.einsum("fen,fe->fn", Q.X, mu) + z
+        # strong convexity over the variables that can move (pinned ones, lb = ub, cannot)
+        curvature = np.where(Q.lb == Q.ub, np.inf, Q.p).min(axis=1, initial=np.inf)
+        bound = np.max(np.abs(delta), axis=1, initial=0.0) + np.linalg.norm(r, axis=1) / curvature
+        activation = np.where(premises & regular & inside & finite, bound, np.inf)
+    checks = []
+    for k in range(F):
+        if not finite[k]:
+            checks.append(FrameCheck(*[np.inf] * 7, found=bool(sol.converged[k]),
+                                     failures=["status: the active set was not found"]))
+            continue
+        check = FrameCheck(float(eom[k]), float(bounds[k]), 0.0, float(primal[k]),
+                           float(dual[k]), float(gap[k]), float(activation[k]),
+                           bool(sol.converged[k]), optimum=x[k])
+        for label, value, limit, unit in (
+            ("eom", eom[k], tol.eom, "N·m"), ("primal", primal[k], tol.primal, ""),
+            ("bounds", bounds[k], tol.bounds, ""), ("dual", dual[k], tol.dual, ""),
+            ("gap", gap[k], tol.gap, ""), ("activation", activation[k], tol.activation, ""),
+        ):
+            if not value <= limit:
+                check.failures.append(f"{label}: {value:.3g}{' ' + unit if unit else ''} > {limit:.1g}")
+        checks.append(check)
+    return checks
 
 
 def certify_frame(so: StaticOptimization, k: int, qp: QP, sol: QPSolution,

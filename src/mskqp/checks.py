@@ -64,10 +64,10 @@ def check_motion(case: Case, motion: Motion) -> None:
 
 def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematics) -> None:
     """Every MTU path has segments of positive length and finite length and Jacobian."""
+    first = 0
     for i, mtu in enumerate(case.mtus):
-        bodies = np.array([case.body_index(p.body) for p in mtu.points])
-        local = np.array([p.local for p in mtu.points], dtype=float)
-        seg = np.linalg.norm(np.diff(f.points(motion.q, bodies, local), axis=1), axis=2)
+        seg = paths.segments[:, first:first + len(mtu.points) - 1]
+        first += len(mtu.points) - 1
         short = np.argwhere(~(seg >= MIN_SEGMENT))
         if short.size:
             k, s = short[0]

@@ -120,17 +120,20 @@ class SolverChain:
         checks = certify_frames(Q, sol, so.nm, tol)
         name, nm = self.labels[0], so.nm
         rest = SolverChain(self.solvers[1:], self.time_limit) if len(self.solvers) > 1 else None
+        finite = np.all(np.isfinite(sol.x), axis=1).tolist()
+        converged, iterations = sol.converged.tolist(), sol.iterations.tolist()
+        tau = so.reserve_moments(sol.x.T).T if so.nr else None
+        slow = self.time_limit is not None and seconds > self.time_limit
         outcomes = []
         for k, check in enumerate(checks):
-            x = sol.x[k] if np.all(np.isfinite(sol.x[k])) else None
-            if self.time_limit is not None and seconds > self.time_limit:
+            x = sol.x[k] if finite[k] else None
+            if slow:
                 check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
-            status = "optimal (KKT verified)" if sol.converged[k] else "active set not found"
+            status = "optimal (KKT verified)" if converged[k] else "active set not found"
             outcome = FrameOutcome(
-                None if x is None else x[:nm], None,
-                so.reserve_moments(x) if so.nr and x is not None else None, x,
-                QPSolution(x, sol.mu[k], sol.z[k], bool(sol.converged[k]), status,
-                           int(sol.iterations[k]), seconds), check, name, seconds, ())
+                None if x is None else x[:nm], None, tau[k] if tau is not None and x is not None
+                else None, x, QPSolution(x, sol.mu[k], sol.z[k], converged[k], status,
+                                         iterations[k], seconds), check, name, seconds, ())
             if not check.ok and rest is not None:
                 retry = rest.solve(so, k, None, tol)
                 retry.rejected = (Attempt(name, "; ".join(check.failures), seconds),

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 if TYPE_CHECKING:
+    from .constraints import VectorMap
     from .tree import BodyMotion
 
 
@@ -81,6 +82,10 @@ class Formulation(Protocol):
 
     def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance."""
+
+    def point_map(self, bodies: np.ndarray, local: np.ndarray) -> "VectorMap":
+        """The body-fixed points as functions of q: values, Jacobians (constant ones
+        exposed as ``constant_jacobians``) and velocity terms."""
 
     def points(self, q: np.ndarray, bodies: np.ndarray, local: np.ndarray) -> np.ndarray:
         """Global positions (F, P, 3) of body-fixed points (body index -1: ground)."""

@@ -33,17 +33,15 @@ class LinearVectors:
 
     def __init__(self, table: VectorTable, n: int):
         nv = len(table.body)
+        # per vector the 4×3 block [point, ξ, η, ζ] ⊗ I3 over its body's r, u, v, w
+        weights = np.concatenate([table.point[:, None].astype(float), table.local], axis=1)
+        on_body = table.body >= 0
+        blocks = np.einsum("vw,kl->vkwl", weights * on_body[:, None], np.eye(3))
         self.G = np.zeros((nv, 3, n))
-        self.g = np.zeros((nv, 3))
-        for v, (body, local, point) in enumerate(zip(table.body, table.local, table.point)):
-            if body < 0:
-                self.g[v] = local
-                continue
-            o = COORDS_PER_BODY * body
-            if point:
-                self.G[v, :, o:o + 3] = np.eye(3)
-            for k in range(3):
-                self.G[v, :, o + 3 * (k + 1):o + 3 * (k + 2)] = local[k] * np.eye(3)
+        columns = COORDS_PER_BODY * np.maximum(table.body, 0)[:, None] + np.arange(12)
+        self.G[np.arange(nv)[:, None, None], np.arange(3)[None, :, None],
+               columns[:, None, :]] = blocks.reshape(nv, 3, 12)
+        self.g = np.where(on_body[:, None], 0.0, table.local)
 
     def values(self, q: np.ndarray) -> np.ndarray:
         return self.linear(q) + self.g

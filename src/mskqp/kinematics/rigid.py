@@ -89,11 +89,14 @@ class RigidBodyFormulation(ABC):
         return driver_cosines(self.case.drivers, self._vectors.values(q), self._driver_terms, t)
 
     # -- points and forces ------------------------------------------------------------
+    def point_map(self, bodies, local) -> VectorMap:
+        return self.vector_map(VectorTable.points(bodies, local))
+
     def points(self, q, bodies, local):
-        return self.vector_map(VectorTable.points(bodies, local)).values(q)
+        return self.point_map(bodies, local).values(q)
 
     def point_jacobians(self, q, bodies, local):
-        return self.vector_map(VectorTable.points(bodies, local)).jacobians(q)
+        return self.point_map(bodies, local).jacobians(q)
 
     def _applied_loads(self) -> tuple[VectorTable, np.ndarray]:
         """Points where loads act (every CoM, then the external force points) and the

@@ -12,36 +12,46 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics.base import Formulation
-from ..model.schema import MTU, Case
+from ..model.schema import Case
 
 
 @dataclass(frozen=True)
 class PathKinematics:
-    """Per frame and MTU: ``l_mt`` (F, nm) m, ``v_mt`` (F, nm) m/s, ``L`` (F, nm, n) m/unit q."""
+    """Per frame and MTU: ``l_mt`` (F, nm) m, ``v_mt`` (F, nm) m/s, ``L`` (F, nm, n) m/unit q;
+    per frame and path segment (MTUs in order, origin to insertion): ``segments`` (F, ns) m."""
 
     l_mt: np.ndarray
     v_mt: np.ndarray
     L: np.ndarray
+    segments: np.ndarray
 
 
 def path_kinematics(case: Case, f: Formulation, q: np.ndarray, qd: np.ndarray) -> PathKinematics:
-    """Lengths, velocities and path Jacobians of every MTU of ``case`` at states q, q̇."""
-    F = q.shape[0]
-    nm = len(case.mtus)
-    l_mt, L = np.zeros((F, nm)), np.zeros((F, nm, f.n))
-    for i, mtu in enumerate(case.mtus):
-        l_mt[:, i], L[:, i] = _one_path(case, f, mtu, q)
-    v_mt = np.einsum("fin,fn->fi", L, qd)
-    return PathKinematics(l_mt, v_mt, L)
+    """Lengths, velocities and path Jacobians of every MTU of ``case`` at states q, q̇.
 
-
-def _one_path(case: Case, f: Formulation, mtu: MTU, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    bodies = np.array([case.body_index(p.body) for p in mtu.points])
-    local = np.array([p.local for p in mtu.points], dtype=float)
-    P = f.points(q, bodies, local)  # (F, P, 3)
-    C = f.point_jacobians(q, bodies, local)  # (F, P, 3, n)
-    d = np.diff(P, axis=1)
-    length = np.linalg.norm(d, axis=2)  # (F, P-1)
-    e = d / length[..., None]
-    L = np.einsum("fsk,fskn->fn", e, np.diff(C, axis=1))
-    return length.sum(axis=1), L
+    All path points of all MTUs are placed in one call, and every segment's unit
+    vector ê_k projects the difference of its end points' Jacobians.
+    """
+    points = [p for mtu in case.mtus for p in mtu.points]
+    bodies = np.array([case.body_index(p.body) for p in points])
+    local = np.array([p.local for p in points], dtype=float).reshape(-1, 3)
+    counts = [len(mtu.points) for mtu in case.mtus]
+    first = np.cumsum([0, *counts[:-1]])
+    start = np.concatenate([o + np.arange(c - 1) for o, c in zip(first, counts)]).astype(int)
+    owner = np.repeat(np.arange(len(counts)), [c - 1 for c in counts])
+    points_of = f.point_map(bodies, local)
+    P = points_of.values(q)  # (F, np, 3)
+    d = P[:, start + 1] - P[:, start]
+    length = np.linalg.norm(d, axis=2)  # (F, ns)
+    with np.errstate(invalid="ignore", divide="ignore"):  # zero-length segments: check_paths
+        e = d / length[..., None]
+    G = points_of.constant_jacobians  # (np, 3, n) in FCC-GRB
+    if G is not None:
+        L_seg = np.einsum("fsk,skn->fsn", e, G[start + 1] - G[start])
+    else:
+        C = points_of.jacobians(q)  # (F, np, 3, n)
+        L_seg = np.einsum("fsk,fskn->fsn", e, C[:, start + 1] - C[:, start])
+    to_mtu = np.zeros((len(counts), len(start)))
+    to_mtu[owner, np.arange(len(start))] = 1.0
+    L = np.einsum("is,fsn->fin", to_mtu, L_seg)
+    return PathKinematics(length @ to_mtu.T, np.einsum("fin,fn->fi", L, qd), L, length)

@@ -155,23 +155,22 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
         curvature = np.where(Q.lb == Q.ub, np.inf, Q.p).min(axis=1, initial=np.inf)
         bound = np.max(np.abs(delta), axis=1, initial=0.0) + np.linalg.norm(r, axis=1) / curvature
         activation = np.where(premises & regular & inside & finite, bound, np.inf)
+    measured = {"eom": eom, "primal": primal, "bounds": bounds, "dual": dual, "gap": gap,
+                "activation": activation}
+    limits = {"eom": (tol.eom, " N·m"), "primal": (tol.primal, ""), "bounds": (tol.bounds, ""),
+              "dual": (tol.dual, ""), "gap": (tol.gap, ""), "activation": (tol.activation, "")}
+    failing = {name: ~(values <= limits[name][0]) for name, values in measured.items()}
+    rows = np.column_stack([eom, bounds, np.zeros(F), primal, dual, gap, activation]).tolist()
+    converged = sol.converged.tolist()
     checks = []
     for k in range(F):
         if not finite[k]:
-            checks.append(FrameCheck(*[np.inf] * 7, found=bool(sol.converged[k]),
+            checks.append(FrameCheck(*[np.inf] * 7, found=converged[k],
                                      failures=["status: the active set was not found"]))
             continue
-        check = FrameCheck(float(eom[k]), float(bounds[k]), 0.0, float(primal[k]),
-                           float(dual[k]), float(gap[k]), float(activation[k]),
-                           bool(sol.converged[k]), optimum=x[k])
-        for label, value, limit, unit in (
-            ("eom", eom[k], tol.eom, "N·m"), ("primal", primal[k], tol.primal, ""),
-            ("bounds", bounds[k], tol.bounds, ""), ("dual", dual[k], tol.dual, ""),
-            ("gap", gap[k], tol.gap, ""), ("activation", activation[k], tol.activation, ""),
-        ):
-            if not value <= limit:
-                check.failures.append(f"{label}: {value:.3g}{' ' + unit if unit else ''} > {limit:.1g}")
-        checks.append(check)
+        failures = [f"{name}: {measured[name][k]:.3g}{limits[name][1]} > {limits[name][0]:.1g}"
+                    for name in measured if failing[name][k]]
+        checks.append(FrameCheck(*rows[k], found=converged[k], failures=failures, optimum=x[k]))
     return checks
 
 

@@ -216,3 +216,18 @@ def test_driver_jacobian_solves_the_constraint_jacobian(name, form):
     assert np.allclose(np.einsum("fmn,fnd->fmd", tree.phi_q, D), E, rtol=0, atol=1e-13)
     if form == "fcc":
         assert np.allclose(D, newton.driver_jacobian, rtol=0, atol=1e-11)
+
+
+def test_rotation_of_euler_parameters_is_G_Lt_and_a_rotation():
+    from mskqp.kinematics.rotations import euler_G, euler_L, rotation_from_euler_parameters
+
+    p = rng.standard_normal((50, 4))
+    A = rotation_from_euler_parameters(p)
+    assert np.allclose(A, euler_G(p) @ np.swapaxes(euler_L(p), -1, -2), rtol=0, atol=1e-14)
+    unit = p / np.linalg.norm(p, axis=1, keepdims=True)
+    R = rotation_from_euler_parameters(unit)
+    assert np.allclose(R @ np.swapaxes(R, 1, 2), np.eye(3), rtol=0, atol=1e-14)
+    assert np.allclose(np.linalg.det(R), 1.0, rtol=0, atol=1e-14)
+    # and back: Shepperd's method recovers ±p
+    back = euler_parameters_from_rotation(R)
+    assert np.allclose(np.abs(np.einsum("fj,fj->f", back, unit)), 1.0, rtol=0, atol=1e-14)

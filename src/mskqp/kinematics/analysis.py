@@ -62,10 +62,10 @@ class Motion:
         return np.linalg.solve(self.phi_q, np.broadcast_to(E, self.phi_q.shape[:1] + E.shape))
 
 
-def check_square(f: Formulation, J: np.ndarray) -> None:
+def check_square(f: Formulation, t0: float) -> None:
     """Inverse dynamics needs a fully driven model: as many constraints as coordinates.
 
-    ``J``: the constraint Jacobian at the initial pose, to name redundant rows.
+    Redundant rows are named from the constraint Jacobian at the initial pose, at ``t0``.
     """
     m, n = len(f.constraints), f.n
     if m < n:
@@ -73,10 +73,15 @@ def check_square(f: Formulation, J: np.ndarray) -> None:
             f"the model has {n - m} degree(s) of freedom without a driver: "
             f"{n} coordinates, {m} constraints; drive every joint angle")
     if m > n:
+        dependent = _dependencies(f, _initial_jacobian(f, t0))
         raise KinematicsError(
             f"the model is over-constrained, {m} constraints for {n} coordinates; "
-            f"dependent constraints at the initial pose: {_dependencies(f, J)}; remove the "
+            f"dependent constraints at the initial pose: {dependent}; remove the "
             "redundant joint or driver")
+
+
+def _initial_jacobian(f: Formulation, t0: float) -> np.ndarray:
+    return f.phi_q(f.normalize(f.initial_guess())[None], np.array([t0]))[0]
 
 
 def dependent_constraints(f: Formulation, J: np.ndarray) -> list[tuple[str, list[str]]]:
@@ -206,8 +211,7 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Moti
     ``closed_form=False`` solves every frame, even of a fully driven tree.
     """
     times = np.asarray(times, dtype=float)
-    guess = f.normalize(f.initial_guess())
-    check_square(f, f.phi_q(guess[None], times[:1])[0])
+    check_square(f, float(times[0]))
     F = len(times)
     iterations = np.zeros(F, dtype=int)
     tree = TreeKinematics.of(f.case) if closed_form else None
@@ -219,6 +223,7 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Moti
     else:
         q, qd, qdd = (np.zeros((F, f.n)) for _ in range(3))
         todo = np.arange(F)
+        guess = f.normalize(f.initial_guess())
     for k in todo:
         t = times[k]
         if bodies is not None:

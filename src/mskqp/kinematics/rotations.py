@@ -33,7 +33,12 @@ def rotation_from_euler_parameters(p: np.ndarray) -> np.ndarray:
     a homogeneous quadratic in p, which for p not of unit norm is |p|² times the
     rotation of p/|p|. The Euler-parameter formulation differentiates this form.
     """
-    return euler_G(p) @ np.swapaxes(euler_L(p), -1, -2)
+    p = np.asarray(p, dtype=float)
+    e0, e = p[..., 0], p[..., 1:]
+    A = 2.0 * e[..., :, None] * e[..., None, :] + 2.0 * e0[..., None, None] * skew(e)
+    diagonal = e0 * e0 - np.einsum("...k,...k->...", e, e)
+    A[..., [0, 1, 2], [0, 1, 2]] += diagonal[..., None]
+    return A
 
 
 def euler_parameters_from_rotation(A: np.ndarray) -> np.ndarray:

@@ -186,6 +186,9 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
     converged = np.zeros(F, dtype=bool)
     iterations = np.zeros(F, dtype=int)
     todo = np.arange(F)
+    if m:  # start from the multipliers of the guess that no variable is on a bound
+        _, start, _, regular = _solve_guess(Q, todo, np.where(Q.lb == Q.ub, -1, 0).astype(np.int8))
+        mu[regular] = start[regular]
     for _ in range(max_iter):
         if not len(todo):
             break

@@ -9,8 +9,9 @@ reason (the last backend's checks, and the earlier ones as rejected attempts), a
 its values are NaN. Only certified solutions warm-start the next frame.
 
 A backend that solves every frame at once (``solve_frames``, the exact backend on
-the reduced form) gets them all in one call; the frames it fails then go, one by
-one, to the rest of the chain, and its time is shared evenly between the frames.
+the reduced form) gets them all in one call (:meth:`SolverChain.solve_batch`); the
+frames it fails then go, one by one, to the rest of the chain, and its time is
+shared evenly between the frames.
 
 Time limit: each backend call is timed here (wall time) and an answer that took
 longer is rejected after the call returns; a call is never interrupted and nothing
@@ -31,7 +32,8 @@ import numpy as np
 from .backends import FrameSolver, make_solver
 from .errors import MskqpError
 from .qp.build import StaticOptimization
-from .qp.certify import FrameCheck, Tolerances, certify_frame, certify_frames
+from .qp.batch import FrameSolutions
+from .qp.certify import FrameCheck, FrameChecks, Tolerances, certify_frame, certify_frames
 from .qp.problem import QP, QPSolution
 
 OWN_TIME_LIMIT = {"osqp": "time_limit", "clarabel": "time_limit"}
@@ -70,6 +72,31 @@ class FrameOutcome:
     rejected: tuple[Attempt, ...]
 
 
+@dataclass
+class BatchOutcome:
+    """Every frame from one batched call: the backend's answers and their checks as
+    columns, with the frames the rest of the chain re-solved in ``retried``."""
+
+    solver: str
+    solution: FrameSolutions
+    checks: FrameChecks
+    seconds: float  # per frame: the call's wall time shared evenly
+    retried: dict[int, FrameOutcome]
+    nm: int  # activations lead each x
+
+    def outcome(self, k: int) -> FrameOutcome:
+        """Frame k as a :class:`FrameOutcome` (a retried frame's own outcome)."""
+        if k in self.retried:
+            return self.retried[k]
+        sol, check = self.solution, self.checks.frame(k)
+        x = sol.x[k] if np.all(np.isfinite(sol.x[k])) else None
+        status = "optimal (KKT verified)" if sol.converged[k] else "active set not found"
+        return FrameOutcome(None if x is None else x[:self.nm], None, None, x,
+                            QPSolution(x, sol.mu[k], sol.z[k], bool(sol.converged[k]), status,
+                                       int(sol.iterations[k]), self.seconds),
+                            check, self.solver, self.seconds, ())
+
+
 def _one_line(exc: BaseException, limit: int = 200) -> str:
     text = " ".join(f"{type(exc).__name__}: {exc}".split())
     return text if len(text) <= limit else text[:limit - 1] + "…"
@@ -100,11 +127,12 @@ class SolverChain:
         return cls([make_solver(s) if isinstance(s, str) else s for s in (solver, *fallback)],
                    time_limit)
 
+    def batches(self, so: StaticOptimization) -> bool:
+        """Whether the primary backend takes every frame of ``so`` at once."""
+        return so.form == "reduced" and hasattr(self.solvers[0], "solve_frames")
+
     def solve_all(self, so: StaticOptimization, tol: Tolerances) -> list[FrameOutcome]:
-        """Every frame of ``so``: at once where the primary backend can, else in order,
-        each frame warm-started from the last certified answer."""
-        if so.form == "reduced" and hasattr(self.solvers[0], "solve_frames"):
-            return self._solve_batch(so, tol)
+        """Every frame of ``so`` in order, each warm-started from the last certified answer."""
         outcomes, x0 = [], None
         for k in range(so.frames):
             outcomes.append(self.solve(so, k, x0, tol))
@@ -112,35 +140,27 @@ class SolverChain:
                 x0 = outcomes[-1].x  # only certified answers warm-start the next frame
         return outcomes
 
-    def _solve_batch(self, so: StaticOptimization, tol: Tolerances) -> list[FrameOutcome]:
+    def solve_batch(self, so: StaticOptimization, tol: Tolerances) -> "BatchOutcome":
+        """Every frame of ``so`` at once by the primary backend (see :meth:`batches`); the
+        frames it fails go one by one to the rest of the chain."""
         Q = so.reduced_frames()
         start = time.perf_counter()
         sol = self.solvers[0].solve_frames(Q)
         seconds = (time.perf_counter() - start) / so.frames
         checks = certify_frames(Q, sol, so.nm, tol)
-        name, nm = self.labels[0], so.nm
-        rest = SolverChain(self.solvers[1:], self.time_limit) if len(self.solvers) > 1 else None
-        finite = np.all(np.isfinite(sol.x), axis=1).tolist()
-        converged, iterations = sol.converged.tolist(), sol.iterations.tolist()
-        tau = so.reserve_moments(sol.x.T).T if so.nr else None
-        slow = self.time_limit is not None and seconds > self.time_limit
-        outcomes = []
-        for k, check in enumerate(checks):
-            x = sol.x[k] if finite[k] else None
-            if slow:
-                check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
-            status = "optimal (KKT verified)" if converged[k] else "active set not found"
-            outcome = FrameOutcome(
-                None if x is None else x[:nm], None, tau[k] if tau is not None and x is not None
-                else None, x, QPSolution(x, sol.mu[k], sol.z[k], converged[k], status,
-                                         iterations[k], seconds), check, name, seconds, ())
-            if not check.ok and rest is not None:
+        if self.time_limit is not None and seconds > self.time_limit:
+            for k in range(so.frames):
+                checks.failures.setdefault(k, []).append(
+                    f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
+        retried: dict[int, FrameOutcome] = {}
+        if len(self.solvers) > 1:
+            rest = SolverChain(self.solvers[1:], self.time_limit)
+            for k, reasons in checks.failures.items():
                 retry = rest.solve(so, k, None, tol)
-                retry.rejected = (Attempt(name, "; ".join(check.failures), seconds),
+                retry.rejected = (Attempt(self.labels[0], "; ".join(reasons), seconds),
                                   *retry.rejected)
-                outcome = retry
-            outcomes.append(outcome)
-        return outcomes
+                retried[k] = retry
+        return BatchOutcome(self.labels[0], sol, checks, seconds, retried, so.nm)
 
     def solve(self, so: StaticOptimization, k: int, x0: np.ndarray | None,
               tol: Tolerances) -> FrameOutcome:

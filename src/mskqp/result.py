@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -53,9 +54,11 @@ class Result:
     """Everything :func:`mskqp.solve` computed for one case."""
 
     def __init__(self, so: "StaticOptimization", activations: np.ndarray,
-                 multipliers: np.ndarray | None, metrics: list[FrameMetrics], spec: SolverSpec,
-                 options: dict[str, Any], formulation: str, tolerances: Tolerances,
-                 timings: dict[str, float], reserves: np.ndarray | None = None,
+                 multipliers: np.ndarray | None,
+                 metrics: list[FrameMetrics] | Callable[[], list[FrameMetrics]],
+                 spec: SolverSpec, options: dict[str, Any], formulation: str,
+                 tolerances: Tolerances, timings: dict[str, float],
+                 certified: np.ndarray | None = None, reserves: np.ndarray | None = None,
                  infeasible: tuple[Infeasibility, ...] = (), fallback: tuple[str, ...] = (),
                  time_limit: float | None = None, polished: bool = False):
         self.problem = so
@@ -63,11 +66,12 @@ class Result:
         self.spec, self.options, self.formulation = spec, options, formulation
         self.tolerances = tolerances
         self.timings = timings  # s: "kinematics_s", "optimization_s"
-        self.metrics = metrics
-        ok = np.array([m.check.ok for m in metrics])
+        self._metrics = metrics  # a list, or what builds it on first use
+        ok = (np.array([m.check.ok for m in self.metrics]) if certified is None
+              else np.asarray(certified, dtype=bool))
         self.certified = ok
         self._activations = np.where(ok[:, None], activations, np.nan)
-        tau = np.zeros((len(metrics), so.nr)) if reserves is None else reserves
+        tau = np.zeros((len(ok), so.nr)) if reserves is None else reserves
         self._reserves = np.where(ok[:, None], tau, np.nan)
         # None: derived from the reported activations and reserves on first use
         self._multipliers = None if multipliers is None else np.where(ok[:, None], multipliers,
@@ -75,6 +79,13 @@ class Result:
         self.infeasible = infeasible  # frames whose muscles lack capacity (no reserves)
         self.fallback, self.time_limit = fallback, time_limit  # solver chain after spec
         self.polished = polished  # arrays hold the verified exact optimum, not the backend's x
+
+    @property
+    def metrics(self) -> list[FrameMetrics]:
+        """One :class:`FrameMetrics` per frame."""
+        if callable(self._metrics):
+            self._metrics = self._metrics()
+        return self._metrics
 
     # -- identification ----------------------------------------------------------
     @property

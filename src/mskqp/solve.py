@@ -102,39 +102,59 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form
                  reserves=reserves)
     prepared = time.perf_counter()
     F, nm = so.frames, so.nm
-    activations = np.full((F, nm), np.nan)
-    tau = np.full((F, so.nr), np.nan)
+    if chain.batches(so):
+        batch = chain.solve_batch(so, tol)
+        ok, answers = batch.checks.ok, batch.checks.optimum
+        activations = np.where(ok[:, None], answers[:, :nm], np.nan)
+        tau = np.where(ok[:, None], so.reserve_moments(answers.T).T, np.nan)
+        a_solver = batch.solution.x[:, :nm].copy()
+        failures = batch.checks.failures
+        retried, outcome_of = batch.retried, batch.outcome
+    else:
+        outcomes = chain.solve_all(so, tol)
+        ok = np.array([out.check.ok for out in outcomes])
+        activations, tau = np.full((F, nm), np.nan), np.full((F, so.nr), np.nan)
+        a_solver = np.full((F, nm), np.nan)
+        failures = {k: out.check.failures for k, out in enumerate(outcomes) if not out.check.ok}
+        retried, outcome_of = dict(enumerate(outcomes)), outcomes.__getitem__
     multipliers = None if polish else np.full((F, so.m), np.nan)
-    metrics: list[FrameMetrics] = []
-    infeasible = []
-    outcomes = chain.solve_all(so, tol)
-    answered = np.array([out.a is not None for out in outcomes])
-    a_solver = np.array([out.a if out.a is not None else np.full(nm, np.nan) for out in outcomes])
-    objective = so.case.specific_tension**2 * so.stress_objective(a_solver)
-    for k, out in enumerate(outcomes):
+    for k, out in retried.items():  # frames answered one at a time
+        ok[k] = out.check.ok
         if out.check.ok and polish:
             activations[k] = out.check.optimum[:nm]
             tau[k] = so.reserve_moments(out.check.optimum)
         elif out.a is not None:
             activations[k] = out.a
-            if so.nr:
-                tau[k] = out.tau
-            if multipliers is not None:
+            tau[k] = out.tau if so.nr else tau[k]
+            if multipliers is not None and out.lam is not None:
                 multipliers[k] = out.lam
-        diagnosis = None if out.check.ok or so.nr else diagnose_frame(so, k, tol.eom)
-        if diagnosis is not None:
-            out.check.failures.insert(0, str(diagnosis))
-            infeasible.append(diagnosis)
-        metrics.append(FrameMetrics(k, float(so.motion.t[k]), out.solver,
-                                    str(out.solution.status), out.solution.iterations,
-                                    out.seconds, float(objective[k]) if answered[k] else np.nan,
-                                    out.check, out.rejected))
+        a_solver[k] = out.a if out.a is not None else np.nan
+        failures = {**failures, k: out.check.failures} if not out.check.ok else failures
     if multipliers is not None:  # unpolished: the backends' own λ, else from the answer
-        derived = np.array([out.lam is None for out in outcomes]) & answered
+        derived = ~np.isfinite(multipliers).all(axis=1) & np.isfinite(activations).all(axis=1)
         if derived.any():
             multipliers[derived] = so.multipliers_of(activations, tau)[derived]
+    infeasible = []
+    for k in sorted(k for k in failures if not ok[k]):
+        diagnosis = None if so.nr else diagnose_frame(so, k, tol.eom)
+        if diagnosis is not None:
+            failures[k].insert(0, str(diagnosis))
+            infeasible.append(diagnosis)
+    objective = so.case.specific_tension**2 * so.stress_objective(a_solver)
+    times = so.motion.t
+
+    def metrics() -> list[FrameMetrics]:
+        out = []
+        for k in range(F):
+            o = outcome_of(k)
+            out.append(FrameMetrics(k, float(times[k]), o.solver, str(o.solution.status),
+                                    o.solution.iterations, o.seconds, float(objective[k]),
+                                    o.check, o.rejected))
+        return out
+
     timings = {"kinematics_s": prepared - start,
                "optimization_s": time.perf_counter() - prepared}
     return Result(so, activations, multipliers, metrics, spec, primary.options,
-                  formulation, tol, timings, reserves=tau, infeasible=tuple(infeasible),
+                  formulation, tol, timings, certified=ok, reserves=tau,
+                  infeasible=tuple(infeasible),
                   fallback=tuple(chain.labels[1:]), time_limit=chain.time_limit, polished=polish)

@@ -108,7 +108,31 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
     return check
 
 
-def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -> list[FrameCheck]:
+@dataclass
+class FrameChecks:
+    """The checks of many frames as columns: ``values`` (F, 7) in :class:`FrameCheck`'s
+    field order, ``found`` (F,), ``failures`` {frame: reasons} of failed frames only,
+    ``optimum`` (F, n) the answers; :meth:`frame` gives one frame's :class:`FrameCheck`."""
+
+    values: np.ndarray
+    found: np.ndarray
+    failures: dict[int, list[str]]
+    optimum: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        ok = np.ones(len(self.found), dtype=bool)
+        ok[list(self.failures)] = False
+        return ok
+
+    def frame(self, k: int) -> FrameCheck:
+        failures = self.failures.get(k, [])
+        return FrameCheck(*self.values[k].tolist(), found=bool(self.found[k]),
+                          failures=failures, optimum=None if failures and not
+                          np.all(np.isfinite(self.optimum[k])) else self.optimum[k])
+
+
+def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -> FrameChecks:
     """Check the answers to every frame's reduced QP at once (the exact backend's answers).
 
     The checks are those of :func:`certify` for the reduced form, from the returned
@@ -160,18 +184,14 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
     limits = {"eom": (tol.eom, " N·m"), "primal": (tol.primal, ""), "bounds": (tol.bounds, ""),
               "dual": (tol.dual, ""), "gap": (tol.gap, ""), "activation": (tol.activation, "")}
     failing = {name: ~(values <= limits[name][0]) for name, values in measured.items()}
-    rows = np.column_stack([eom, bounds, np.zeros(F), primal, dual, gap, activation]).tolist()
-    converged = sol.converged.tolist()
-    checks = []
-    for k in range(F):
-        if not finite[k]:
-            checks.append(FrameCheck(*[np.inf] * 7, found=converged[k],
-                                     failures=["status: the active set was not found"]))
-            continue
-        failures = [f"{name}: {measured[name][k]:.3g}{limits[name][1]} > {limits[name][0]:.1g}"
-                    for name in measured if failing[name][k]]
-        checks.append(FrameCheck(*rows[k], found=converged[k], failures=failures, optimum=x[k]))
-    return checks
+    values = np.column_stack([eom, bounds, np.zeros(F), primal, dual, gap, activation])
+    values[~finite] = np.inf
+    failures: dict[int, list[str]] = {}
+    for k in np.flatnonzero(~finite | np.any(np.column_stack(list(failing.values())), axis=1)):
+        failures[int(k)] = (["status: the active set was not found"] if not finite[k] else [
+            f"{name}: {measured[name][k]:.3g}{limits[name][1]} > {limits[name][0]:.1g}"
+            for name in measured if failing[name][k]])
+    return FrameChecks(values, sol.converged.copy(), failures, x)
 
 
 def certify_frame(so: StaticOptimization, k: int, qp: QP, sol: QPSolution,

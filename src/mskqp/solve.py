@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from .backends import FrameSolver
+from .blas import single_threaded
 from .backends.base import SolverSpec
 from .checks import check_drivers, check_equations, check_motion, check_paths, located
 from .diagnose import diagnose_frame
@@ -30,9 +32,13 @@ DEFAULT_FORM = "reduced"
 FORMULATIONS = ("fcc", "euler")
 
 
+@lru_cache(maxsize=32)
 def formulation_for(case: Case, name: str = "fcc") -> Formulation:
     """The multibody formulation ``name`` of a case: ``"fcc"`` (FCC-GRB) or ``"euler"``
-    (Cartesian coordinates with Euler parameters)."""
+    (Cartesian coordinates with Euler parameters).
+
+    A formulation holds only what the (immutable) case fixes — constraint terms, mass
+    matrix, point matrices — so one is built per case and reused by later solves."""
     if name == "fcc":
         from .kinematics.fcc import FCCFormulation
 
@@ -90,6 +96,13 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form
     Frames that fail a check are kept and listed in ``Result.failures``; frames the
     muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
+    with single_threaded():
+        return _solve(case, solver, form, formulation, lambda_star, tolerances, reserves,
+                      fallback, time_limit, polish)
+
+
+def _solve(case, solver, form, formulation, lambda_star, tolerances, reserves, fallback,
+           time_limit, polish) -> Result:
     chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
     primary = chain.solvers[0]
     if form != "reduced" and hasattr(primary, "solve_frames"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from functools import cache
 
 from .base import (
     BackendInfo, FrameSolver, Profile, SolverSpec, available_backends, backend_paths,
@@ -13,6 +14,7 @@ _MODULES = ("qpsolvers_path", "exact", "osqp", "proxqp", "clarabel", "daqp", "pi
             "highs", "cvxpy_ref")
 
 
+@cache
 def load_all() -> None:
     """Import the path and backend modules so they register themselves."""
     for name in _MODULES:

@@ -132,6 +132,16 @@ class VectorConstraints:
         self.K = np.zeros((m, nv * 3))  # linear terms: Φ_lin = K · vec(x)
         for c, a, k, s in terms.lin_terms:
             self.K[c, 3 * a + k] += s
+        # the dot terms carrying cos θ_d and sin θ_d of each driver d
+        self._cos, self._sin = ([np.flatnonzero((self.t_drv == d) & (self.t_kind == kind))
+                                 for d in range(len(drivers))] for kind in (1, 2))
+        G = vectors.constant_jacobians
+        if G is not None:  # linear vectors: gathered terms and linear rows are matrix products
+            n = G.shape[-1]
+            g = vectors.values(np.zeros((1, n)))[0]  # the vectors at q = 0
+            self._Ga, self._Gb = G[self.t_a].reshape(-1, n), G[self.t_b].reshape(-1, n)
+            self._ga, self._gb = g[self.t_a], g[self.t_b]
+            self._KG, self._Kg = self.K @ G.reshape(-1, n), self.K @ g.ravel()
 
     def _coefficients(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """s·c, s·c', s·c'' of every dot term at times t, (F, nt) each."""
@@ -140,12 +150,9 @@ class VectorConstraints:
         for d, driver in enumerate(self.drivers):
             th, th1, th2 = (x[:, None] for x in driver_angle(driver, t))
             cos_t, sin_t = np.cos(th), np.sin(th)
-            m_cos = (self.t_drv == d) & (self.t_kind == 1)
-            m_sin = (self.t_drv == d) & (self.t_kind == 2)
-            c = np.where(m_cos, cos_t, np.where(m_sin, sin_t, c))
-            c1 = np.where(m_cos, -sin_t * th1, np.where(m_sin, cos_t * th1, c1))
-            c2 = np.where(m_cos, -cos_t * th1**2 - sin_t * th2,
-                          np.where(m_sin, -sin_t * th1**2 + cos_t * th2, c2))
+            i, j = self._cos[d], self._sin[d]
+            c[:, i], c1[:, i], c2[:, i] = cos_t, -sin_t * th1, -cos_t * th1**2 - sin_t * th2
+            c[:, j], c1[:, j], c2[:, j] = sin_t, cos_t * th1, -sin_t * th1**2 + cos_t * th2
         return self.t_s * c, self.t_s * c1, self.t_s * c2
 
     def _lin(self, x: np.ndarray) -> np.ndarray:
@@ -204,14 +211,27 @@ class VectorConstraints:
         s[c'(x_a·x_b) + c(ẋ_a·x_b + x_a·ẋ_b)] and second derivative
         s[c''(x_a·x_b) + 2c'(ẋ_a·x_b + x_a·ẋ_b) + c(ẍ_a·x_b + x_a·ẍ_b + 2ẋ_a·ẋ_b)].
         """
-        V = self.map.values(q)
-        W = self._velocities(q, qd)
-        Acc = self._velocities(q, qdd) + self.map.velocity_terms(q, qd)
         c, c1, c2 = self._coefficients(t)
-        Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
+        F = q.shape[0]
+        if self.map.constant_jacobians is not None:
+            # x = G q + g (h = 0): every gathered vector and linear row of the three
+            # levels comes from one matrix product with [q; q̇; q̈]
+            Y = np.concatenate([q, qd, qdd])
+            A = (Y @ self._Ga.T).reshape(3, F, -1, 3)
+            B = (Y @ self._Gb.T).reshape(3, F, -1, 3)
+            (Va, Wa, Aa), (Vb, Wb, Ab) = (A[0] + self._ga, A[1], A[2]), (B[0] + self._gb, B[1], B[2])
+            lin = (Y @ self._KG.T).reshape(3, F, -1)
+            lin[0] += self._Kg
+        else:
+            V = self.map.values(q)
+            W = self._velocities(q, qd)
+            Acc = self._velocities(q, qdd) + self.map.velocity_terms(q, qd)
+            Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
+            Aa, Ab = Acc[:, self.t_a], Acc[:, self.t_b]
+            lin = (self._lin(V), self._lin(W), self._lin(Acc))
         dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
         xx, vx = dot(Va, Vb), dot(Wa, Vb) + dot(Va, Wb)
-        ax = dot(Acc[:, self.t_a], Vb) + dot(Va, Acc[:, self.t_b]) + 2 * dot(Wa, Wb)
-        return ((c * xx) @ self.S + self._lin(V) + self.const,
-                (c1 * xx + c * vx) @ self.S + self._lin(W),
-                (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + self._lin(Acc))
+        ax = dot(Aa, Vb) + dot(Va, Ab) + 2 * dot(Wa, Wb)
+        return ((c * xx) @ self.S + lin[0] + self.const,
+                (c1 * xx + c * vx) @ self.S + lin[1],
+                (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + lin[2])

@@ -17,6 +17,7 @@ fixed in body 2). A (F, nb, 3, 3) has columns ξ, η, ζ in global axes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -79,6 +80,7 @@ class TreeKinematics:
                       for j in order if j.type == "fixed"}
 
     @classmethod
+    @lru_cache(maxsize=32)
     def of(cls, case: Case) -> "TreeKinematics | None":
         names = [b.name for b in case.bodies]
         if len(case.joints) != len(names):

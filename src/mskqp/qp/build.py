@@ -85,7 +85,7 @@ class StaticOptimization:
         self.motion, self.muscles = motion, muscles
         self.star = np.asarray(lambda_star_rows, dtype=int)
         self.nm, self.m = len(case.mtus), len(formulation.constraints)
-        self.free = np.setdiff1d(np.arange(self.m), self.star)
+        self.free = np.flatnonzero(~np.isin(np.arange(self.m), self.star))
         self.reserve_weight = check_weight(reserves)
         self.nr = len(self.star) if reserves is not None else 0
         self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u

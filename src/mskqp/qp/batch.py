@@ -72,15 +72,14 @@ def _curvature(Q: FrameQPs, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
-    """x(μ), the held-state pattern and the dual value g(μ), for frames ``idx``."""
+    """x(μ) and its pattern of held variables (-1 lower, +1 upper, 0 free), for frames ``idx``."""
     grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)
     p, pinned = _curvature(Q, idx)
     free_x = -grad / p
     lb, ub = Q.lb[idx], Q.ub[idx]
     x = np.clip(free_x, lb, ub)
     state = np.where(pinned | (free_x < lb), -1, np.where(free_x > ub, 1, 0)).astype(np.int8)
-    g = np.sum(0.5 * Q.p[idx] * x * x + grad * x, axis=1) - np.sum(Q.y[idx] * mu, axis=1)
-    return x, state, g
+    return x, state
 
 
 def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -184,6 +183,7 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
     mu_out = np.full((F, m), np.nan)
     mu = np.zeros((F, m))  # the dual iterate
     converged = np.zeros(F, dtype=bool)
+    tried_neighbour = np.zeros(F, dtype=bool)
     iterations = np.zeros(F, dtype=int)
     todo = np.arange(F)
     if m:  # start from the multipliers of the guess that no variable is on a bound
@@ -193,23 +193,33 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
         if not len(todo):
             break
         iterations[todo] += 1
-        xc, state, g = _clipped(Q, todo, mu[todo])
+        xc, state = _clipped(Q, todo, mu[todo])
         # The exact KKT solution of the current pattern: the optimum if its conditions hold.
         xs, mus, zs, ok = _solve_guess(Q, todo, state)
         done = ok & _kkt_holds(Q, todo, xs, zs, state)
         x[todo[done]], mu_out[todo[done]], z[todo[done]] = xs[done], mus[done], zs[done]
         converged[todo[done]] = True
-        todo, xc, state, g = todo[~done], xc[~done], state[~done], g[~done]
+        todo, xc, state = todo[~done], xc[~done], state[~done]
         if not len(todo) or not m:
             break
-        # Otherwise a semismooth Newton direction on the dual, searched exactly, moves μ
-        # towards the right pattern; a singular S gets a small ridge so it stays defined.
-        grad = np.einsum("fen,fn->fe", Q.X[todo], xc) - Q.y[todo]
-        S, _ = _schur(Q, todo, state)
-        ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
-        d = np.linalg.solve(S + ridge[:, None, None] * np.eye(m), grad[..., None])[..., 0]
-        t = _line_search(Q, todo, mu[todo], d)
-        stuck = ~np.isfinite(t)  # the dual rises forever: the frame's QP is infeasible
-        mu[todo[~stuck]] += t[~stuck, None] * d[~stuck]
-        todo = todo[~stuck]
+        # The batched warm start: a frame next to a solved one first tries its
+        # neighbour's multipliers (the motion is smooth, its bound pattern most often the same).
+        near = np.clip(todo - 1, 0, F - 1)
+        near = np.where(converged[near], near, np.clip(todo + 1, 0, F - 1))
+        warm = converged[near] & ~tried_neighbour[todo]
+        tried_neighbour[todo[warm]] = True
+        mu[todo[warm]] = mu_out[near[warm]]
+        # The others take a semismooth Newton direction on the dual, searched exactly; a
+        # singular S gets a small ridge so that the direction stays defined.
+        step, xc, state = todo[~warm], xc[~warm], state[~warm]
+        if len(step):
+            grad = np.einsum("fen,fn->fe", Q.X[step], xc) - Q.y[step]
+            S, _ = _schur(Q, step, state)
+            ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
+            d = np.linalg.solve(S + ridge[:, None, None] * np.eye(m), grad[..., None])[..., 0]
+            t = _line_search(Q, step, mu[step], d)
+            moving = np.isfinite(t)  # else the dual rises forever: the frame is infeasible
+            mu[step[moving]] += t[moving, None] * d[moving]
+            step = step[moving]
+        todo = np.concatenate([todo[warm], step])
     return FrameSolutions(x, mu_out, z, converged, iterations)

@@ -111,7 +111,11 @@ class RigidBodyFormulation(ABC):
     def applied_forces(self, q: np.ndarray) -> np.ndarray:
         """Generalized forces of gravity and the external point forces, (F, n)."""
         table, loads = self._loads
-        return np.einsum("fvkn,vk->fn", self.vector_map(table).jacobians(q), loads)
+        points = self.vector_map(table)
+        if points.constant_jacobians is not None:  # the same in every frame
+            Q = np.einsum("vkn,vk->n", points.constant_jacobians, loads)
+            return np.broadcast_to(Q, (q.shape[0], Q.size))
+        return np.einsum("fvkn,vk->fn", points.jacobians(q), loads)
 
     def known_forces(self, q, qd, qdd):
         return self.applied_forces(q) - self.inertia_forces(q, qd, qdd)

@@ -75,11 +75,12 @@ def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) 
     v_m = v_mt * np.cos(alpha)
     l_tilde, v_tilde = l_m / p["l0"], v_m / p["v0"]
     f_l, f_v, f_pe = (np.empty_like(l_mt) for _ in range(3))
-    for i, m in enumerate(case.mtus):
-        curves = CURVE_SETS[m.curves]
-        f_l[:, i] = curves.f_l(l_tilde[:, i])
-        f_v[:, i] = curves.f_v(v_tilde[:, i])
-        f_pe[:, i] = curves.f_pe(l_tilde[:, i])
+    names = [m.curves for m in case.mtus]
+    for name in dict.fromkeys(names):  # each curve set once, on all its MTUs
+        curves, cols = CURVE_SETS[name], [i for i, n in enumerate(names) if n == name]
+        f_l[:, cols] = curves.f_l(l_tilde[:, cols])
+        f_v[:, cols] = curves.f_v(v_tilde[:, cols])
+        f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])
     return MuscleState(
         l_mt=l_mt, v_mt=v_mt, l_m=l_m, v_m=v_m, l_tilde=l_tilde, v_tilde=v_tilde, alpha=alpha,
         f_l=f_l, f_v=f_v, f_pe=f_pe, f_hat_ce=p["F0"] * f_l * f_v, F_pe=p["F0"] * f_pe,

@@ -45,13 +45,15 @@ def path_kinematics(case: Case, f: Formulation, q: np.ndarray, qd: np.ndarray) -
     length = np.linalg.norm(d, axis=2)  # (F, ns)
     with np.errstate(invalid="ignore", divide="ignore"):  # zero-length segments: check_paths
         e = d / length[..., None]
-    G = points_of.constant_jacobians  # (np, 3, n) in FCC-GRB
-    if G is not None:
-        L_seg = np.einsum("fsk,skn->fsn", e, G[start + 1] - G[start])
-    else:
-        C = points_of.jacobians(q)  # (F, np, 3, n)
-        L_seg = np.einsum("fsk,fskn->fsn", e, C[:, start + 1] - C[:, start])
     to_mtu = np.zeros((len(counts), len(start)))
     to_mtu[owner, np.arange(len(start))] = 1.0
-    L = np.einsum("is,fsn->fin", to_mtu, L_seg)
+    G = points_of.constant_jacobians  # (np, 3, n) in FCC-GRB
+    F, n = q.shape
+    if G is not None:  # L = Σ over each MTU's segments of ê·(G_end - G_start): one product
+        W = np.einsum("is,skn->skin", to_mtu, G[start + 1] - G[start])
+        L = (e.reshape(F, -1) @ W.reshape(-1, len(counts) * n)).reshape(F, len(counts), n)
+    else:
+        C = points_of.jacobians(q)  # (F, np, 3, n)
+        L = np.einsum("is,fsn->fin", to_mtu,
+                      np.einsum("fsk,fskn->fsn", e, C[:, start + 1] - C[:, start]))
     return PathKinematics(length @ to_mtu.T, np.einsum("fin,fn->fi", L, qd), L, length)

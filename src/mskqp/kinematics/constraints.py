@@ -229,9 +229,9 @@ class VectorConstraints:
             Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
             Aa, Ab = Acc[:, self.t_a], Acc[:, self.t_b]
             lin = (self._lin(V), self._lin(W), self._lin(Acc))
-        # every product x_i,a·x_j,b of the levels i, j (0 x, 1 ẋ, 2 ẍ) in one contraction
-        dots = np.einsum("iftk,jftk->ijft", np.stack([Va, Wa, Aa]), np.stack([Vb, Wb, Ab]))
-        xx, vx = dots[0, 0], dots[1, 0] + dots[0, 1]
-        ax = dots[2, 0] + dots[0, 2] + 2 * dots[1, 1]
-        levels = np.stack([c * xx, c1 * xx + c * vx, c2 * xx + 2 * c1 * vx + c * ax]) @ self.S
-        return levels[0] + lin[0] + self.const, levels[1] + lin[1], levels[2] + lin[2]
+        dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
+        xx, vx = dot(Va, Vb), dot(Wa, Vb) + dot(Va, Wb)
+        ax = dot(Aa, Vb) + dot(Va, Ab) + 2 * dot(Wa, Wb)
+        return ((c * xx) @ self.S + lin[0] + self.const,
+                (c1 * xx + c * vx) @ self.S + lin[1],
+                (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + lin[2])

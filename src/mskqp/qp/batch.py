@@ -85,7 +85,8 @@ def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
 def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """S = X W Xᵀ and a flag of regular ones (relative determinant above 1e-12)."""
     w = np.where(state == 0, 1.0 / _curvature(Q, idx)[0], 0.0)
-    S = np.einsum("fen,fn,fgn->feg", Q.X[idx], w, Q.X[idx])
+    X = Q.X[idx]
+    S = (X * w[:, None, :]) @ np.swapaxes(X, 1, 2)
     scale = np.abs(S).max(axis=(1, 2), initial=0.0)
     scale = np.where(scale > 0, scale, 1.0)
     regular = np.abs(np.linalg.det(S / scale[:, None, None])) > 1e-12

@@ -2,22 +2,34 @@
 
 from __future__ import annotations
 
+from collections import defaultdict
+
 from ..model.schema import Case, Driver, Joint
 
 
-def _side(case: Case, cut: Joint) -> set[str]:
-    """Bodies connected to ``cut.body2`` once joint ``cut`` is removed."""
-    seen, stack = {cut.body2}, [cut.body2]
-    while stack:
-        body = stack.pop()
-        for j in case.joints:
-            if j is cut or body not in (j.body1, j.body2):
-                continue
-            other = j.body2 if body == j.body1 else j.body1
-            if other not in seen:
-                seen.add(other)
-                stack.append(other)
-    return seen
+def _sides(case: Case) -> list[tuple[Joint, set[str], bool]]:
+    """Per joint: the bodies connected to its ``body2`` once it is removed, and whether
+    the joint closes a loop (its ``body1`` is then among them). One graph walk per joint
+    over an adjacency list: linear in the model size per joint."""
+    around: dict[str, list[tuple[int, str]]] = defaultdict(list)
+    for k, j in enumerate(case.joints):
+        around[j.body1].append((k, j.body2))
+        around[j.body2].append((k, j.body1))
+    out = []
+    for cut, joint in enumerate(case.joints):
+        seen, stack = {joint.body2}, [joint.body2]
+        while stack:
+            for k, other in around[stack.pop()]:
+                if k != cut and other not in seen:
+                    seen.add(other)
+                    stack.append(other)
+        out.append((joint, seen, joint.body1 in seen))
+    return out
+
+
+def _spanned(bodies: set[str], sides: list[tuple[Joint, set[str], bool]]) -> list[str]:
+    return [joint.name for joint, side, loop in sides
+            if (loop and len(bodies) > 1) or (not loop and bodies & side and bodies - side)]
 
 
 def spanned_joints(case: Case, mtu_name: str) -> list[str]:
@@ -27,21 +39,15 @@ def spanned_joints(case: Case, mtu_name: str) -> list[str]:
     MTU's points are not all on one body.
     """
     mtu = next(m for m in case.mtus if m.name == mtu_name)
-    bodies = {p.body for p in mtu.points}
-    out = []
-    for joint in case.joints:
-        side = _side(case, joint)
-        loop = joint.body1 in side
-        if (loop and len(bodies) > 1) or (not loop and bodies & side and bodies - side):
-            out.append(joint.name)
-    return out
+    return _spanned({p.body for p in mtu.points}, _sides(case))
 
 
 def muscle_driven(case: Case, driver: Driver) -> bool:
     """Whether a driver's multiplier is a λ* (explicit in the file, else from spanning)."""
     if driver.muscle_driven is not None:
         return driver.muscle_driven
-    return any(driver.joint in spanned_joints(case, m.name) for m in case.mtus)
+    sides = [s for s in _sides(case) if s[0].name == driver.joint]
+    return any(_spanned({p.body for p in m.points}, sides) for m in case.mtus)
 
 
 __all__ = ["spanned_joints", "muscle_driven"]

@@ -47,3 +47,21 @@ def test_independent_solvers_agree_with_the_reference(name):
         assert np.max(np.abs(daqp.solve(qp).x - ref)) <= 1e-12
         # an interior point is only ~sqrt(tol) close near weakly active bounds
         assert np.max(np.abs(cvx.solve(qp).x - ref)) <= 1e-8
+
+
+def test_the_active_sets_are_enumerated_only_when_the_guess_fails(monkeypatch):
+    # With a guess on the optimum's active set, no other assignment is generated: with
+    # 10 variables the 3^10 of them, sorted, cost far more than the solve.
+    import mskqp.qp.exact as exact
+
+    so = solved("case3").problem
+    qp = so.reduced(40)
+    optimum = exact_solve(qp)
+
+    def refused(*args, **kwargs):
+        raise AssertionError("enumerated although the guess was right")
+
+    monkeypatch.setattr(exact.itertools, "product", refused)
+    assert exact_solve(qp, guess=optimum.x).iterations == 1
+    with pytest.raises(AssertionError, match="enumerated"):  # all at 0: muscles must pull
+        exact_solve(qp, guess=np.zeros(qp.n))

@@ -54,6 +54,13 @@ def _optimal(qp: QP, x: np.ndarray, z: np.ndarray, state: np.ndarray) -> bool:
     return bool(within and signs)
 
 
+def _assignments(n: int):
+    """Every bound state of n variables, fewest active bounds first (interior optima are
+    found at once); generated only when the guess's active set is not the optimum's."""
+    yield from (np.array(s) for s in sorted(itertools.product((0, -1, 1), repeat=n),
+                                            key=lambda s: sum(map(abs, s))))
+
+
 def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
     """The optimum of ``qp`` (finite bounds on every variable), certified by KKT."""
     n = qp.n
@@ -66,12 +73,7 @@ def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
         state[guess <= qp.lb + 1e-7 * span] = -1
         state[guess >= qp.ub - 1e-7 * span] = 1
         candidates.append(state)
-    if n > MAX_ENUMERATED:
-        enumerated = iter(())
-    else:
-        # Fewest active bounds first: interior optima are found at once.
-        enumerated = (np.array(s) for s in sorted(itertools.product((0, -1, 1), repeat=n),
-                                                  key=lambda s: sum(map(abs, s))))
+    enumerated = _assignments(n) if n <= MAX_ENUMERATED else iter(())
     tried = 0
     for state in itertools.chain(candidates, enumerated):
         tried += 1

@@ -155,8 +155,10 @@ def test_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
 def test_cases_lists_every_shipped_case(capsys):
     assert main(["cases"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [ln.split()[0] for ln in lines] == list(CASES)
+    assert [ln.split()[0] for ln in lines[:len(CASES)]] == list(CASES)
     assert load_case("case5").description in lines[4]
+    assert lines[len(CASES):] == ["", "generated chains: chain:bodies=N,mtus=K[,seed=S,…] "
+                                  "(N bodies, K MTUs per joint; docs/model-format.md)"]
 
 
 def test_show_prints_the_model(capsys):

@@ -21,9 +21,14 @@ def shipped_cases() -> list[str]:
 
 
 def load_case(name_or_path: str | Path | Case) -> Case:
-    """A case from a shipped case name (``"case3"``) or a path to a case file."""
+    """A case from a shipped case name (``"case3"``), a path to a case file, or a
+    generated chain (``"chain:bodies=20,mtus=10,seed=1"``, :mod:`.generate`)."""
     if isinstance(name_or_path, Case):
         return name_or_path
+    if isinstance(name_or_path, str) and name_or_path.startswith("chain:"):
+        from .generate import load_spec
+
+        return load_spec(name_or_path)
     path = Path(name_or_path)
     if path.suffix == "" and not path.exists():
         shipped = data_dir("cases") / f"{name_or_path}.toml"

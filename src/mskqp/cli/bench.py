@@ -10,8 +10,9 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable
 
 from ..errors import MskqpError
 from ..qp.build import FORMS
@@ -33,6 +34,36 @@ def _needs(module: str) -> None:
         raise MskqpError(f"mskqp bench needs {module}: pip install 'mskqp[bench]'") from None
 
 
+def _command() -> str:
+    return "mskqp " + shlex.join(sys.argv[1:])
+
+
+def _output_options(p: argparse.ArgumentParser, block: str) -> None:
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--readme", type=Path, help=f"also rewrite this README's {block} block")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _threads_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--threads", type=int, default=1,
+                   help="BLAS threads during the run (default 1, as OpenSim and SLSQP use; "
+                        "0: no limit)")
+
+
+@contextmanager
+def _progress(total: int, unit: str, args: argparse.Namespace) -> Iterator[Callable[[str], None]]:
+    """A progress bar on stderr (unless --no-progress); yields step(label)."""
+    _needs("tqdm")
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit=unit, disable=args.no_progress, file=sys.stderr) as bar:
+        def step(label: str) -> None:
+            bar.set_postfix_str(label, refresh=False)
+            bar.update(1)
+
+        yield step
+
+
 def register_solvers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solvers", help="compare QP backends on the cases (default mode)",
@@ -49,9 +80,7 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--forms", nargs="+", metavar="FORM", help=f"{', '.join(FORMS)} (default: both)")
     p.add_argument("--repeat", type=int, default=1,
                    help="passes through each sequence; times are per-frame medians (default 1)")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--readme", type=Path, help="also rewrite this README's results block")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _output_options(p, "results")
     p.set_defaults(func=run_solvers)
 
 
@@ -60,18 +89,11 @@ def run_solvers(args: argparse.Namespace) -> int:
     from ..comparison.report import write_report
 
     _needs("matplotlib")
-    _needs("tqdm")
-    from tqdm import tqdm
-
     configs = expand(_names(args.cases), _names(args.solvers), _names(args.profiles),
                      _names(args.forms))
-    with tqdm(total=len(configs), unit="run", disable=args.no_progress, file=sys.stderr) as bar:
-        def progress(config) -> None:
-            bar.set_postfix_str(config.key, refresh=False)
-            bar.update(1)
-
-        store = run_bench(args.out, configs, args.repeat, progress,
-                          command="mskqp " + shlex.join(sys.argv[1:]))
+    with _progress(len(configs), "run", args) as step:
+        store = run_bench(args.out, configs, args.repeat, lambda config: step(config.key),
+                          command=_command())
     report = write_report(args.out, args.readme)
     rows = store.rows()
     failed = sum(r["failed_frames"] > 0 for r in rows)
@@ -79,21 +101,128 @@ def run_solvers(args: argparse.Namespace) -> int:
     return 0
 
 
+def register_peers(sub: argparse._SubParsersAction) -> None:
+    from ..comparison.peers import PEERS
+
+    p = sub.add_parser(
+        "peers", help="frames per second of mskqp, the classical NLP (SLSQP) and OpenSim",
+        description="Time, side by side in one process: mskqp.solve with default settings, the "
+                    "benchmark's per-frame nonlinear program with scipy's SLSQP, and OpenSim's "
+                    "StaticOptimization on the exported models (needs the [opensim] extra; "
+                    "skipped otherwise). Writes OUT/times.csv, OUT/accuracy.csv, OUT/meta.json "
+                    "and OUT/report.md. Exit 1 if a peer gives no valid answer.")
+    p.add_argument("--cases", nargs="+", metavar="CASE",
+                   help="case names, files or chain specs (default: every shipped case)")
+    p.add_argument("--peers", nargs="+", choices=PEERS, default=list(PEERS),
+                   help="which peers (mskqp always; default: all)")
+    p.add_argument("--repeat", type=int, default=5, help="timed passes; medians (default 5)")
+    p.add_argument("--frames", type=int, metavar="N",
+                   help="only the first N frames of each case (quick runs)")
+    _threads_option(p)
+    _output_options(p, "peers")
+    p.set_defaults(func=run_peers)
+
+
+def run_peers(args: argparse.Namespace) -> int:
+    from ..comparison import peers
+
+    _needs("threadpoolctl")
+    cases = _names(args.cases) or None
+    total = args.repeat * len(cases or peers.shipped_cases())
+    if "opensim" in args.peers and peers.opensim_peer.opensim_module() is None:
+        print("OpenSim is not installed (pip install 'mskqp[opensim]'): its timings are skipped",
+              file=sys.stderr)
+    with _progress(total, "pass", args) as step:
+        try:
+            report = peers.run_peers(args.out, cases, args.repeat, tuple(args.peers), args.frames,
+                                     args.threads or None, step, _command(), args.readme)
+        except (peers.PeerFailure, peers.nlp.BaselineFailure) as exc:
+            print(f"mskqp: error: {exc}", file=sys.stderr)
+            return 1
+    from ..comparison.peers_report import summary
+
+    for label, ratio in summary(peers.read_peers(args.out)[0])["ratios"]:
+        print(f"{label}: {ratio:,.1f}x")
+    print(f"-> {report}")
+    return 0
+
+
+def register_scaling(sub: argparse._SubParsersAction) -> None:
+    from ..comparison import scaling as sc
+
+    p = sub.add_parser(
+        "scaling", help="µs per frame and peak memory against model size and frames",
+        description="Solve generated chains (N bodies × K MTUs per joint; one model over "
+                    "more and more frames) with mskqp.solve's default settings; write "
+                    "OUT/scaling.csv, OUT/stages.csv, OUT/profile.txt, OUT/meta.json, "
+                    "OUT/report.md and the plots. A series stops at the first point slower "
+                    "than --budget (or expected to be); later points are listed as skipped.")
+    p.add_argument("--bodies", nargs="+", type=int, default=list(sc.DEFAULT_BODIES),
+                   metavar="N", help="chain lengths (default: %(default)s)")
+    p.add_argument("--mtus-per-joint", nargs="+", type=int, default=list(sc.DEFAULT_PER_JOINT),
+                   metavar="K", help="MTUs per joint (default: %(default)s)")
+    p.add_argument("--size-frames", type=int, default=sc.DEFAULT_SIZE_FRAMES, metavar="F",
+                   help="frames of the size series (default: %(default)s)")
+    p.add_argument("--frames", nargs="+", type=int, default=list(sc.DEFAULT_FRAMES), metavar="F",
+                   help="frames of the frames series (default: %(default)s)")
+    p.add_argument("--frames-model", default=sc.DEFAULT_FRAMES_MODEL, metavar="SPEC",
+                   help="the chain of the frames series (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=1, help="seed of the size series (default 1)")
+    p.add_argument("--repeat", type=int, default=3, help="solves per point; median (default 3)")
+    p.add_argument("--budget", type=float, default=30.0, metavar="S",
+                   help="seconds a point may take (measured, or expected from the previous "
+                        "point) before its series stops (default 30)")
+    p.add_argument("--profile", default="auto", metavar="SPEC",
+                   help="a chain spec to run under cProfile; 'auto' (default): the 20-body, "
+                        "200-MTU point or the largest measured; 'none': no profile")
+    _threads_option(p)
+    _output_options(p, "scaling")
+    p.set_defaults(func=run_scaling)
+
+
+def run_scaling(args: argparse.Namespace) -> int:
+    from ..comparison import scaling as sc
+
+    _needs("matplotlib")
+    _needs("threadpoolctl")
+    points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
+                     args.frames_model, args.seed)
+    for point in points:
+        point.options  # a clear error for a bad spec before anything runs
+    with _progress(len(points), "point", args) as step:
+        report = sc.run_scaling(args.out, points, args.repeat, args.budget,
+                                None if args.profile == "none" else args.profile,
+                                args.threads or None, lambda point: step(point.spec),
+                                _command(), args.readme)
+    from ..comparison.scaling_report import verdicts
+
+    rows = sc.read_scaling(args.out)[0]
+    for line in verdicts(rows):
+        print(line.replace("**", ""))
+    print(f"-> {report}")
+    return 0
+
+
 def register_report(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="regenerate report.md and the plots from a bench folder",
-                       description="Regenerate DIR/report.md, DIR/time_per_frame.png and "
-                                   "DIR/error_vs_time.png from DIR/results.csv and DIR/frames/.")
+    p = sub.add_parser("report", help="regenerate report.md (and plots) from a bench folder",
+                       description="Regenerate DIR/report.md and its plots from the data files "
+                                   "of a folder written by mskqp bench solvers, peers or scaling.")
     p.add_argument("dir", type=Path, help="a folder written by mskqp bench")
-    p.add_argument("--readme", type=Path, help="also rewrite this README's results block")
+    p.add_argument("--readme", type=Path, help="also rewrite this README's block of that mode")
     p.set_defaults(func=run_report)
 
 
 def run_report(args: argparse.Namespace) -> int:
+    from ..comparison.peers_report import write_peers_report
     from ..comparison.report import write_report
+    from ..comparison.scaling_report import write_scaling_report
 
     _needs("matplotlib")
+    writers = {"times.csv": write_peers_report, "scaling.csv": write_scaling_report,
+               "results.csv": write_report}
+    writer = next((w for name, w in writers.items() if (args.dir / name).exists()), write_report)
     try:
-        print(write_report(args.dir, args.readme))
+        print(writer(args.dir, args.readme))
     except ValueError as exc:
         raise MskqpError(str(exc)) from None
     return 0
@@ -101,6 +230,8 @@ def run_report(args: argparse.Namespace) -> int:
 
 MODES: dict[str, Callable[[argparse._SubParsersAction], None]] = {
     "solvers": register_solvers,
+    "peers": register_peers,
+    "scaling": register_scaling,
     "report": register_report,
 }
 

@@ -5,11 +5,13 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import platform
+from contextlib import nullcontext
 from datetime import datetime, timezone
 from typing import Any
 
 from .. import __version__
 from ..backends import known_backends
+from ..errors import MskqpError
 
 BASE_PACKAGES = ("numpy", "scipy", "qpsolvers")
 
@@ -51,3 +53,27 @@ def describe() -> dict[str, Any]:
 def summary_line(meta: dict[str, Any]) -> str:
     return (f"{meta['cpu']}, {meta['cores']} cores, {meta['system']}, Python {meta['python']} "
             f"({meta['date'][:10]})")
+
+
+def run_line(meta: dict[str, Any]) -> str:
+    """Machine, load, BLAS threads and versions of a timed run (bench peers, scaling)."""
+    la0 = "/".join(f"{x:.2f}" for x in meta["load_average_start"])
+    la1 = "/".join(f"{x:.2f}" for x in meta["load_average_end"])
+    v = meta["versions"]
+    return (f"{summary_line(meta)}; load average (1/5/15 min) {la0} at the start, "
+            f"{la1} at the end; BLAS threads {meta['blas_threads'] or 'unlimited'}; "
+            f"mskqp {v['mskqp']} (default solver `{meta['default_solver']}`), numpy {v['numpy']}, "
+            f"scipy {v['scipy']}" + (f", OpenSim {v['opensim']}" if "opensim" in v else "")
+            + f"; {meta['repeat']} repeats")
+
+
+def blas_limits(threads: int | None):
+    """A context limiting BLAS/OpenMP threads to ``threads`` (threadpoolctl); None: no limit."""
+    if threads is None:
+        return nullcontext()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        raise MskqpError("limiting BLAS threads needs threadpoolctl: "
+                         "pip install 'mskqp[bench]'") from None
+    return threadpool_limits(limits=threads)

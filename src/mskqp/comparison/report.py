@@ -232,12 +232,14 @@ def readme_block(store: Store, profile: str = README_PROFILE) -> str:
     return "\n".join(out + [README_END])
 
 
-def update_readme(readme: Path, block: str) -> None:
+def update_readme(readme: Path, block: str, start: str = README_START,
+                  end: str = README_END) -> None:
+    """Replace the README's ``start`` … ``end`` block (markers included) by ``block``."""
     text = readme.read_text(encoding="utf-8")
-    if README_START not in text or README_END not in text:
-        raise ValueError(f"{readme}: no {README_START} … {README_END} block to replace")
-    head, rest = text.split(README_START, 1)
-    tail = rest.split(README_END, 1)[1]
+    if start not in text or end not in text:
+        raise ValueError(f"{readme}: no {start} … {end} block to replace")
+    head, rest = text.split(start, 1)
+    tail = rest.split(end, 1)[1]
     atomic_write(readme, head + block + tail)
 
 

@@ -37,10 +37,10 @@ def row_key(row: dict[str, Any]) -> str:
     return "__".join(str(row[k]) for k in KEY)
 
 
-def _typed(row: dict[str, str]) -> dict[str, Any]:
+def _typed(row: dict[str, str], text: set[str]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k, v in row.items():
-        if k in TEXT:
+        if k in text:
             out[k] = v
         elif v in ("True", "False"):
             out[k] = v == "True"
@@ -49,7 +49,8 @@ def _typed(row: dict[str, str]) -> dict[str, Any]:
     return out
 
 
-def _csv(rows: list[dict[str, Any]], columns: tuple[str, ...], header: bool = True) -> str:
+def csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...], header: bool = True) -> str:
+    """Rows as CSV text with ``columns`` in order (and a header line)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     if header:
@@ -58,13 +59,14 @@ def _csv(rows: list[dict[str, Any]], columns: tuple[str, ...], header: bool = Tr
     return buf.getvalue()
 
 
-def _read(path: Path, columns: tuple[str, ...]) -> list[dict[str, Any]]:
-    """Rows of a CSV file; a row cut short by an interruption is dropped."""
+def read_rows(path: Path, columns: tuple[str, ...], text: set[str] = TEXT) -> list[dict[str, Any]]:
+    """Rows of a CSV file, numbers as floats but the ``text`` columns; a row cut short by
+    an interruption is dropped."""
     if not path.exists():
         return []
     with path.open(encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    return [_typed(r) for r in rows
+    return [_typed(r, text) for r in rows
             if list(r) == list(columns) and None not in r.values() and "" not in r.values()]
 
 
@@ -81,31 +83,31 @@ class Store:
     def create(self) -> None:
         self.frames_dir.mkdir(parents=True, exist_ok=True)
         rows = self.rows()  # rewrite without any row an interruption cut short
-        atomic_write(self.results_path, _csv(rows, RESULT_COLUMNS))
+        atomic_write(self.results_path, csv_text(rows, RESULT_COLUMNS))
 
     def rows(self) -> list[dict[str, Any]]:
-        return _read(self.results_path, RESULT_COLUMNS)
+        return read_rows(self.results_path, RESULT_COLUMNS)
 
     def done(self) -> set[str]:
         return {row_key(r) for r in self.rows()}
 
     def add(self, row: dict[str, Any], frames: list[dict[str, Any]]) -> None:
         """Store one finished run: its frames file first, then its row."""
-        atomic_write(self.frames_dir / f"{row_key(row)}.csv", _csv(frames, FRAME_COLUMNS))
+        atomic_write(self.frames_dir / f"{row_key(row)}.csv", csv_text(frames, FRAME_COLUMNS))
         with self.results_path.open("a", encoding="utf-8", newline="") as fh:
-            fh.write(_csv([row], RESULT_COLUMNS, header=False))
+            fh.write(csv_text([row], RESULT_COLUMNS, header=False))
             fh.flush()
 
     def frames(self, row: dict[str, Any]) -> list[dict[str, Any]]:
-        return _read(self.frames_dir / f"{row_key(row)}.csv", FRAME_COLUMNS)
+        return read_rows(self.frames_dir / f"{row_key(row)}.csv", FRAME_COLUMNS)
 
     def references(self) -> dict[str, dict[str, Any]]:
-        return {r["case"]: r for r in _read(self.reference_path, REFERENCE_COLUMNS)}
+        return {r["case"]: r for r in read_rows(self.reference_path, REFERENCE_COLUMNS)}
 
     def add_reference(self, row: dict[str, Any]) -> None:
         refs = self.references()
         refs[row["case"]] = row
-        atomic_write(self.reference_path, _csv(list(refs.values()), REFERENCE_COLUMNS))
+        atomic_write(self.reference_path, csv_text(list(refs.values()), REFERENCE_COLUMNS))
 
     def sessions(self) -> list[dict[str, Any]]:
         if not self.meta_path.exists():

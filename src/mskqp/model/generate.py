@@ -25,6 +25,7 @@ has 200; further keys are the keyword options of :func:`chain_case`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -36,7 +37,7 @@ from ..errors import ModelError
 from ..kinematics.drivers import driver_angle
 from ..kinematics.rotations import euler_parameters_from_rotation
 from .loader import parse_case
-from .schema import GROUND, Case
+from .schema import GROUND, Analysis, Body, Case, Driver, Joint
 from .toml_writer import write_toml
 
 SPEC_PREFIX = "chain:"
@@ -175,7 +176,7 @@ def chain_document(opts: ChainOptions, source: str | None = None) -> dict[str, A
                 "offset_deg": float(rng.uniform(-1.0, 1.0)) * amp,
                 "phase_deg": float(rng.uniform(0.0, 360.0)),
             })
-    skeleton = parse_case(doc, source=opts.name)
+    skeleton = _skeleton(doc)
     chain = ChainKinematics(skeleton)
     R, p, _ = chain.pose(skeleton.analysis.times[:1])
     for body, Ri, pi in zip(doc["bodies"], R[0], p[0]):
@@ -183,6 +184,24 @@ def chain_document(opts: ChainOptions, source: str | None = None) -> dict[str, A
         body["orientation"] = [float(v) for v in euler_parameters_from_rotation(Ri)]
     doc["mtus"] = _mtus(opts, chain, rng, source or opts.name)
     return doc
+
+
+def _skeleton(doc: dict[str, Any]) -> Case:
+    """Bodies, joints and drivers of the document so far as a case, for its kinematics
+    (the loader, which wants MTUs, reads the finished document)."""
+    a = doc["analysis"]
+    return Case(
+        doc["name"], doc["description"],
+        bodies=tuple(Body(b["name"], b["mass"], tuple(b["inertia"]), length=b["length"])
+                     for b in doc["bodies"]),
+        joints=tuple(Joint(j["name"], j["type"], j["body1"], j["body2"], tuple(j["point1"]),
+                           tuple(j["point2"])) for j in doc["joints"]),
+        drivers=tuple(Driver(d["name"], d["joint"], d["law"], d["coordinate"],
+                             math.radians(d["amplitude_deg"]), d["period"],
+                             math.radians(d["offset_deg"]), math.radians(d["phase_deg"]))
+                      for d in doc["drivers"]),
+        forces=(), mtus=(), analysis=Analysis(a["t_start"], a["t_end"], a["rate"]),
+        gravity=tuple(doc["gravity"]))
 
 
 def _body(i: int, ell: float, mass: float) -> dict[str, Any]:

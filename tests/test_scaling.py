@@ -68,3 +68,17 @@ def test_cli_scaling_and_bad_specs(tmp_path, capsys):
     assert main(["bench", "scaling", "--frames-model", "chain:bodies=2,mtu=1",
                  "--out", str(tmp_path / "x")]) == 2
     assert "mtu: expected key=value" in capsys.readouterr().err
+
+
+def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
+    from mskqp.comparison.scaling_report import README_END, README_START, write_scaling_report
+
+    out, _ = tiny
+    readme = tmp_path / "README.md"
+    readme.write_text(f"a\n{README_START}\nold\n{README_END}\nb\n")
+    write_scaling_report(out, readme)
+    text = readme.read_text()
+    assert text.startswith("a\n") and text.endswith("b\n") and "old" not in text
+    assert "Target point (20 bodies, 200 MTUs) not in the grid" in text
+    assert "most own time: " in text and " s." in text
+    assert "| 2 | 4 |" in text  # 2 bodies, 4 MTUs

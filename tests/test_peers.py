@@ -132,3 +132,12 @@ def test_meta_records_the_machine_state(peers_run):
     meta = json.loads((out / "meta.json").read_text())
     assert len(meta["load_average_start"]) == 3 and meta["command"] == "test"
     assert meta["repeat"] == 2 and meta["frames_limit"] == 6
+
+
+def test_generated_chains_are_peers_cases_too(tmp_path):
+    spec = "chain:bodies=2,mtus=2,seed=3"  # its commas are not a list of cases
+    assert main(["bench", "peers", "--cases", spec, "case1", "--frames", "3", "--repeat", "1",
+                 "--peers", "mskqp", "slsqp", "--out", str(tmp_path), "--no-progress"]) == 0
+    times, accuracy, _ = peers.read_peers(tmp_path)
+    assert [r["case"] for r in accuracy] == [spec, "case1"]
+    assert all(r["slsqp_max_activation_error"] <= r["slsqp_min_bound"] for r in accuracy)

@@ -21,10 +21,11 @@ DEFAULT_MODE = "solvers"
 
 
 def _names(values: list[str] | None) -> list[str] | None:
-    """Accept ``--cases a b`` and ``--cases a,b``."""
+    """Accept ``--cases a b`` and ``--cases a,b`` (a generated chain's spec stays whole)."""
     if not values:
         return None
-    return [v for item in values for v in item.split(",") if v]
+    return [v for item in values
+            for v in ([item] if item.startswith("chain:") else item.split(",")) if v]
 
 
 def _needs(module: str) -> None:

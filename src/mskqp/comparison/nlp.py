@@ -15,8 +15,10 @@ close to the optimum it stops: in Pa² (f ~ 1e11) it finds no compatible step on
 every frame, in MPa² (f ~ 0.1) it claims success up to 0.1 off in a; in (N/cm²)² it
 converges on every frame of the five cases (docs/performance.md). What it reaches is
 bounded from its tolerance: the objective is strongly convex in a with modulus
-μ = 2 min_i (σ f̂_i / (F0_i u))², so f(a) − f(a*) ≤ FTOL (its precision goal for f) gives
-‖a − a*‖∞ ≤ ‖a − a*‖₂ ≤ √(2 FTOL/μ) (:func:`activation_bound`, about 2e-5 here).
+μ = 2 min_i (σ f̂_i / (F0_i u))², so stopping within its precision goal for f,
+f(a) − f(a*) ≤ FTOL, gives ‖a − a*‖∞ ≤ ‖a − a*‖₂ ≤ √(2 FTOL/μ) (:func:`activation_bound`,
+about 2e-5 here). SLSQP does not guarantee the premise; the bound is checked on every frame
+against mskqp's certified activations (:func:`accuracy`).
 """
 
 from __future__ import annotations

@@ -81,3 +81,21 @@ def test_mtu_force_is_linear_in_activation():
     F = lambda a: s.forces(a)["F_mt"]  # noqa: E731
     assert np.allclose(F(0.5 * (a1 + a2)), 0.5 * (F(a1) + F(a2)), rtol=1e-14)
     assert np.allclose(F(np.zeros((5, 4))), s.F_pe * np.cos(s.alpha), rtol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["case4", "case5", "chain:bodies=6,mtus=4,seed=2,universal=2"])
+def test_length_rates_of_the_tree_are_the_path_jacobian_times_D(name):
+    # R = ∂l_MT/∂θ from axes, centres and segment directions must equal L·∂q/∂θ
+    case = load_case(name)
+    f = FCCFormulation(case)
+    motion = analyse(f, case.analysis.times[::10])
+    paths = path_kinematics(case, f, motion.q, motion.qd)
+    drivers = list(range(len(case.drivers)))
+    closed = paths.length_rates(motion.driver_jacobian, motion.bodies, drivers)
+    general = paths.length_rates(motion.driver_jacobian, None, drivers)
+    assert np.allclose(closed, general, rtol=0, atol=1e-13)
+    # and the lengthening velocity is R θ̇
+    from mskqp.kinematics.drivers import driver_angle
+
+    rates = np.column_stack([driver_angle(d, motion.t)[1] for d in case.drivers])
+    assert np.allclose(paths.v_mt, np.einsum("fid,fd->fi", closed, rates), rtol=0, atol=1e-13)

@@ -75,28 +75,32 @@ def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematic
                 source(case), f"mtus.{mtu.name}.points[{s + 1}]",
                 f"meets points[{s}] at frame {k} (t = {motion.t[k]:.6g} s; segment length "
                 f"{seg[k, s]:.3g} m): the path has no direction there; move one of the points")
-        bad = np.flatnonzero(~(np.isfinite(paths.l_mt[:, i])
-                               & np.all(np.isfinite(paths.L[:, i]), axis=1)))
+        bad = np.flatnonzero(~(np.isfinite(paths.l_mt[:, i]) & np.isfinite(paths.v_mt[:, i])))
         if bad.size:
             k = bad[0]
             raise ModelError(
                 source(case), f"mtus.{mtu.name}",
-                f"path length or Jacobian is not finite at frame {k} (t = {motion.t[k]:.6g} s); "
+                f"path length or lengthening velocity is not finite at frame {k} (t = {motion.t[k]:.6g} s); "
                 "check the magnitudes of its points and of the body poses (SI units, m)")
 
 
-def check_equations(case: Case, f: Formulation, motion: Motion, L: np.ndarray,
-                    c: np.ndarray) -> None:
-    """The equations of motion B a + Φ_qᵀ λ = c of every frame have finite terms:
-    the known forces c (F, n) and the path Jacobians L (F, nm, n) that make B."""
-    for label, finite in (("known forces (gravity, loads, inertia)", np.isfinite(c)),
-                          ("muscle force directions", np.all(np.isfinite(L), axis=1))):
-        bad = np.argwhere(~finite)
-        if bad.size:
-            k, j = bad[0]
-            coordinate = f.coordinate_names[j]
-            raise ModelError(
-                source(case), f"bodies.{coordinate.split('.')[0]}",
-                f"the {label} overflow at frame {k} (t = {motion.t[k]:.6g} s) in coordinate "
-                f"{coordinate}; check the magnitudes of this body's mass, inertia, forces "
-                "and points (SI units)")
+def check_equations(case: Case, f: Formulation, motion: Motion, Q_known: np.ndarray,
+                    R: np.ndarray) -> None:
+    """The equations of motion of every frame have finite terms: the known forces
+    Q_known (F, n) by coordinate, the MTU length rates R (F, nm, nd) by MTU."""
+    bad = np.argwhere(~np.isfinite(Q_known))
+    if bad.size:
+        k, j = bad[0]
+        coordinate = f.coordinate_names[j]
+        raise ModelError(
+            source(case), f"bodies.{coordinate.split('.')[0]}",
+            f"the known forces (gravity, loads, inertia) overflow at frame {k} "
+            f"(t = {motion.t[k]:.6g} s) in coordinate {coordinate}; check the magnitudes of "
+            "this body's mass, inertia, forces and points (SI units)")
+    bad = np.argwhere(~np.all(np.isfinite(R), axis=2))
+    if bad.size:
+        k, i = bad[0]
+        raise ModelError(
+            source(case), f"mtus.{case.mtus[i].name}",
+            f"its moment arms are not finite at frame {k} (t = {motion.t[k]:.6g} s); check "
+            "the magnitudes of its points and of the body poses (SI units, m)")

@@ -68,7 +68,7 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
         muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
         so = StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
                                 form=form, lambda_star=lambda_star, reserves=reserves)
-        check_equations(case, f, motion, paths.L, so.c)
+        check_equations(case, f, motion, so.Q_known, so.R)
     return so
 
 

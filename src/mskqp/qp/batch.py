@@ -83,14 +83,21 @@ def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
 
 
 def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """S = X W Xᵀ and a flag of regular ones (relative determinant above 1e-12)."""
+    """S = X W Xᵀ and a flag of the regular ones (:func:`regular_psd`; a determinant test
+    would shrink with the size of S whatever its conditioning)."""
     w = np.where(state == 0, 1.0 / _curvature(Q, idx)[0], 0.0)
     X = Q.X[idx]
     S = (X * w[:, None, :]) @ np.swapaxes(X, 1, 2)
-    scale = np.abs(S).max(axis=(1, 2), initial=0.0)
-    scale = np.where(scale > 0, scale, 1.0)
-    regular = np.abs(np.linalg.det(S / scale[:, None, None])) > 1e-12
-    return S, regular
+    return S, regular_psd(S)
+
+
+def regular_psd(S: np.ndarray) -> np.ndarray:
+    """Which positive semidefinite matrices of a batch (F, m, m) are regular: smallest
+    eigenvalue above 1e-12 of the largest."""
+    if S.shape[-1] == 0:
+        return np.ones(S.shape[0], dtype=bool)
+    eig = np.linalg.eigvalsh(S)
+    return eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], np.finfo(float).tiny)
 
 
 def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):

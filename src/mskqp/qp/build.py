@@ -92,14 +92,22 @@ class StaticOptimization:
         self.bounded_star = lambda_star == "bound" and not self.nr  # λ* are variables
         self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
         self.paths = paths
-        Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
-        self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * muscles.cos_alpha)
+        self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd)  # (F, n)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
         drivers = [i for i, c in enumerate(formulation.constraints) if c.kind == "driver"]
-        D_star = motion.driver_jacobian[:, :, [drivers.index(i) for i in self.star]]
-        self.R = np.einsum("fin,fnd->fid", paths.L, D_star)  # ∂l_MT/∂θ*, m/rad
+        star_drivers = [drivers.index(i) for i in self.star]
+        D = motion.driver_jacobian
+        self.R = paths.length_rates(D, motion.bodies, star_drivers)  # ∂l_MT/∂θ*, m/rad
         self.X_star = np.swapaxes(self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None], 1, 2)
-        self.y_star = np.einsum("fn,fnd->fd", self.c, D_star)
+        # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
+        self.y_star = (np.einsum("fn,fnd->fd", self.Q_known, D[:, :, star_drivers])
+                       - np.einsum("fid,fi->fd", self.R, muscles.F_pe * muscles.cos_alpha))
+
+    @cached_property
+    def c(self) -> np.ndarray:
+        """(F, n): Q_known - Lᵀ (F_PE cos α), the right-hand side of the equations of motion."""
+        s = self.muscles
+        return self.Q_known - np.einsum("fin,fi->fn", self.paths.L, s.F_pe * s.cos_alpha)
 
     @cached_property
     def B(self) -> np.ndarray:

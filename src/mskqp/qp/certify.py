@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .batch import FrameQPs, FrameSolutions
+from .batch import FrameQPs, FrameSolutions, regular_psd
 from .build import FrameTerms, StaticOptimization
 from .exact import exact_solve
 from .problem import QP, QPSolution, residuals
@@ -168,7 +168,7 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
         Xf = Q.X * free[:, None, :]
         S = np.einsum("fen,fgn->feg", Xf, Xf)
         m = Q.X.shape[1]
-        regular = np.abs(np.linalg.det(S)) > 0 if m else np.ones(F, dtype=bool)
+        regular = regular_psd(S)
         S = np.where(regular[:, None, None], S, np.eye(m))
         delta = (np.einsum("fen,fe->fn", Xf, np.linalg.solve(S, -balance[..., None])[..., 0])
                  if m else np.zeros_like(x))

@@ -127,7 +127,6 @@ def register_peers(sub: argparse._SubParsersAction) -> None:
 def run_peers(args: argparse.Namespace) -> int:
     from ..comparison import peers
 
-    _needs("threadpoolctl")
     cases = _names(args.cases) or None
     total = args.repeat * len(cases or peers.shipped_cases())
     if "opensim" in args.peers and peers.opensim_peer.opensim_module() is None:
@@ -185,7 +184,6 @@ def run_scaling(args: argparse.Namespace) -> int:
     from ..comparison import scaling as sc
 
     _needs("matplotlib")
-    _needs("threadpoolctl")
     points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
                      args.frames_model, args.seed)
     for point in points:

@@ -11,7 +11,6 @@ from typing import Any
 
 from .. import __version__
 from ..backends import known_backends
-from ..errors import MskqpError
 
 BASE_PACKAGES = ("numpy", "scipy", "qpsolvers")
 
@@ -71,9 +70,6 @@ def blas_limits(threads: int | None):
     """A context limiting BLAS/OpenMP threads to ``threads`` (threadpoolctl); None: no limit."""
     if threads is None:
         return nullcontext()
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        raise MskqpError("limiting BLAS threads needs threadpoolctl: "
-                         "pip install 'mskqp[bench]'") from None
+    from threadpoolctl import threadpool_limits
+
     return threadpool_limits(limits=threads)

@@ -219,12 +219,6 @@ class StaticOptimization:
         lam[self.free] = np.linalg.lstsq(self.motion.phi_q[k][self.free].T, rhs, rcond=None)[0]
         return lam
 
-    def from_reduced(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Activations, multipliers and reserve moments of frame k from a solution [a; u] of
-        its reduced QP (the exact optimum, say), whatever ``form`` is."""
-        a, tau = x[:self.nm].copy(), self.reserve_moments(x)
-        return a, self._multipliers(k, a, tau), tau
-
     def multipliers_of(self, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """λ (F, m) of every frame from activations (F, nm) and reserves (F, nr): the
         equations of motion solved with Φ_q square, then λ* held at 0 as the problem

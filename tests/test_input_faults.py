@@ -13,7 +13,8 @@ import pytest
 from mskqp import KinematicsError, load_case
 from mskqp.backends import available_backends
 from mskqp.cli import main
-from mskqp.kinematics.analysis import dependent_constraints
+from mskqp.kinematics.analysis import analyse, dependent_constraints
+from mskqp.solve import formulation_for
 from mskqp.kinematics.fcc import FCCFormulation
 
 CASE1 = Path(load_case("case1").source).read_text()
@@ -107,10 +108,6 @@ FAULTS = [
         ("position = [0.0, 0.0, -1.5]", "position = [0.01, 0.0, -1.49]")),
      "", "position analysis failed at frame 0 (t = 0 s): residual max |Φ| = 0.01 (largest in "
          "'J1.z') where the constraint Jacobian is singular (dependent: J2.z"),
-    ("flipped pose", edit(("orientation = [1.0, 0.0, 0.0, 0.0]\nlength = 1.0\nradius = 0.025"
-                           "\n\n[[joints]]", "orientation = [0.0, 0.0, 1.0, 0.0]\nlength = 1.0"
-                                             "\nradius = 0.025\n\n[[joints]]")),
-     "", "assembled driver 'theta_J1' 180° away from its prescribed angle"),
     ("overflow", edit(("mass = 1.0", "mass = 1e308")), "bodies.body1",
      "overflow at frame 0 (t = 0 s) in coordinate body1."),
     ("too many frames", edit(("rate = 100.0", "rate = 1e308")), "analysis.rate",
@@ -204,8 +201,27 @@ def test_library_raises_the_same_located_error(tmp_path):
         mskqp.solve(path)
 
 
+FLIPPED = edit(("orientation = [1.0, 0.0, 0.0, 0.0]\nlength = 1.0\nradius = 0.025\n\n[[joints]]",
+               "orientation = [0.0, 0.0, 1.0, 0.0]\nlength = 1.0\nradius = 0.025\n\n[[joints]]"))
+
+
+@pytest.mark.parametrize("form", ["fcc", "euler"])
+def test_a_flipped_initial_pose_is_refused_where_newton_assembles(tmp_path, form):
+    # Newton from a pose half a turn off lands where sin(θ - θ(t)) = 0 as well: refused.
+    path = tmp_path / "model.toml"
+    path.write_text(FLIPPED)
+    case = load_case(path)
+    f = formulation_for(case, form)
+    with pytest.raises(KinematicsError, match="assembled driver 'theta_J1' 180° away from its "
+                                              "prescribed angle: the initial pose is flipped"):
+        analyse(f, case.analysis.times, closed_form=False)
+    # The closed-form tree motion starts from the drivers, not from the file's guess.
+    motion = analyse(f, case.analysis.times)
+    assert np.allclose(f.driver_cosines(motion.q, motion.t), 1.0, rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("label", ["driver on a locked angle", "free spin (singular)",
-                                   "flipped pose", "points meet in motion", "overflow"])
+                                   "points meet in motion", "overflow"])
 def test_kinematic_faults_read_the_same_in_euler_parameters(tmp_path, capsys, label):
     _, text, key, expected = next(f for f in FAULTS if f[0] == label)
     err = _run_fault(tmp_path, text, capsys, ("--formulation", "euler"))

@@ -101,11 +101,39 @@ def test_path_jacobian_matches_finite_differences(name, form):
 
 @both
 @pytest.mark.parametrize("name", CASES)
-def test_constraints_hold_at_every_frame(name, form):
+@pytest.mark.parametrize("closed_form", [True, False], ids=["tree", "newton"])
+def test_constraints_hold_at_every_frame(name, form, closed_form):
     case = load_case(name)
-    motion = analyse(formulation_for(case, form), case.analysis.times)
+    motion = analyse(formulation_for(case, form), case.analysis.times, closed_form=closed_form)
     assert motion.t.shape == (201,)
     assert np.all(motion.violation <= 1e-10), motion.violation.max(axis=0)
+    # the violations are what the constraint equations give, recomputed with Φ_q
+    f, t = motion.formulation, motion.t
+    J = f.phi_q(motion.q, t)
+    acc = np.einsum("fmn,fn->fm", J, motion.qdd) - f.gamma(motion.q, motion.qd, t)
+    assert np.allclose(np.abs(acc).max(axis=1), motion.violation[:, 2], rtol=0, atol=1e-14)
+    assert (motion.newton_iterations.sum() == 0) == closed_form
+
+
+@both
+@pytest.mark.parametrize("name", CASES)
+def test_closed_form_tree_motion_is_the_newton_solution(name, form):
+    # Two independent routes to the same motion: joint composition, and Newton with
+    # linear solves from the file's initial pose; they agree to the Newton tolerance.
+    case = load_case(name)
+    f = formulation_for(case, form)
+    tree = analyse(f, case.analysis.times)
+    newton = analyse(f, case.analysis.times, closed_form=False)
+    if form == "euler":  # p and -p are the same rotation
+        sign = np.sign(np.einsum("fbj,fbj->fb", *(m.q.reshape(201, -1, 7)[..., 3:]
+                                                  for m in (tree, newton))))
+        newton_q = newton.q.reshape(201, -1, 7).copy()
+        newton_q[..., 3:] *= sign[..., None]
+        assert np.allclose(tree.q, newton_q.reshape(201, -1), rtol=0, atol=1e-11)
+    else:
+        assert np.allclose(tree.q, newton.q, rtol=0, atol=1e-11)
+        assert np.allclose(tree.qd, newton.qd, rtol=0, atol=1e-10)
+        assert np.allclose(tree.qdd, newton.qdd, rtol=0, atol=1e-9)
 
 
 # Tables 3 and 4 of the benchmark description, FCC-GRB velocities read column-wise.
@@ -169,3 +197,37 @@ def test_initial_velocities_are_exactly_those_of_the_drivers(form):
         _, omega = f.frames(m.q, m.qd)
         assert omega[0, 1, 1] == pytest.approx(omega2, abs=1e-12)
         assert v[0, 1, 0] == pytest.approx(v2, abs=1e-12)
+
+
+@both
+@pytest.mark.parametrize("name", CASES)
+def test_driver_jacobian_solves_the_constraint_jacobian(name, form):
+    # D = ∂q/∂θ from the closed-form tree: Φ_q D must be the driver rows of the identity,
+    # and it must equal the solve the general path uses.
+    case = load_case(name)
+    f = formulation_for(case, form)
+    tree = analyse(f, case.analysis.times)
+    newton = analyse(f, case.analysis.times, closed_form=False)
+    assert tree.bodies is not None and newton.bodies is None
+    D = tree.driver_jacobian
+    rows = [i for i, c in enumerate(f.constraints) if c.kind == "driver"]
+    E = np.zeros((len(f.constraints), len(rows)))
+    E[rows, np.arange(len(rows))] = 1.0
+    assert np.allclose(np.einsum("fmn,fnd->fmd", tree.phi_q, D), E, rtol=0, atol=1e-13)
+    if form == "fcc":
+        assert np.allclose(D, newton.driver_jacobian, rtol=0, atol=1e-11)
+
+
+def test_rotation_of_euler_parameters_is_G_Lt_and_a_rotation():
+    from mskqp.kinematics.rotations import euler_G, euler_L, rotation_from_euler_parameters
+
+    p = rng.standard_normal((50, 4))
+    A = rotation_from_euler_parameters(p)
+    assert np.allclose(A, euler_G(p) @ np.swapaxes(euler_L(p), -1, -2), rtol=0, atol=1e-14)
+    unit = p / np.linalg.norm(p, axis=1, keepdims=True)
+    R = rotation_from_euler_parameters(unit)
+    assert np.allclose(R @ np.swapaxes(R, 1, 2), np.eye(3), rtol=0, atol=1e-14)
+    assert np.allclose(np.linalg.det(R), 1.0, rtol=0, atol=1e-14)
+    # and back: Shepperd's method recovers ±p
+    back = euler_parameters_from_rotation(R)
+    assert np.allclose(np.abs(np.einsum("fj,fj->f", back, unit)), 1.0, rtol=0, atol=1e-14)

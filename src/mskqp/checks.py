@@ -64,10 +64,10 @@ def check_motion(case: Case, motion: Motion) -> None:
 
 def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematics) -> None:
     """Every MTU path has segments of positive length and finite length and Jacobian."""
+    first = 0
     for i, mtu in enumerate(case.mtus):
-        bodies = np.array([case.body_index(p.body) for p in mtu.points])
-        local = np.array([p.local for p in mtu.points], dtype=float)
-        seg = np.linalg.norm(np.diff(f.points(motion.q, bodies, local), axis=1), axis=2)
+        seg = paths.segments[:, first:first + len(mtu.points) - 1]
+        first += len(mtu.points) - 1
         short = np.argwhere(~(seg >= MIN_SEGMENT))
         if short.size:
             k, s = short[0]
@@ -75,28 +75,32 @@ def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematic
                 source(case), f"mtus.{mtu.name}.points[{s + 1}]",
                 f"meets points[{s}] at frame {k} (t = {motion.t[k]:.6g} s; segment length "
                 f"{seg[k, s]:.3g} m): the path has no direction there; move one of the points")
-        bad = np.flatnonzero(~(np.isfinite(paths.l_mt[:, i])
-                               & np.all(np.isfinite(paths.L[:, i]), axis=1)))
+        bad = np.flatnonzero(~(np.isfinite(paths.l_mt[:, i]) & np.isfinite(paths.v_mt[:, i])))
         if bad.size:
             k = bad[0]
             raise ModelError(
                 source(case), f"mtus.{mtu.name}",
-                f"path length or Jacobian is not finite at frame {k} (t = {motion.t[k]:.6g} s); "
+                f"path length or lengthening velocity is not finite at frame {k} (t = {motion.t[k]:.6g} s); "
                 "check the magnitudes of its points and of the body poses (SI units, m)")
 
 
-def check_equations(case: Case, f: Formulation, motion: Motion, B: np.ndarray,
-                    c: np.ndarray) -> None:
-    """The equations of motion B a + Φ_qᵀ λ = c of every frame have finite terms."""
-    for label, values in (("known forces (gravity, loads, inertia)", c),
-                          ("muscle force directions", B)):
-        flat = values.reshape(values.shape[0], values.shape[1], -1)
-        bad = np.argwhere(~np.all(np.isfinite(flat), axis=2))
-        if bad.size:
-            k, j = bad[0]
-            coordinate = f.coordinate_names[j]
-            raise ModelError(
-                source(case), f"bodies.{coordinate.split('.')[0]}",
-                f"the {label} overflow at frame {k} (t = {motion.t[k]:.6g} s) in coordinate "
-                f"{coordinate}; check the magnitudes of this body's mass, inertia, forces "
-                "and points (SI units)")
+def check_equations(case: Case, f: Formulation, motion: Motion, Q_known: np.ndarray,
+                    R: np.ndarray) -> None:
+    """The equations of motion of every frame have finite terms: the known forces
+    Q_known (F, n) by coordinate, the MTU length rates R (F, nm, nd) by MTU."""
+    bad = np.argwhere(~np.isfinite(Q_known))
+    if bad.size:
+        k, j = bad[0]
+        coordinate = f.coordinate_names[j]
+        raise ModelError(
+            source(case), f"bodies.{coordinate.split('.')[0]}",
+            f"the known forces (gravity, loads, inertia) overflow at frame {k} "
+            f"(t = {motion.t[k]:.6g} s) in coordinate {coordinate}; check the magnitudes of "
+            "this body's mass, inertia, forces and points (SI units)")
+    bad = np.argwhere(~np.all(np.isfinite(R), axis=2))
+    if bad.size:
+        k, i = bad[0]
+        raise ModelError(
+            source(case), f"mtus.{case.mtus[i].name}",
+            f"its moment arms are not finite at frame {k} (t = {motion.t[k]:.6g} s); check "
+            "the magnitudes of its points and of the body poses (SI units, m)")

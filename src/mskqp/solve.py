@@ -7,15 +7,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from .backends import FrameSolver
+from .blas import single_threaded
 from .backends.base import SolverSpec
 from .checks import check_drivers, check_equations, check_motion, check_paths, located
 from .diagnose import diagnose_frame
-from .fallback import SolverChain
+from .errors import MskqpError
+from .fallback import SolverChain, label
 from .kinematics.analysis import analyse
 from .kinematics.base import Formulation
 from .model import Case, load_case
@@ -24,13 +27,18 @@ from .qp.build import StaticOptimization, lambda_star_rows
 from .qp.certify import Tolerances
 from .result import FrameMetrics, Result
 
-DEFAULT_SOLVER = "proxqp:tight"
+DEFAULT_SOLVER = "exact"
+DEFAULT_FORM = "reduced"
 FORMULATIONS = ("fcc", "euler")
 
 
+@lru_cache(maxsize=32)
 def formulation_for(case: Case, name: str = "fcc") -> Formulation:
     """The multibody formulation ``name`` of a case: ``"fcc"`` (FCC-GRB) or ``"euler"``
-    (Cartesian coordinates with Euler parameters)."""
+    (Cartesian coordinates with Euler parameters).
+
+    A formulation holds only what the (immutable) case fixes — constraint terms, mass
+    matrix, point matrices — so one is built per case and reused by later solves."""
     if name == "fcc":
         from .kinematics.fcc import FCCFormulation
 
@@ -42,7 +50,7 @@ def formulation_for(case: Case, name: str = "fcc") -> Formulation:
     raise ValueError(f"unknown formulation '{name}'; choose one of {', '.join(FORMULATIONS)}")
 
 
-def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc",
+def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str = "fcc",
             lambda_star: str = "bound", reserves: float | None = None) -> StaticOptimization:
     """Kinematics and muscle states of every frame, and the QP builder over them.
 
@@ -60,11 +68,11 @@ def prepare(case: Case | str | Path, form: str = "full", formulation: str = "fcc
         muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
         so = StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
                                 form=form, lambda_star=lambda_star, reserves=reserves)
-        check_equations(case, f, motion, so.B, so.c)
+        check_equations(case, f, motion, so.Q_known, so.R)
     return so
 
 
-def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form: str = "full",
+def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form: str = DEFAULT_FORM,
           formulation: str = "fcc", lambda_star: str = "bound",
           tolerances: Tolerances | None = None, reserves: float | None = None,
           fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
@@ -88,44 +96,78 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form
     Frames that fail a check are kept and listed in ``Result.failures``; frames the
     muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
+    with single_threaded():
+        return _solve(case, solver, form, formulation, lambda_star, tolerances, reserves,
+                      fallback, time_limit, polish)
+
+
+def _solve(case, solver, form, formulation, lambda_star, tolerances, reserves, fallback,
+           time_limit, polish) -> Result:
     chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
     primary = chain.solvers[0]
+    if form != "reduced" and hasattr(primary, "solve_frames"):
+        raise MskqpError(f"solver '{label(primary)}' solves the reduced form only; use "
+                         "form 'reduced' or a QP backend such as proxqp:tight for the full form")
     spec = SolverSpec(primary.backend, primary.path, primary.profile)
     tol = tolerances or Tolerances()
     start = time.perf_counter()
     so = prepare(case, form=form, formulation=formulation, lambda_star=lambda_star,
                  reserves=reserves)
     prepared = time.perf_counter()
-    F, nm, m = so.frames, so.nm, so.m
-    activations = np.full((F, nm), np.nan)
-    multipliers = np.full((F, m), np.nan)
-    tau = np.full((F, so.nr), np.nan)
-    metrics: list[FrameMetrics] = []
+    F, nm = so.frames, so.nm
+    if chain.batches(so):
+        batch = chain.solve_batch(so, tol)
+        ok, answers = batch.checks.ok, batch.checks.optimum
+        activations = np.where(ok[:, None], answers[:, :nm], np.nan)
+        tau = np.where(ok[:, None], so.reserve_moments(answers.T).T, np.nan)
+        a_solver = batch.solution.x[:, :nm].copy()
+        failures = batch.checks.failures
+        retried, outcome_of = batch.retried, batch.outcome
+    else:
+        outcomes = chain.solve_all(so, tol)
+        ok = np.array([out.check.ok for out in outcomes])
+        activations, tau = np.full((F, nm), np.nan), np.full((F, so.nr), np.nan)
+        a_solver = np.full((F, nm), np.nan)
+        failures = {k: out.check.failures for k, out in enumerate(outcomes) if not out.check.ok}
+        retried, outcome_of = dict(enumerate(outcomes)), outcomes.__getitem__
+    multipliers = None if polish else np.full((F, so.m), np.nan)
+    for k, out in retried.items():  # frames answered one at a time
+        ok[k] = out.check.ok
+        if out.check.ok and polish:
+            activations[k] = out.check.optimum[:nm]
+            tau[k] = so.reserve_moments(out.check.optimum)
+        elif out.a is not None:
+            activations[k] = out.a
+            tau[k] = out.tau if so.nr else tau[k]
+            if multipliers is not None and out.lam is not None:
+                multipliers[k] = out.lam
+        a_solver[k] = out.a if out.a is not None else np.nan
+        failures = {**failures, k: out.check.failures} if not out.check.ok else failures
+    if multipliers is not None:  # unpolished: the backends' own λ, else from the answer
+        derived = ~np.isfinite(multipliers).all(axis=1) & np.isfinite(activations).all(axis=1)
+        if derived.any():
+            multipliers[derived] = so.multipliers_of(activations, tau)[derived]
     infeasible = []
-    x0 = None
-    for k in range(F):
-        out = chain.solve(so, k, x0, tol)
-        if out.check.ok:
-            x0 = out.x  # only certified answers warm-start the next frame
-        answer = (so.from_reduced(k, out.check.optimum) if out.check.ok and polish
-                  else (out.a, out.lam, out.tau))
-        if answer[0] is not None:
-            activations[k], multipliers[k] = answer[0], answer[1]
-            if so.nr:
-                tau[k] = answer[2]
-        diagnosis = None if out.check.ok or so.nr else diagnose_frame(so, k, tol.eom)
+    for k in sorted(k for k in failures if not ok[k]):
+        diagnosis = None if so.nr else diagnose_frame(so, k, tol.eom)
         if diagnosis is not None:
-            out.check.failures.insert(0, str(diagnosis))
+            failures[k].insert(0, str(diagnosis))
             infeasible.append(diagnosis)
-        P_a, q_a, const = so.objective(k)
-        objective = (np.nan if out.a is None else
-                     so.case.specific_tension**2 * float(0.5 * out.a @ P_a @ out.a
-                                                         + q_a @ out.a + const))
-        metrics.append(FrameMetrics(k, float(so.motion.t[k]), out.solver,
-                                    str(out.solution.status), out.solution.iterations,
-                                    out.seconds, objective, out.check, out.rejected))
+    objective = so.case.specific_tension**2 * so.stress_objective(a_solver)
+    times = so.motion.t
+
+    def metrics() -> list[FrameMetrics]:
+        out = []
+        for k in range(F):
+            o = outcome_of(k)
+            out.append(FrameMetrics(k, float(times[k]), o.solver, str(o.solution.status),
+                                    o.solution.iterations, o.seconds, float(objective[k]),
+                                    o.check, o.rejected))
+        return out
+
     timings = {"kinematics_s": prepared - start,
                "optimization_s": time.perf_counter() - prepared}
     return Result(so, activations, multipliers, metrics, spec, primary.options,
-                  formulation, tol, timings, reserves=tau, infeasible=tuple(infeasible),
+                  formulation, tol, timings, certified=ok, reserves=tau,
+                  infeasible=tuple(infeasible),
                   fallback=tuple(chain.labels[1:]), time_limit=chain.time_limit, polished=polish)

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import importlib
+from functools import cache
 
 from .base import (
     BackendInfo, FrameSolver, Profile, SolverSpec, available_backends, backend_paths,
     known_backends, make_solver, parse_spec,
 )
 
-_MODULES = ("qpsolvers_path", "osqp", "proxqp", "clarabel", "daqp", "piqp", "quadprog", "highs",
-            "cvxpy_ref")
+_MODULES = ("qpsolvers_path", "exact", "osqp", "proxqp", "clarabel", "daqp", "piqp", "quadprog",
+            "highs", "cvxpy_ref")
 
 
+@cache
 def load_all() -> None:
     """Import the path and backend modules so they register themselves."""
     for name in _MODULES:

@@ -1,45 +1,71 @@
 """Kinematic analysis of a prescribed motion, frame by frame.
 
-Positions by Newton-Raphson on Φ(q, t) = 0, warm-started from a second-order
-prediction out of the previous frame; velocities from Φ_q q̇ = -Φ_t;
-accelerations from Φ_q q̈ = γ. Each frame keeps the violation of all three levels.
+Positions by Newton-Raphson on Φ(q, t) = 0, velocities from Φ_q q̇ = -Φ_t,
+accelerations from Φ_q q̈ = γ; each frame keeps the violation of all three levels.
+
+A fully driven tree (:mod:`.tree`) gives every frame's body motion in closed form:
+its coordinates are Newton's starting point and usually already satisfy all three
+levels to rounding, so no frame needs a linear solve. Frames that miss any level,
+and every frame of other models, are solved one after the other, Newton
+warm-started from a second-order prediction out of the previous frame.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ..errors import KinematicsError
 from .base import Formulation
+from .tree import BodyMotion, TreeKinematics
 
 POSITION_TOL = 1e-12
 MAX_NEWTON = 30
 
 
-@dataclass(frozen=True)
+@dataclass
 class Motion:
     """The kinematics of every frame.
 
-    ``t`` (F,) s; ``q``, ``qd``, ``qdd`` (F, n); ``phi_q`` (F, m, n);
-    ``violation`` (F, 3): max |Φ|, max |Φ_q q̇ + Φ_t|, max |Φ_q q̈ - γ| per frame;
-    ``newton_iterations`` (F,).
+    ``t`` (F,) s; ``q``, ``qd``, ``qdd`` (F, n); ``violation`` (F, 3): max |Φ|,
+    max |Φ_q q̇ + Φ_t|, max |Φ_q q̈ - γ| per frame; ``newton_iterations`` (F,);
+    ``bodies``: the closed-form body motion of a tree, or None. ``phi_q`` (F, m, n)
+    and ``driver_jacobian`` are evaluated on first use.
     """
 
+    formulation: Formulation
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-    phi_q: np.ndarray
     violation: np.ndarray
     newton_iterations: np.ndarray
+    bodies: BodyMotion | None = None
+
+    @cached_property
+    def phi_q(self) -> np.ndarray:
+        return self.formulation.phi_q(self.q, self.t)
+
+    @cached_property
+    def driver_jacobian(self) -> np.ndarray:
+        """D = ∂q/∂θ (F, n, nd): the coordinate rates per unit rate of each driver's
+        angle (the case's driver order); Φ_q D = the driver rows of the identity."""
+        if self.bodies is not None:
+            v, omega = self.bodies.driver_twists()
+            A = self.bodies.A[:, None]
+            return np.swapaxes(self.formulation.velocity_coordinates(A, v, omega), 1, 2)
+        rows = [i for i, c in enumerate(self.formulation.constraints) if c.kind == "driver"]
+        E = np.zeros((len(self.formulation.constraints), len(rows)))
+        E[rows, np.arange(len(rows))] = 1.0
+        return np.linalg.solve(self.phi_q, np.broadcast_to(E, self.phi_q.shape[:1] + E.shape))
 
 
-def check_square(f: Formulation, J: np.ndarray) -> None:
+def check_square(f: Formulation, t0: float) -> None:
     """Inverse dynamics needs a fully driven model: as many constraints as coordinates.
 
-    ``J``: the constraint Jacobian at the initial pose, to name redundant rows.
+    Redundant rows are named from the constraint Jacobian at the initial pose, at ``t0``.
     """
     m, n = len(f.constraints), f.n
     if m < n:
@@ -47,10 +73,15 @@ def check_square(f: Formulation, J: np.ndarray) -> None:
             f"the model has {n - m} degree(s) of freedom without a driver: "
             f"{n} coordinates, {m} constraints; drive every joint angle")
     if m > n:
+        dependent = _dependencies(f, _initial_jacobian(f, t0))
         raise KinematicsError(
             f"the model is over-constrained, {m} constraints for {n} coordinates; "
-            f"dependent constraints at the initial pose: {_dependencies(f, J)}; remove the "
+            f"dependent constraints at the initial pose: {dependent}; remove the "
             "redundant joint or driver")
+
+
+def _initial_jacobian(f: Formulation, t0: float) -> np.ndarray:
+    return f.phi_q(f.normalize(f.initial_guess())[None], np.array([t0]))[0]
 
 
 def dependent_constraints(f: Formulation, J: np.ndarray) -> list[tuple[str, list[str]]]:
@@ -174,30 +205,45 @@ def _check_branch(f: Formulation, q: np.ndarray, times: np.ndarray) -> None:
             "to the pose the drivers prescribe at t_start")
 
 
-def analyse(f: Formulation, times: np.ndarray) -> Motion:
-    """Positions, velocities and accelerations of formulation ``f`` at ``times``."""
+def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Motion:
+    """Positions, velocities and accelerations of formulation ``f`` at ``times``.
+
+    ``closed_form=False`` solves every frame, even of a fully driven tree.
+    """
     times = np.asarray(times, dtype=float)
-    guess = f.normalize(f.initial_guess())
-    check_square(f, f.phi_q(guess[None], times[:1])[0])
+    check_square(f, float(times[0]))
     F = len(times)
-    q = np.zeros((F, f.n))
-    qd = np.zeros((F, f.n))
-    qdd = np.zeros((F, f.n))
-    J = np.zeros((F, len(f.constraints), f.n))
     iterations = np.zeros(F, dtype=int)
-    for k, t in enumerate(times):
-        if k > 0:
+    tree = TreeKinematics.of(f.case) if closed_form else None
+    bodies = tree.motion(times) if tree is not None else None
+    if bodies is not None:
+        q, qd, qdd = f.coordinates(bodies)
+        violation = _violation(f, q, qd, qdd, times)
+        todo = np.flatnonzero(violation.max(axis=1) > POSITION_TOL)
+    else:
+        q, qd, qdd = (np.zeros((F, f.n)) for _ in range(3))
+        todo = np.arange(F)
+        guess = f.normalize(f.initial_guess())
+    for k in todo:
+        t = times[k]
+        if bodies is not None:
+            guess = q[k]
+        elif k > 0:
             h = t - times[k - 1]
             guess = q[k - 1] + h * qd[k - 1] + 0.5 * h * h * qdd[k - 1]
         q[k], iterations[k] = assemble(f, guess, t, k)
         tt = np.array([t])
-        J[k] = f.phi_q(q[k][None], tt)[0]
-        qd[k] = _solve(f, J[k], -f.phi_t(q[k][None], tt)[0], t, k)
-        qdd[k] = _solve(f, J[k], f.gamma(q[k][None], qd[k][None], tt)[0], t, k)
-    _check_branch(f, q, times)
-    violation = np.stack([
-        np.abs(f.phi(q, times)).max(axis=1),
-        np.abs(np.einsum("fmn,fn->fm", J, qd) + f.phi_t(q, times)).max(axis=1),
-        np.abs(np.einsum("fmn,fn->fm", J, qdd) - f.gamma(q, qd, times)).max(axis=1),
-    ], axis=1)
-    return Motion(times, q, qd, qdd, J, violation, iterations)
+        J = f.phi_q(q[k][None], tt)[0]
+        qd[k] = _solve(f, J, -f.phi_t(q[k][None], tt)[0], t, k)
+        qdd[k] = _solve(f, J, f.gamma(q[k][None], qd[k][None], tt)[0], t, k)
+    if len(todo):
+        _check_branch(f, q, times)  # the closed form is on the prescribed angles by construction
+        violation = _violation(f, q, qd, qdd, times)
+        bodies = None  # some frames were corrected: the closed form no longer describes them
+    return Motion(f, times, q, qd, qdd, violation, iterations, bodies)
+
+
+def _violation(f: Formulation, q, qd, qdd, times) -> np.ndarray:
+    """max |Φ|, |Φ_q q̇ + Φ_t|, |Φ_q q̈ - γ| per frame, (F, 3)."""
+    return np.stack([np.abs(x).max(axis=1) for x in f.constraint_derivatives(q, qd, qdd, times)],
+                    axis=1)

@@ -13,9 +13,13 @@ Shapes: q, q̇, q̈ (F, n); Φ (F, m); Φ_q (F, m, n); M (F, n, n) or (n, n).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .constraints import VectorMap
+    from .tree import BodyMotion
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,17 @@ class Formulation(Protocol):
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Right-hand side γ of Φ_q q̈ = γ."""
 
+    def constraint_derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                               t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Φ, dΦ/dt = Φ_q q̇ + Φ_t and d²Φ/dt² = Φ_q q̈ - γ along a motion (each (F, m))."""
+
+    def coordinates(self, motion: "BodyMotion") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q̇, q̈ (F, n) of given body motion (positions, orientations and their rates)."""
+
+    def velocity_coordinates(self, A: np.ndarray, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        """q̇ (..., n) of bodies with orientations A (..., nb, 3, 3), CoM velocities v and
+        angular velocities ω (..., nb, 3); leading axes broadcast."""
+
     def driver_cosines(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
         """cos(θ_actual - θ(t)) of every driver (F, nd): 1 when assembled on the
         prescribed angle, -1 half a turn away (where the driver equation holds too)."""
@@ -67,6 +82,10 @@ class Formulation(Protocol):
 
     def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance."""
+
+    def point_map(self, bodies: np.ndarray, local: np.ndarray) -> "VectorMap":
+        """The body-fixed points as functions of q: values, Jacobians (constant ones
+        exposed as ``constant_jacobians``) and velocity terms."""
 
     def points(self, q: np.ndarray, bodies: np.ndarray, local: np.ndarray) -> np.ndarray:
         """Global positions (F, P, 3) of body-fixed points (body index -1: ground)."""

@@ -57,6 +57,10 @@ class VectorMap(Protocol):
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
 
+    @property
+    def constant_jacobians(self) -> np.ndarray | None:
+        """X (nv, 3, n) when it does not depend on q (FCC-GRB), else None."""
+
 
 @dataclass
 class ConstraintTerms:
@@ -107,6 +111,9 @@ class ConstraintBlock(Protocol):
     def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray: ...
     def phi_t(self, q: np.ndarray, t: np.ndarray) -> np.ndarray: ...
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray: ...
+    def derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                    t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Φ, dΦ/dt and d²Φ/dt² along the motion (q, q̇, q̈)."""
 
 
 class VectorConstraints:
@@ -125,6 +132,16 @@ class VectorConstraints:
         self.K = np.zeros((m, nv * 3))  # linear terms: Φ_lin = K · vec(x)
         for c, a, k, s in terms.lin_terms:
             self.K[c, 3 * a + k] += s
+        # the dot terms carrying cos θ_d and sin θ_d of each driver d
+        self._cos, self._sin = ([np.flatnonzero((self.t_drv == d) & (self.t_kind == kind))
+                                 for d in range(len(drivers))] for kind in (1, 2))
+        G = vectors.constant_jacobians
+        if G is not None:  # linear vectors: gathered terms and linear rows are matrix products
+            n = G.shape[-1]
+            g = vectors.values(np.zeros((1, n)))[0]  # the vectors at q = 0
+            self._Ga, self._Gb = G[self.t_a].reshape(-1, n), G[self.t_b].reshape(-1, n)
+            self._ga, self._gb = g[self.t_a], g[self.t_b]
+            self._KG, self._Kg = self.K @ G.reshape(-1, n), self.K @ g.ravel()
 
     def _coefficients(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """s·c, s·c', s·c'' of every dot term at times t, (F, nt) each."""
@@ -133,44 +150,88 @@ class VectorConstraints:
         for d, driver in enumerate(self.drivers):
             th, th1, th2 = (x[:, None] for x in driver_angle(driver, t))
             cos_t, sin_t = np.cos(th), np.sin(th)
-            m_cos = (self.t_drv == d) & (self.t_kind == 1)
-            m_sin = (self.t_drv == d) & (self.t_kind == 2)
-            c = np.where(m_cos, cos_t, np.where(m_sin, sin_t, c))
-            c1 = np.where(m_cos, -sin_t * th1, np.where(m_sin, cos_t * th1, c1))
-            c2 = np.where(m_cos, -cos_t * th1**2 - sin_t * th2,
-                          np.where(m_sin, -sin_t * th1**2 + cos_t * th2, c2))
+            i, j = self._cos[d], self._sin[d]
+            c[:, i], c1[:, i], c2[:, i] = cos_t, -sin_t * th1, -cos_t * th1**2 - sin_t * th2
+            c[:, j], c1[:, j], c2[:, j] = sin_t, cos_t * th1, -sin_t * th1**2 + cos_t * th2
         return self.t_s * c, self.t_s * c1, self.t_s * c2
 
     def _lin(self, x: np.ndarray) -> np.ndarray:
         return x.reshape(x.shape[0], -1) @ self.K.T
 
+    def _dots(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """x_a·y_b of every dot term, (F, nt)."""
+        return np.einsum("ftk,ftk->ft", x[:, self.t_a], y[:, self.t_b])
+
+    def _jacobian(self, q: np.ndarray, V: np.ndarray, c: np.ndarray) -> np.ndarray:
+        G = self.map.constant_jacobians
+        if G is not None:  # FCC-GRB: X is constant, contract with its (nt, 3, n) slices
+            rows = (np.einsum("ftk,tkn->ftn", V[:, self.t_b], G[self.t_a])
+                    + np.einsum("ftk,tkn->ftn", V[:, self.t_a], G[self.t_b]))
+            lin = self.K @ G.reshape(-1, G.shape[-1])
+        else:
+            X = self.map.jacobians(q)
+            rows = (np.einsum("ftk,ftkn->ftn", V[:, self.t_b], X[:, self.t_a])
+                    + np.einsum("ftk,ftkn->ftn", V[:, self.t_a], X[:, self.t_b]))
+            lin = np.einsum("cj,fjn->fcn", self.K, X.reshape(X.shape[0], -1, X.shape[-1]))
+        return np.matmul(self.S.T, c[..., None] * rows) + lin
+
+    def _velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """ẋ = X q̇ of every vector, (F, nv, 3)."""
+        G = self.map.constant_jacobians
+        if G is not None:
+            return (qd @ G.reshape(-1, G.shape[-1]).T).reshape(qd.shape[0], *G.shape[:2])
+        return np.einsum("fvkn,fn->fvk", self.map.jacobians(q), qd)
+
+    def _gamma(self, q, qd, V, c, c1, c2) -> np.ndarray:
+        W, H = self._velocities(q, qd), self.map.velocity_terms(q, qd)
+        terms = (c2 * self._dots(V, V) + 2 * c1 * (self._dots(W, V) + self._dots(V, W))
+                 + c * (self._dots(H, V) + self._dots(V, H) + 2 * self._dots(W, W)))
+        return -terms @ self.S - self._lin(H)
+
     def phi(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
         V = self.map.values(q)
         c, _, _ = self._coefficients(t)
-        dots = np.einsum("ftk,ftk->ft", V[:, self.t_a], V[:, self.t_b])
-        return (c * dots) @ self.S + self._lin(V) + self.const
+        return (c * self._dots(V, V)) @ self.S + self._lin(V) + self.const
 
     def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
-        V, X = self.map.values(q), self.map.jacobians(q)
         c, _, _ = self._coefficients(t)
-        rows = (np.einsum("ftk,ftkn->ftn", V[:, self.t_b], X[:, self.t_a])
-                + np.einsum("ftk,ftkn->ftn", V[:, self.t_a], X[:, self.t_b]))
-        lin = np.einsum("cj,fjn->fcn", self.K, X.reshape(X.shape[0], -1, X.shape[-1]))
-        return np.einsum("ft,ftn,tc->fcn", c, rows, self.S) + lin
+        return self._jacobian(q, self.map.values(q), c)
 
     def phi_t(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
-        V = self.map.values(q)
         _, c1, _ = self._coefficients(t)
-        return (c1 * np.einsum("ftk,ftk->ft", V[:, self.t_a], V[:, self.t_b])) @ self.S
+        return (c1 * self._dots(*(2 * [self.map.values(q)]))) @ self.S
 
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
-        V = self.map.values(q)
-        W = np.einsum("fvkn,fn->fvk", self.map.jacobians(q), qd)  # ẋ
-        H = self.map.velocity_terms(q, qd)
+        return self._gamma(q, qd, self.map.values(q), *self._coefficients(t))
+
+    def derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: np.ndarray):
+        """Φ, dΦ/dt = Φ_q q̇ + Φ_t and d²Φ/dt² = Φ_q q̈ - γ along a motion, without Φ_q.
+
+        With ẋ = X q̇ and ẍ = X q̈ + h, a dot term s·c·(x_a·x_b) has first derivative
+        s[c'(x_a·x_b) + c(ẋ_a·x_b + x_a·ẋ_b)] and second derivative
+        s[c''(x_a·x_b) + 2c'(ẋ_a·x_b + x_a·ẋ_b) + c(ẍ_a·x_b + x_a·ẍ_b + 2ẋ_a·ẋ_b)].
+        """
         c, c1, c2 = self._coefficients(t)
-        Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
-        Ha, Hb = H[:, self.t_a], H[:, self.t_b]
+        F = q.shape[0]
+        if self.map.constant_jacobians is not None:
+            # x = G q + g (h = 0): every gathered vector and linear row of the three
+            # levels comes from one matrix product with [q; q̇; q̈]
+            Y = np.concatenate([q, qd, qdd])
+            A = (Y @ self._Ga.T).reshape(3, F, -1, 3)
+            B = (Y @ self._Gb.T).reshape(3, F, -1, 3)
+            (Va, Wa, Aa), (Vb, Wb, Ab) = (A[0] + self._ga, A[1], A[2]), (B[0] + self._gb, B[1], B[2])
+            lin = (Y @ self._KG.T).reshape(3, F, -1)
+            lin[0] += self._Kg
+        else:
+            V = self.map.values(q)
+            W = self._velocities(q, qd)
+            Acc = self._velocities(q, qdd) + self.map.velocity_terms(q, qd)
+            Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
+            Aa, Ab = Acc[:, self.t_a], Acc[:, self.t_b]
+            lin = (self._lin(V), self._lin(W), self._lin(Acc))
         dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
-        terms = (c2 * dot(Va, Vb) + 2 * c1 * (dot(Wa, Vb) + dot(Va, Wb))
-                 + c * (dot(Ha, Vb) + dot(Va, Hb) + 2 * dot(Wa, Wb)))
-        return -terms @ self.S - self._lin(H)
+        xx, vx = dot(Va, Vb), dot(Wa, Vb) + dot(Va, Wb)
+        ax = dot(Aa, Vb) + dot(Va, Ab) + 2 * dot(Wa, Wb)
+        return ((c * xx) @ self.S + lin[0] + self.const,
+                (c1 * xx + c * vx) @ self.S + lin[1],
+                (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + lin[2])

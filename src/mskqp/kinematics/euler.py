@@ -25,10 +25,19 @@ import numpy as np
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms, VectorTable
 from .rigid import RigidBodyFormulation
-from .rotations import euler_L, rotated_vector_jacobian, rotation_from_euler_parameters
+from .rotations import (
+    euler_L, euler_parameters_from_rotation, rotated_vector_jacobian,
+    rotation_from_euler_parameters,
+)
 
 COORDS_PER_BODY = 7
 _GROUND_P = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _join(r: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Per-body [r; p] from r (..., nb, 3) and p (..., nb, 4), flattened to (..., n)."""
+    out = np.concatenate([r, p], axis=-1)
+    return out.reshape(out.shape[:-2] + (out.shape[-2] * COORDS_PER_BODY,))
 
 
 class EulerVectors:
@@ -69,6 +78,8 @@ class EulerVectors:
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.einsum("fvj,vjkn->fvkn", self._p(q), self.TS) + self.Sr
 
+    constant_jacobians = None
+
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         # A(p) s is a quadratic form in p: d²/dt² (A s) = D(p) p̈ + D(ṗ) ṗ.
         Pd = np.einsum("vjn,fn->fvj", self.Sp, qd)
@@ -99,6 +110,11 @@ class Normalisation:
 
     def gamma(self, q, qd, t):
         return -2.0 * np.einsum("fbj,fbj->fb", self._p(qd), self._p(qd))
+
+    def derivatives(self, q, qd, qdd, t):
+        p, pd, pdd = self._p(q), self._p(qd), self._p(qdd)
+        dot = lambda x, y: np.einsum("fbj,fbj->fb", x, y)  # noqa: E731
+        return dot(p, p) - 1.0, 2.0 * dot(p, pd), 2.0 * (dot(pd, pd) + dot(p, pdd))
 
 
 class EulerFormulation(RigidBodyFormulation):
@@ -137,6 +153,24 @@ class EulerFormulation(RigidBodyFormulation):
         Q_p = 2.0 * np.einsum("fbkj,fbk->fbj", L, moment)
         Q_r = self._mass[:, None] * r_dd
         return np.concatenate([Q_r, Q_p], axis=2).reshape(q.shape[0], self.n)
+
+    def coordinates(self, motion):
+        # p from A; p̈ = ½ Lᵀω̇' - ¼|ω'|² p, with ω' = Aᵀω and ω̇' = Aᵀα
+        p = euler_parameters_from_rotation(motion.A)
+        Lt = np.swapaxes(euler_L(p), -1, -2)
+        w_body = np.einsum("...kl,...k->...l", motion.A, motion.omega)
+        al_body = np.einsum("...kl,...k->...l", motion.A, motion.alpha)
+        pdd = (0.5 * np.einsum("...jk,...k->...j", Lt, al_body)
+               - 0.25 * np.sum(w_body**2, axis=-1, keepdims=True) * p)
+        return (_join(motion.r, p), self.velocity_coordinates(motion.A, motion.v, motion.omega),
+                _join(motion.a, pdd))
+
+    def velocity_coordinates(self, A, v, omega):
+        # ṗ = ½ Lᵀ ω' with ω' = Aᵀ ω
+        p = euler_parameters_from_rotation(A)
+        w_body = np.einsum("...kl,...k->...l", A, omega)
+        pd = 0.5 * np.einsum("...kj,...k->...j", euler_L(p), w_body)
+        return _join(v, np.broadcast_to(pd, v.shape[:-1] + (4,)))
 
     def initial_guess(self) -> np.ndarray:
         return np.concatenate([np.concatenate([b.position, b.orientation])

@@ -17,9 +17,15 @@ import numpy as np
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms, VectorTable
 from .rigid import RigidBodyFormulation
-from .rotations import rotation_from_euler_parameters
+from .rotations import cross, rotation_from_euler_parameters
 
 COORDS_PER_BODY = 12
+
+
+def _stack(r: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Per-body [r; u; v; w] from r (..., nb, 3) and e (..., nb, 3, 3), flattened to (..., n)."""
+    out = np.concatenate([r[..., None, :], e], axis=-2)
+    return out.reshape(out.shape[:-3] + (out.shape[-3] * COORDS_PER_BODY,))
 
 
 class LinearVectors:
@@ -27,23 +33,30 @@ class LinearVectors:
 
     def __init__(self, table: VectorTable, n: int):
         nv = len(table.body)
+        # per vector the 4×3 block [point, ξ, η, ζ] ⊗ I3 over its body's r, u, v, w
+        weights = np.concatenate([table.point[:, None].astype(float), table.local], axis=1)
+        on_body = table.body >= 0
+        blocks = np.einsum("vw,kl->vkwl", weights * on_body[:, None], np.eye(3))
         self.G = np.zeros((nv, 3, n))
-        self.g = np.zeros((nv, 3))
-        for v, (body, local, point) in enumerate(zip(table.body, table.local, table.point)):
-            if body < 0:
-                self.g[v] = local
-                continue
-            o = COORDS_PER_BODY * body
-            if point:
-                self.G[v, :, o:o + 3] = np.eye(3)
-            for k in range(3):
-                self.G[v, :, o + 3 * (k + 1):o + 3 * (k + 2)] = local[k] * np.eye(3)
+        columns = COORDS_PER_BODY * np.maximum(table.body, 0)[:, None] + np.arange(12)
+        self.G[np.arange(nv)[:, None, None], np.arange(3)[None, :, None],
+               columns[:, None, :]] = blocks.reshape(nv, 3, 12)
+        self.g = np.where(on_body[:, None], 0.0, table.local)
 
     def values(self, q: np.ndarray) -> np.ndarray:
-        return np.einsum("vkn,fn->fvk", self.G, q) + self.g
+        return self.linear(q) + self.g
+
+    def linear(self, q: np.ndarray) -> np.ndarray:
+        """G q for a batch of q (F, n), as one matrix product: (F, nv, 3)."""
+        G2 = self.G.reshape(-1, self.G.shape[-1])
+        return (q @ G2.T).reshape(q.shape[0], *self.G.shape[:2])
 
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.G, (q.shape[0],) + self.G.shape)
+
+    @property
+    def constant_jacobians(self) -> np.ndarray:
+        return self.G
 
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return np.zeros((q.shape[0],) + self.g.shape)
@@ -91,6 +104,18 @@ class FCCFormulation(RigidBodyFormulation):
             q[12 * i:12 * i + 12] = np.concatenate([body.position, A.T.reshape(-1)])
         return q
 
+    def coordinates(self, motion):
+        # q_i = [r; u; v; w] with u, v, w the columns of A; ë = α × e + ω × (ω × e)
+        e = np.swapaxes(motion.A, -1, -2)  # (F, nb, 3 vectors, 3 components)
+        e_ddot = cross(motion.alpha[:, :, None], e) + cross(
+            motion.omega[:, :, None], cross(motion.omega[:, :, None], e))
+        return (_stack(motion.r, e), self.velocity_coordinates(motion.A, motion.v, motion.omega),
+                _stack(motion.a, e_ddot))
+
+    def velocity_coordinates(self, A, v, omega):
+        # ė = ω × e for each of u, v, w (the columns of A)
+        return _stack(v, cross(omega[..., None, :], np.swapaxes(A, -1, -2)))
+
     def normalize(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
         frames = q.reshape(q.shape[:-1] + (self.nb, 4, 3))
@@ -109,5 +134,5 @@ class FCCFormulation(RigidBodyFormulation):
     def frames(self, q, qd):
         e = q.reshape(q.shape[0], self.nb, 4, 3)[:, :, 1:]
         ed = qd.reshape(qd.shape[0], self.nb, 4, 3)[:, :, 1:]
-        omega = 0.5 * np.cross(e, ed).sum(axis=2)  # ω = ½ Σ e × ė over u, v, w
+        omega = 0.5 * cross(e, ed).sum(axis=2)  # ω = ½ Σ e × ė over u, v, w
         return np.swapaxes(e, -1, -2), omega

@@ -79,15 +79,24 @@ class RigidBodyFormulation(ABC):
     def gamma(self, q, qd, t):
         return self._stack("gamma", q, qd, t)
 
+    def constraint_derivatives(self, q, qd, qdd, t):
+        parts = [b.derivatives(q, qd, qdd, t) for b in self._blocks]
+        if len(parts) == 1:
+            return parts[0]
+        return tuple(np.concatenate(level, axis=1) for level in zip(*parts))
+
     def driver_cosines(self, q, t):
         return driver_cosines(self.case.drivers, self._vectors.values(q), self._driver_terms, t)
 
     # -- points and forces ------------------------------------------------------------
+    def point_map(self, bodies, local) -> VectorMap:
+        return self.vector_map(VectorTable.points(bodies, local))
+
     def points(self, q, bodies, local):
-        return self.vector_map(VectorTable.points(bodies, local)).values(q)
+        return self.point_map(bodies, local).values(q)
 
     def point_jacobians(self, q, bodies, local):
-        return self.vector_map(VectorTable.points(bodies, local)).jacobians(q)
+        return self.point_map(bodies, local).jacobians(q)
 
     def _applied_loads(self) -> tuple[VectorTable, np.ndarray]:
         """Points where loads act (every CoM, then the external force points) and the
@@ -102,7 +111,11 @@ class RigidBodyFormulation(ABC):
     def applied_forces(self, q: np.ndarray) -> np.ndarray:
         """Generalized forces of gravity and the external point forces, (F, n)."""
         table, loads = self._loads
-        return np.einsum("fvkn,vk->fn", self.vector_map(table).jacobians(q), loads)
+        points = self.vector_map(table)
+        if points.constant_jacobians is not None:  # the same in every frame
+            Q = np.einsum("vkn,vk->n", points.constant_jacobians, loads)
+            return np.broadcast_to(Q, (q.shape[0], Q.size))
+        return np.einsum("fvkn,vk->fn", points.jacobians(q), loads)
 
     def known_forces(self, q, qd, qdd):
         return self.applied_forces(q) - self.inertia_forces(q, qd, qdd)

@@ -15,7 +15,12 @@ Full form: x = [a; λ], with 0 ≤ a ≤ 1, |λ*| ≤ ``LAMBDA_STAR_BOUND`` (1e-
 benchmark's bound) or λ* removed and fixed at 0 (``lambda_star="fixed"``), the
 other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B a), and
 the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
-coordinate.
+coordinate. Its rows are D*ᵀ(B a - c) with D* = ∂q/∂θ* the coordinate rates per
+unit rate of each muscle-driven angle (Φ_q D* = the λ* columns of the identity,
+:attr:`Motion.driver_jacobian`), so that X* = Rᵀ diag(f̂_CE cos α) and
+y* = D*ᵀ c with R = L D* = ∂l_MT/∂θ* (m/rad, minus the moment arms): built for
+all frames at once without Φ_q, which, with B, is only formed when a full-form
+QP or the multipliers ask for it.
 
 An MTU whose maximum active force vanishes in a frame (f̂_CE ≤ 1e-12·F0, e.g.
 shortening faster than v0) has no say in the objective or the equations there:
@@ -32,6 +37,7 @@ accuracy (ProxQP then reports feasible frames primal infeasible).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -40,6 +46,7 @@ from ..kinematics.base import Formulation
 from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
+from .batch import FrameQPs
 from .problem import QP
 from .reserves import check_weight, with_reserves
 
@@ -77,18 +84,36 @@ class StaticOptimization:
         self.formulation = formulation
         self.motion, self.muscles = motion, muscles
         self.star = np.asarray(lambda_star_rows, dtype=int)
-        self.nm, self.m = len(case.mtus), motion.phi_q.shape[1]
-        self.free = np.setdiff1d(np.arange(self.m), self.star)
+        self.nm, self.m = len(case.mtus), len(formulation.constraints)
+        self.free = np.flatnonzero(~np.isin(np.arange(self.m), self.star))
         self.reserve_weight = check_weight(reserves)
         self.nr = len(self.star) if reserves is not None else 0
         self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u
         self.bounded_star = lambda_star == "bound" and not self.nr  # λ* are variables
         self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
-        cos_a = muscles.cos_alpha
-        self.B = np.einsum("fin,fi->fni", paths.L, muscles.f_hat_ce * cos_a)
-        Qk = formulation.known_forces(motion.q, motion.qd, motion.qdd)
-        self.c = Qk - np.einsum("fin,fi->fn", paths.L, muscles.F_pe * cos_a)
+        self.paths = paths
+        self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd)  # (F, n)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
+        drivers = [i for i, c in enumerate(formulation.constraints) if c.kind == "driver"]
+        star_drivers = [drivers.index(i) for i in self.star]
+        D = motion.driver_jacobian
+        self.R = paths.length_rates(D, motion.bodies, star_drivers)  # ∂l_MT/∂θ*, m/rad
+        self.X_star = np.swapaxes(self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None], 1, 2)
+        # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
+        self.y_star = (np.einsum("fn,fnd->fd", self.Q_known, D[:, :, star_drivers])
+                       - np.einsum("fid,fi->fd", self.R, muscles.F_pe * muscles.cos_alpha))
+
+    @cached_property
+    def c(self) -> np.ndarray:
+        """(F, n): Q_known - Lᵀ (F_PE cos α), the right-hand side of the equations of motion."""
+        s = self.muscles
+        return self.Q_known - np.einsum("fin,fi->fn", self.paths.L, s.F_pe * s.cos_alpha)
+
+    @cached_property
+    def B(self) -> np.ndarray:
+        """(F, n, nm): generalized force per unit activation, Lᵀ diag(f̂_CE cos α)."""
+        s = self.muscles
+        return np.einsum("fin,fi->fni", self.paths.L, s.f_hat_ce * s.cos_alpha)
 
     @property
     def frames(self) -> int:
@@ -111,6 +136,11 @@ class StaticOptimization:
         f_hat, F_pe = s.f_hat_ce[k], s.F_pe[k]
         return np.diag(2.0 * w * f_hat**2), 2.0 * w * f_hat * F_pe, float(w @ F_pe**2)
 
+    def stress_objective(self, a: np.ndarray) -> np.ndarray:
+        """Σ ((a f̂ + F_PE)/F0)² of activations a (F, nm) in every frame (F,)."""
+        s = self.muscles
+        return np.sum(((a * s.f_hat_ce + s.F_pe) / s.F0) ** 2, axis=1)
+
     def variables(self) -> int:
         if self.form == "reduced":
             return self.nm + self.nr
@@ -126,9 +156,21 @@ class StaticOptimization:
         With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ_opt u = y*.
         """
         P_a, q_a, _ = self.objective(k)
-        X, y = self._multiplier_map(k)
-        qp = QP(P_a, q_a, X[self.star], y[self.star], np.zeros(self.nm), self.a_max[k].copy())
+        qp = QP(P_a, q_a, self.X_star[k], self.y_star[k], np.zeros(self.nm), self.a_max[k].copy())
         return with_reserves(qp, -self.tau_opt * np.eye(self.nr)) if self.nr else qp
+
+    def reduced_frames(self) -> FrameQPs:
+        """The reduced QPs of all frames at once (the same problems as :meth:`reduced`)."""
+        s, F, nr = self.muscles, self.frames, self.nr
+        w = 1.0 / s.F0**2
+        p = np.concatenate([2.0 * w * s.f_hat_ce**2, np.full((F, nr), 2.0)], axis=1)
+        q = np.concatenate([2.0 * w * s.f_hat_ce * s.F_pe, np.zeros((F, nr))], axis=1)
+        reserve_columns = np.zeros((F, len(self.star), nr))
+        reserve_columns[:, np.arange(nr), np.arange(nr)] = -self.tau_opt  # as reduced(k)
+        X = np.concatenate([self.X_star, reserve_columns], axis=2)
+        lb = np.concatenate([np.zeros((F, self.nm)), np.full((F, nr), -np.inf)], axis=1)
+        ub = np.concatenate([self.a_max, np.full((F, nr), np.inf)], axis=1)
+        return FrameQPs(p, q, X, self.y_star, lb, ub)
 
     def build(self, k: int) -> QP:
         """The QP of frame k in this builder's form."""
@@ -148,12 +190,6 @@ class StaticOptimization:
             lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
         qp = QP(P, q, A, self.c[k].copy(), lb, ub)
         return with_reserves(qp, self.tau_opt * self._reserve_columns(k)) if self.nr else qp
-
-    def _multiplier_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """X, y with λ(a) = y - X a = Φ_q⁻ᵀ (c - B a)."""
-        JT = self.motion.phi_q[k].T
-        sol = np.linalg.solve(JT, np.column_stack([self.B[k], self.c[k]]))
-        return sol[:, :-1], sol[:, -1]
 
     def unpack(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Activations a and all multipliers λ (λ* included) from a solution x of frame k.
@@ -183,11 +219,19 @@ class StaticOptimization:
         lam[self.free] = np.linalg.lstsq(self.motion.phi_q[k][self.free].T, rhs, rcond=None)[0]
         return lam
 
-    def from_reduced(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Activations, multipliers and reserve moments of frame k from a solution [a; u] of
-        its reduced QP (the exact optimum, say), whatever ``form`` is."""
-        a, tau = x[:self.nm].copy(), self.reserve_moments(x)
-        return a, self._multipliers(k, a, tau), tau
+    def multipliers_of(self, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """λ (F, m) of every frame from activations (F, nm) and reserves (F, nr): the
+        equations of motion solved with Φ_q square, then λ* held at 0 as the problem
+        holds it (what it was is the moment imbalance, left to the EOM residual)."""
+        rhs = self.c - np.einsum("fni,fi->fn", self.B, a)
+        if self.nr:
+            rhs = rhs + np.einsum("fdn,fd->fn", self.motion.phi_q[:, self.star[:self.nr]], tau)  # -R τ
+        good = np.all(np.isfinite(rhs), axis=1)
+        lam = np.full((self.frames, self.m), np.nan)
+        JT = np.swapaxes(self.motion.phi_q[good], 1, 2)
+        lam[good] = np.linalg.solve(JT, rhs[good][..., None])[..., 0]
+        lam[:, self.star] = np.where(good[:, None], 0.0, np.nan)
+        return lam
 
     def reserve_moments(self, x: np.ndarray) -> np.ndarray:
         """Reserve moments τ = τ_opt u (N·m, positive along each driven angle) of a solution x."""

@@ -56,6 +56,14 @@ def _optimal(qp: QP, x: np.ndarray, z: np.ndarray, state: np.ndarray) -> bool:
     return bool(within and signs)
 
 
+def _assignments(choices: list[tuple[int, ...]]):
+    """Every bound state the variables allow (``choices`` per variable), fewest active
+    bounds first (interior optima are found at once); sorted only when first asked for,
+    that is when the guess's active set is not the optimum's."""
+    yield from (np.array(s, dtype=int) for s in sorted(itertools.product(*choices),
+                                                       key=lambda s: sum(map(abs, s))))
+
+
 def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
     """The optimum of ``qp``, certified by KKT (every variable with some finite bound may be
     enumerated; at most :data:`MAX_ENUMERATED` of them)."""
@@ -69,12 +77,8 @@ def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
         state[up & (guess >= qp.ub - 1e-7 * span)] = 1
         candidates.append(state)
     choices = [(0,) + ((-1,) if low[i] else ()) + ((1,) if up[i] else ()) for i in range(n)]
-    if sum(len(c) > 1 for c in choices) > MAX_ENUMERATED:
-        enumerated = iter(())
-    else:
-        # Fewest active bounds first: interior optima are found at once.
-        enumerated = (np.array(s, dtype=int) for s in sorted(itertools.product(*choices),
-                                                             key=lambda s: sum(map(abs, s))))
+    bounded = sum(len(c) > 1 for c in choices)
+    enumerated = _assignments(choices) if bounded <= MAX_ENUMERATED else iter(())
     tried = 0
     for state in itertools.chain(candidates, enumerated):
         tried += 1

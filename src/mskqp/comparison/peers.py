@@ -117,11 +117,15 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
     times: list[dict[str, Any]] = []
     with machine.blas_limits(threads), tempfile.TemporaryDirectory(prefix="mskqp-peers-") as tmp:
         states = [_prepare(name, frames, peers, osim, Path(tmp)) for name in names]
+        # Within a repeat each peer takes every case in turn, so that each is timed in the
+        # steady state of its own work rather than right after another peer's.
+        stages = ["mskqp"] + [p for p in ("slsqp", "opensim") if p in peers]
         for rep in range(repeat):
-            for st in states:
-                times += _time_once(st, rep, peers, osim, Path(tmp) / f"run{rep}")
-                if progress:
-                    progress(f"{st.name} ({rep + 1}/{repeat})")
+            for peer in stages:
+                for st in states:
+                    times += _time_once(st, rep, peer, osim, Path(tmp) / f"run{rep}")
+                    if progress:
+                        progress(f"{peer} {st.name} ({rep + 1}/{repeat})")
         accuracy = [_accuracy(st, peers, osim, Path(tmp)) for st in states]
     meta["load_average_end"] = list(os.getloadavg())
     atomic_write(out / "times.csv", csv_text(times, TIME_COLUMNS))
@@ -149,27 +153,28 @@ def _prepare(name: str, frames: int | None, peers: tuple[str, ...], osim, tmp: P
     return st
 
 
-def _time_once(st: _CaseState, rep: int, peers: tuple[str, ...], osim,
-               tmp: Path) -> list[dict[str, Any]]:
+def _time_once(st: _CaseState, rep: int, peer: str, osim, tmp: Path) -> list[dict[str, Any]]:
+    """Time one peer (``mskqp``, ``slsqp`` or ``opensim``) on one case."""
     rows = []
 
     def row(peer: str, stage: str, seconds: float) -> None:
         rows.append({"case": st.name, "peer": peer, "stage": stage, "repeat": rep,
                      "frames": st.frames, "seconds": seconds})
 
-    start = time.perf_counter()
-    result = solve(st.case)
-    row("mskqp", "solve", time.perf_counter() - start)
-    _certified(result, st.name)
-    start = time.perf_counter()
-    result = solve(truncated(load_case(st.name), st.frames))
-    row("mskqp", "load+solve", time.perf_counter() - start)
-    _certified(result, st.name)
-    if st.nlp_frames is not None:
+    if peer == "mskqp":
+        start = time.perf_counter()
+        result = solve(st.case)
+        row("mskqp", "solve", time.perf_counter() - start)
+        _certified(result, st.name)
+        start = time.perf_counter()
+        result = solve(truncated(load_case(st.name), st.frames))
+        row("mskqp", "load+solve", time.perf_counter() - start)
+        _certified(result, st.name)
+    if peer == "slsqp" and st.nlp_frames is not None:
         start = time.perf_counter()
         nlp.solve_sequence(st.nlp_frames, st.nm, st.star, st.name)
         row("slsqp", "optimize", time.perf_counter() - start)
-    if osim is not None:
+    if peer == "opensim" and osim is not None:
         run = opensim_peer.static_optimization(osim, st.case, st.files, tmp / st.name)
         _opensim_ok(run, st)
         row("opensim", "load", run.load_s)

@@ -138,10 +138,10 @@ class VectorConstraints:
         G = vectors.constant_jacobians
         if G is not None:  # linear vectors: gathered terms and linear rows are matrix products
             n = G.shape[-1]
-            g = vectors.values(np.zeros((1, n)))[0]  # the vectors at q = 0
-            self._Ga, self._Gb = G[self.t_a].reshape(-1, n), G[self.t_b].reshape(-1, n)
-            self._ga, self._gb = g[self.t_a], g[self.t_b]
-            self._KG, self._Kg = self.K @ G.reshape(-1, n), self.K @ g.ravel()
+            self._g = vectors.values(np.zeros((1, n)))[0]  # the vectors at q = 0
+            # one product gives every vector and every linear row of the three levels
+            self._GK = np.vstack([G.reshape(-1, n), self.K @ G.reshape(-1, n)])
+            self._Kg = self.K @ self._g.ravel()
 
     def _coefficients(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """s·c, s·c', s·c'' of every dot term at times t, (F, nt) each."""
@@ -214,14 +214,18 @@ class VectorConstraints:
         c, c1, c2 = self._coefficients(t)
         F = q.shape[0]
         if self.map.constant_jacobians is not None:
-            # x = G q + g (h = 0): every gathered vector and linear row of the three
-            # levels comes from one matrix product with [q; q̇; q̈]
-            Y = np.concatenate([q, qd, qdd])
-            A = (Y @ self._Ga.T).reshape(3, F, -1, 3)
-            B = (Y @ self._Gb.T).reshape(3, F, -1, 3)
-            (Va, Wa, Aa), (Vb, Wb, Ab) = (A[0] + self._ga, A[1], A[2]), (B[0] + self._gb, B[1], B[2])
-            lin = (Y @ self._KG.T).reshape(3, F, -1)
-            lin[0] += self._Kg
+            # x = G q + g (h = 0): every vector and linear row of the three levels from one
+            # product with [q, q̇, q̈]ᵀ, laid out (vector, component, level, frame)
+            nv3 = self._g.size
+            out = self._GK @ np.concatenate([q.T, qd.T, qdd.T], axis=1)
+            X = out[:nv3].reshape(-1, 3, 3, F)
+            X[:, :, 0] += self._g[:, :, None]
+            rows = out[nv3:].reshape(-1, 3, F)
+            lin = [rows[:, level].T for level in range(3)]
+            lin[0] = lin[0] + self._Kg
+            A, B = np.take(X, self.t_a, axis=0), np.take(X, self.t_b, axis=0)
+            (Va, Wa, Aa), (Vb, Wb, Ab) = np.moveaxis(A, 2, 0), np.moveaxis(B, 2, 0)
+            dot = lambda x, y: np.einsum("tkf,tkf->ft", x, y)  # noqa: E731
         else:
             V = self.map.values(q)
             W = self._velocities(q, qd)
@@ -229,7 +233,7 @@ class VectorConstraints:
             Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
             Aa, Ab = Acc[:, self.t_a], Acc[:, self.t_b]
             lin = (self._lin(V), self._lin(W), self._lin(Acc))
-        dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
+            dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
         xx, vx = dot(Va, Vb), dot(Wa, Vb) + dot(Va, Wb)
         ax = dot(Aa, Vb) + dot(Va, Ab) + 2 * dot(Wa, Wb)
         return ((c * xx) @ self.S + lin[0] + self.const,

@@ -119,7 +119,7 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
         states = [_prepare(name, frames, peers, osim, Path(tmp)) for name in names]
         # Within a repeat each peer takes every case in turn, so that each is timed in the
         # steady state of its own work rather than right after another peer's.
-        stages = ["mskqp"] + [p for p in ("slsqp", "opensim") if p in peers]
+        stages = ["mskqp", "mskqp+load"] + [p for p in ("slsqp", "opensim") if p in peers]
         for rep in range(repeat):
             for peer in stages:
                 for st in states:
@@ -154,7 +154,8 @@ def _prepare(name: str, frames: int | None, peers: tuple[str, ...], osim, tmp: P
 
 
 def _time_once(st: _CaseState, rep: int, peer: str, osim, tmp: Path) -> list[dict[str, Any]]:
-    """Time one peer (``mskqp``, ``slsqp`` or ``opensim``) on one case."""
+    """Time one peer on one case: ``mskqp`` (the case loaded), ``mskqp+load`` (loading
+    included), ``slsqp`` or ``opensim``."""
     rows = []
 
     def row(peer: str, stage: str, seconds: float) -> None:
@@ -166,6 +167,7 @@ def _time_once(st: _CaseState, rep: int, peer: str, osim, tmp: Path) -> list[dic
         result = solve(st.case)
         row("mskqp", "solve", time.perf_counter() - start)
         _certified(result, st.name)
+    if peer == "mskqp+load":
         start = time.perf_counter()
         result = solve(truncated(load_case(st.name), st.frames))
         row("mskqp", "load+solve", time.perf_counter() - start)

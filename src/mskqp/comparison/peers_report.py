@@ -164,7 +164,7 @@ def build_report(times, accuracy, meta) -> str:
     lines += ["## How it was measured", "",
               "One process; every case solved once before timing (imports, caches); then, in "
               "each repeat, each peer takes every case in turn: `mskqp.solve(case)` (default "
-              "settings, every frame certified) and `mskqp.solve` with `load_case` included; "
+              "settings, every frame certified), then `mskqp.solve` with `load_case` included; "
               "SLSQP over every frame from mskqp's frame data (its `minimize` calls only); "
               "OpenSim's model loading, `AnalyzeTool` setup and `tool.run()` (separately). "
               "Medians over repeats; the machine's two cores are shared with other work, so "

@@ -27,13 +27,14 @@ lower bounds, z ≥ 0 on active upper bounds.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .problem import QP
 
 
-@dataclass(frozen=True)
+@dataclass
 class FrameQPs:
     """The reduced QPs of F frames: ``p``, ``q``, ``lb``, ``ub`` (F, n), bounds ±inf
     allowed; ``X`` (F, m, n); ``y`` (F, m)."""
@@ -53,6 +54,16 @@ class FrameQPs:
         """Frame k as a general :class:`~.problem.QP`."""
         return QP(np.diag(self.p[k]), self.q[k], self.X[k], self.y[k], self.lb[k], self.ub[k])
 
+    @cached_property
+    def pinned(self) -> np.ndarray:
+        """(F, n): variables with lb = ub, which never move."""
+        return self.lb == self.ub
+
+    @cached_property
+    def inverse_p(self) -> np.ndarray:
+        """(F, n): 1/p, and 1 on pinned variables (their curvature may be 0)."""
+        return 1.0 / np.where(self.pinned, 1.0, self.p)
+
 
 @dataclass(frozen=True)
 class FrameSolutions:
@@ -65,17 +76,11 @@ class FrameSolutions:
     iterations: np.ndarray
 
 
-def _curvature(Q: FrameQPs, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """p of frames ``idx`` with pinned variables (lb = ub) set to 1, and the pins."""
-    pinned = Q.lb[idx] == Q.ub[idx]
-    return np.where(pinned, 1.0, Q.p[idx]), pinned
-
-
 def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
     """x(μ) and its pattern of held variables (-1 lower, +1 upper, 0 free), for frames ``idx``."""
     grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)
-    p, pinned = _curvature(Q, idx)
-    free_x = -grad / p
+    pinned = Q.pinned[idx]
+    free_x = -grad * Q.inverse_p[idx]
     lb, ub = Q.lb[idx], Q.ub[idx]
     x = np.clip(free_x, lb, ub)
     state = np.where(pinned | (free_x < lb), -1, np.where(free_x > ub, 1, 0)).astype(np.int8)
@@ -85,7 +90,7 @@ def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
 def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """S = X W Xᵀ and a flag of the regular ones (:func:`regular_psd`; a determinant test
     would shrink with the size of S whatever its conditioning)."""
-    w = np.where(state == 0, 1.0 / _curvature(Q, idx)[0], 0.0)
+    w = np.where(state == 0, Q.inverse_p[idx], 0.0)
     X = Q.X[idx]
     S = (X * w[:, None, :]) @ np.swapaxes(X, 1, 2)
     return S, regular_psd(S)
@@ -106,7 +111,7 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     q, X, y = Q.q[idx], Q.X[idx], Q.y[idx]
     p = Q.p[idx]
     held = np.where(state < 0, Q.lb[idx], np.where(state > 0, Q.ub[idx], 0.0))
-    w = np.where(state == 0, 1.0 / _curvature(Q, idx)[0], 0.0)
+    w = np.where(state == 0, Q.inverse_p[idx], 0.0)
     m = X.shape[1]
     S, ok = _schur(Q, idx, state) if m else (np.zeros((len(idx), 0, 0)), np.ones(len(idx), bool))
     r = -(y - np.einsum("fen,fn->fe", X, held) + np.einsum("fen,fn->fe", X, w * q))
@@ -124,7 +129,7 @@ def _kkt_holds(Q: FrameQPs, idx: np.ndarray, x: np.ndarray, z: np.ndarray,
     sign on a pinned variable), per frame."""
     inside = (x >= Q.lb[idx]) & (x <= Q.ub[idx])
     signs = np.where(state < 0, z <= 0, np.where(state > 0, z >= 0, inside))
-    signs |= Q.lb[idx] == Q.ub[idx]
+    signs |= Q.pinned[idx]
     return np.all(signs, axis=1)
 
 
@@ -137,10 +142,10 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     accumulates φ' and finds its zero.
     """
     c = np.einsum("fen,fe->fn", Q.X[idx], d)  # Xᵀ d
-    p, pinned = _curvature(Q, idx)
+    pinned, inverse_p = Q.pinned[idx], Q.inverse_p[idx]
     lb, ub = Q.lb[idx], Q.ub[idx]
-    u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) / p)
-    b = np.where(pinned, 0.0, -c / p)  # a pinned variable stays on its bound
+    u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) * inverse_p)
+    b = np.where(pinned, 0.0, -c * inverse_p)  # a pinned variable stays on its bound
     with np.errstate(divide="ignore", invalid="ignore"):
         t_low, t_up = (lb - u0) / b, (ub - u0) / b
     # free just after t = 0 (a variable exactly on a bound counts by where it is heading)
@@ -195,7 +200,7 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
     iterations = np.zeros(F, dtype=int)
     todo = np.arange(F)
     if m:  # start from the multipliers of the guess that no variable is on a bound
-        _, start, _, regular = _solve_guess(Q, todo, np.where(Q.lb == Q.ub, -1, 0).astype(np.int8))
+        _, start, _, regular = _solve_guess(Q, todo, np.where(Q.pinned, -1, 0).astype(np.int8))
         mu[regular] = start[regular]
     for _ in range(max_iter):
         if not len(todo):

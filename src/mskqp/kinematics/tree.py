@@ -23,7 +23,7 @@ import numpy as np
 
 from ..model.schema import GROUND, Case, Joint
 from .drivers import driver_angle
-from .rotations import cross, rotation_from_euler_parameters
+from .rotations import cross, rotation_from_euler_parameters, skew
 
 
 @dataclass(frozen=True)
@@ -54,15 +54,31 @@ class BodyMotion:
         return v, omega
 
 
-def _rotate(axis: np.ndarray, theta: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """Rodrigues: ``vector`` turned about unit ``axis`` by angles ``theta`` (F,) -> (F, 3)."""
-    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
-    return vector * c + cross(axis, vector) * s + axis * (axis @ vector) * (1 - c)
+def _frame(a, b) -> np.ndarray:
+    """Orthonormal columns [a, b, a × b] of perpendicular unit vectors (constant ones)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.stack([a, b, np.cross(a, b)], axis=-1)
 
 
-def _frame(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Orthonormal columns [a, b, a × b] (F, 3, 3) of perpendicular unit vectors."""
-    return np.stack([a, b, cross(a, b)], axis=-1)
+@dataclass(frozen=True)
+class _AxisRotation:
+    """Rotations about a fixed unit axis a: R(θ) = cos θ (I - aaᵀ) + sin θ [a]× + aaᵀ."""
+
+    across: np.ndarray  # I - aaᵀ
+    skew: np.ndarray  # [a]×
+    along: np.ndarray  # aaᵀ
+
+    @classmethod
+    def about(cls, axis) -> "_AxisRotation":
+        a = np.asarray(axis, dtype=float)
+        return cls(np.eye(3) - np.outer(a, a), skew(a), np.outer(a, a))
+
+    def at(self, theta: np.ndarray, then: np.ndarray | None = None) -> np.ndarray:
+        """R(θ) (F, 3, 3), or R(θ)·``then`` for a constant matrix ``then``."""
+        terms = ((self.across, self.skew, self.along) if then is None else
+                 (self.across @ then, self.skew @ then, self.along @ then))
+        c, s = np.cos(theta)[:, None, None], np.sin(theta)[:, None, None]
+        return c * terms[0] + s * terms[1] + terms[2]
 
 
 class TreeKinematics:
@@ -78,6 +94,14 @@ class TreeKinematics:
         self.drivers = {(d.joint, d.coordinate): d for d in case.drivers}
         self.fixed = {j.name: rotation_from_euler_parameters(np.asarray(j.rotation))
                       for j in order if j.type == "fixed"}
+        # Relative rotation at zero angles, body-2 components to body-1 components: revolute
+        # ref2 → ref1 about the shared axis; universal ref2 → axis1 and axis2 → ref1.
+        self.zero = {j.name: (_frame(j.axis1, j.ref1) @ _frame(j.axis2, j.ref2).T
+                              if j.type == "revolute" else
+                              _frame(j.axis1, j.ref1) @ _frame(j.ref2, j.axis2).T)
+                     for j in order if j.type in ("revolute", "universal")}
+        self.turns = {j.name: tuple(_AxisRotation.about(a) for a in (j.axis1, j.axis2))
+                      for j in order if j.type in ("revolute", "universal")}
 
     @classmethod
     @lru_cache(maxsize=32)
@@ -137,7 +161,6 @@ class TreeKinematics:
     def _child(self, joint: Joint, t, r1, A1, v1, w1, a1, al1, axes):
         """(r, A, v, ω, a, α) of body 2 of ``joint`` from those of body 1; records
         each driven coordinate's global axis and joint centre in ``axes``."""
-        F = len(t)
         s1 = A1 @ np.asarray(joint.point1)
         centre = r1 + s1
         if joint.type == "fixed":
@@ -145,12 +168,8 @@ class TreeKinematics:
             w2, al2 = w1, al1
         elif joint.type == "revolute":
             th, thd, thdd = self._angles(joint, "axis1", t)
-            ax1, ax2 = np.asarray(joint.axis1), np.asarray(joint.axis2)
-            ref2 = np.asarray(joint.ref2)
-            turned = _rotate(ax1, th, np.asarray(joint.ref1))
-            R = _frame(np.broadcast_to(ax1, (F, 3)), turned) @ _frame(
-                np.broadcast_to(ax2, (F, 3)), np.broadcast_to(ref2, (F, 3))).swapaxes(1, 2)
-            A2 = A1 @ R
+            ax1 = np.asarray(joint.axis1)
+            A2 = A1 @ self.turns[joint.name][0].at(th, then=self.zero[joint.name])
             n = A1 @ ax1
             axes[(joint.name, "axis1")] = (n, centre)
             w2 = w1 + thd[:, None] * n
@@ -159,12 +178,10 @@ class TreeKinematics:
             ph, phd, phdd = self._angles(joint, "axis1", t)
             th, thd, thdd = self._angles(joint, "axis2", t)
             ax1, ax2 = np.asarray(joint.axis1), np.asarray(joint.axis2)
-            arm2_in_1 = _rotate(ax1, ph, np.asarray(joint.ref1))
-            arm1_in_2 = _rotate(ax2, -th, np.asarray(joint.ref2))
-            # R maps arm 1 (body-2 components) to axis1 and axis2 to arm 2 (body-1 components)
-            R = _frame(np.broadcast_to(ax1, (F, 3)), arm2_in_1) @ _frame(
-                arm1_in_2, np.broadcast_to(ax2, (F, 3))).swapaxes(1, 2)
-            A2 = A1 @ R
+            # R = R1(φ) R0 R2(θ): it maps arm 1 (body-2 components, turned back by θ) to
+            # axis1 and axis2 to arm 2 (body-1 components, turned by φ)
+            first, second = self.turns[joint.name]
+            A2 = A1 @ first.at(ph, then=self.zero[joint.name]) @ second.at(th)
             n1, n2 = A1 @ ax1, A2 @ ax2
             axes[(joint.name, "axis1")], axes[(joint.name, "axis2")] = (n1, centre), (n2, centre)
             w_cross = w1 + phd[:, None] * n1

@@ -42,7 +42,10 @@ def check_drivers(case: Case) -> None:
     """Every driver's angle, rate and acceleration are finite over the time window."""
     t = case.analysis.times
     for d in case.drivers:
-        for label, values in zip(("angle", "rate", "acceleration"), driver_angle(d, t)):
+        levels = driver_angle(d, t)
+        if np.isfinite(levels).all():  # the usual case, in one test
+            continue
+        for label, values in zip(("angle", "rate", "acceleration"), levels):
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
                 raise ModelError(source(case), f"drivers.{d.name}",
@@ -54,6 +57,8 @@ def check_motion(case: Case, motion: Motion) -> None:
     """Positions, velocities and accelerations of every frame are finite."""
     for label, values in (("positions", motion.q), ("velocities", motion.qd),
                           ("accelerations", motion.qdd)):
+        if np.isfinite(values).all():
+            continue
         bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
         if bad.size:
             raise ModelError(source(case), "drivers",
@@ -63,7 +68,10 @@ def check_motion(case: Case, motion: Motion) -> None:
 
 
 def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematics) -> None:
-    """Every MTU path has segments of positive length and finite length and Jacobian."""
+    """Every MTU path has segments of positive length and a finite length and velocity."""
+    if ((paths.segments >= MIN_SEGMENT).all() and np.isfinite(paths.l_mt).all()
+            and np.isfinite(paths.v_mt).all()):
+        return  # the usual case; otherwise find the first MTU at fault
     first = 0
     for i, mtu in enumerate(case.mtus):
         seg = paths.segments[:, first:first + len(mtu.points) - 1]
@@ -80,14 +88,17 @@ def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematic
             k = bad[0]
             raise ModelError(
                 source(case), f"mtus.{mtu.name}",
-                f"path length or lengthening velocity is not finite at frame {k} (t = {motion.t[k]:.6g} s); "
-                "check the magnitudes of its points and of the body poses (SI units, m)")
+                f"path length or lengthening velocity is not finite at frame {k} (t = "
+                f"{motion.t[k]:.6g} s); check the magnitudes of its points and of the body "
+                "poses (SI units, m)")
 
 
 def check_equations(case: Case, f: Formulation, motion: Motion, Q_known: np.ndarray,
                     R: np.ndarray) -> None:
     """The equations of motion of every frame have finite terms: the known forces
     Q_known (F, n) by coordinate, the MTU length rates R (F, nm, nd) by MTU."""
+    if np.isfinite(Q_known).all() and np.isfinite(R).all():
+        return
     bad = np.argwhere(~np.isfinite(Q_known))
     if bad.size:
         k, j = bad[0]

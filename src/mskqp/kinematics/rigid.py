@@ -46,6 +46,7 @@ class RigidBodyFormulation(ABC):
             *own, VectorConstraints(terms, case.drivers, self._vectors))
         self.constraints: tuple[ConstraintInfo, ...] = tuple(
             info for block in self._blocks for info in block.info)
+        self._point_maps: dict[tuple[bytes, bytes], VectorMap] = {}
         self._loads = self._applied_loads()
 
     # -- what a formulation supplies ----------------------------------------------
@@ -90,7 +91,12 @@ class RigidBodyFormulation(ABC):
 
     # -- points and forces ------------------------------------------------------------
     def point_map(self, bodies, local) -> VectorMap:
-        return self.vector_map(VectorTable.points(bodies, local))
+        """The map of these body-fixed points, built once per formulation and table."""
+        bodies, local = np.asarray(bodies, dtype=int), np.asarray(local, dtype=float)
+        key = (bodies.tobytes(), local.tobytes())
+        if key not in self._point_maps:
+            self._point_maps[key] = self.vector_map(VectorTable.points(bodies, local))
+        return self._point_maps[key]
 
     def points(self, q, bodies, local):
         return self.point_map(bodies, local).values(q)
@@ -111,7 +117,7 @@ class RigidBodyFormulation(ABC):
     def applied_forces(self, q: np.ndarray) -> np.ndarray:
         """Generalized forces of gravity and the external point forces, (F, n)."""
         table, loads = self._loads
-        points = self.vector_map(table)
+        points = self.point_map(table.body, table.local)
         if points.constant_jacobians is not None:  # the same in every frame
             Q = np.einsum("vkn,vk->n", points.constant_jacobians, loads)
             return np.broadcast_to(Q, (q.shape[0], Q.size))

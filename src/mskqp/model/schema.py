@@ -8,7 +8,7 @@ of mass along its principal axes. ``GROUND`` names the fixed global frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -160,6 +160,16 @@ class Case:
     gravity: Vec3 = (0.0, 0.0, -9.81)
     specific_tension: float = 0.6e6
     source: Path | None = None
+
+    def __hash__(self) -> int:
+        # Computed once: a case keys the caches of what its structure fixes (formulation,
+        # tree, parameter arrays), and hashing every nested field on each lookup costs more
+        # than those lookups save. A frozen case cannot change, so neither can its hash.
+        cached = self.__dict__.get("_hash")
+        if cached is None:
+            cached = hash(tuple(getattr(self, f.name) for f in fields(self)))
+            object.__setattr__(self, "_hash", cached)
+        return cached
 
     def body_index(self, name: str) -> int:
         """Index of a body in ``bodies``; -1 for the ground."""

@@ -16,6 +16,7 @@ Symbols (per frame and MTU; SI units):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -52,14 +53,23 @@ class MuscleState:
         return {"F_ce": F_ce, "F_pe": self.F_pe, "F_mt": (F_ce + self.F_pe) * self.cos_alpha}
 
 
+@lru_cache(maxsize=64)
+def mtu_parameters(case: Case) -> dict[str, np.ndarray]:
+    """F0, l0, l_s, alpha0 and v0 of every MTU as read-only arrays (nm,), once per case."""
+    out = {}
+    for key in ("F0", "l0", "l_s", "alpha0", "v0"):
+        out[key] = np.array([getattr(m, key) for m in case.mtus], dtype=float)
+        out[key].flags.writeable = False
+    return out
+
+
 def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) -> MuscleState:
     """Fibre kinematics and curve values of every MTU of ``case``.
 
     Raises :class:`ModelError` when an MTU is at or below its tendon slack length,
     where a rigid tendon leaves the fibre length undefined.
     """
-    p = {k: np.array([getattr(m, k) for m in case.mtus], dtype=float)
-         for k in ("F0", "l0", "l_s", "alpha0", "v0")}
+    p = mtu_parameters(case)
     slack = l_mt - p["l_s"]
     bad = np.argwhere(slack <= 0)
     if bad.size:

@@ -11,7 +11,7 @@ a fully driven tree gives without L: L is formed on first use.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -68,8 +68,7 @@ class PathKinematics:
         if bodies is None:
             return np.einsum("fin,fnd->fid", self.L, D[:, :, drivers])
         axes, centres = bodies.axes[:, drivers], bodies.centres[:, drivers]  # (F, nd, 3)
-        body_of_point = np.array([self.case.body_index(p.body)
-                                  for m in self.case.mtus for p in m.points])
+        body_of_point = _point_table(self.case)[0]
         moved = np.where(body_of_point[:, None] >= 0,
                          bodies.distal[drivers][:, body_of_point].T, 0.0)  # (np, nd)
         s, e = self.start, self.directions
@@ -83,10 +82,15 @@ class PathKinematics:
         return self.per_mtu(rate)
 
 
+@lru_cache(maxsize=64)
 def _point_table(case: Case) -> tuple[np.ndarray, np.ndarray]:
+    """Body index (-1: ground) and local coordinates of every path point, MTUs in order;
+    read-only, once per case."""
     points = [p for mtu in case.mtus for p in mtu.points]
-    return (np.array([case.body_index(p.body) for p in points]),
-            np.array([p.local for p in points], dtype=float).reshape(-1, 3))
+    bodies = np.array([case.body_index(p.body) for p in points], dtype=int)
+    local = np.array([p.local for p in points], dtype=float).reshape(-1, 3)
+    bodies.flags.writeable = local.flags.writeable = False
+    return bodies, local
 
 
 def path_kinematics(case: Case, f: Formulation, q: np.ndarray, qd: np.ndarray) -> PathKinematics:

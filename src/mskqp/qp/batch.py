@@ -27,7 +27,7 @@ lower bounds, z ≥ 0 on active upper bounds.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -76,6 +76,13 @@ class FrameSolutions:
     iterations: np.ndarray
 
 
+@lru_cache(maxsize=16)
+def _identity(m: int) -> np.ndarray:
+    eye = np.eye(m)
+    eye.flags.writeable = False
+    return eye
+
+
 def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
     """x(μ) and its pattern of held variables (-1 lower, +1 upper, 0 free), for frames ``idx``."""
     grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)
@@ -115,7 +122,7 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     m = X.shape[1]
     S, ok = _schur(Q, idx, state) if m else (np.zeros((len(idx), 0, 0)), np.ones(len(idx), bool))
     r = -(y - np.einsum("fen,fn->fe", X, held) + np.einsum("fen,fn->fe", X, w * q))
-    S = np.where(ok[:, None, None], S, np.eye(m))
+    S = np.where(ok[:, None, None], S, _identity(m))
     mu = np.linalg.solve(S, r[..., None])[..., 0] if m else np.zeros((len(idx), 0))
     grad = q + np.einsum("fen,fe->fn", X, mu)
     x = np.where(state == 0, -w * grad, held)
@@ -229,7 +236,7 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
             grad = np.einsum("fen,fn->fe", Q.X[step], xc) - Q.y[step]
             S, _ = _schur(Q, step, state)
             ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
-            d = np.linalg.solve(S + ridge[:, None, None] * np.eye(m), grad[..., None])[..., 0]
+            d = np.linalg.solve(S + ridge[:, None, None] * _identity(m), grad[..., None])[..., 0]
             t = _line_search(Q, step, mu[step], d)
             moving = np.isfinite(t)  # else the dual rises forever: the frame is infeasible
             mu[step[moving]] += t[moving, None] * d[moving]

@@ -37,7 +37,7 @@ accuracy (ProxQP then reports feasible frames primal infeasible).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -246,10 +246,15 @@ class StaticOptimization:
         return np.concatenate([a, lam[self._lambda_columns()], *tail])
 
 
+@lru_cache(maxsize=64)
 def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:
-    """Constraint rows whose multipliers are λ*: drivers of joints that MTUs span."""
+    """Constraint rows whose multipliers are λ*: drivers of joints that MTUs span.
+
+    Fixed by the case's structure, so found once per case and formulation (read-only)."""
     from ..kinematics.topology import muscle_driven
 
     drivers = {d.name: d for d in case.drivers}
-    return np.array([i for i, c in enumerate(formulation.constraints)
+    rows = np.array([i for i, c in enumerate(formulation.constraints)
                      if c.kind == "driver" and muscle_driven(case, drivers[c.owner])], dtype=int)
+    rows.flags.writeable = False
+    return rows

@@ -169,7 +169,7 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
         S = np.einsum("fen,fgn->feg", Xf, Xf)
         m = Q.X.shape[1]
         regular = regular_psd(S)
-        S = np.where(regular[:, None, None], S, np.eye(m))
+        S = np.where(regular[:, None, None], S, np.eye(m))  # keeps the batch solvable; irregular frames get inf below
         delta = (np.einsum("fen,fe->fn", Xf, np.linalg.solve(S, -balance[..., None])[..., 0])
                  if m else np.zeros_like(x))
         moved = x + delta
@@ -184,10 +184,13 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
     limits = {"eom": (tol.eom, " N·m"), "primal": (tol.primal, ""), "bounds": (tol.bounds, ""),
               "dual": (tol.dual, ""), "gap": (tol.gap, ""), "activation": (tol.activation, "")}
     failing = {name: ~(values <= limits[name][0]) for name, values in measured.items()}
-    values = np.column_stack([eom, bounds, np.zeros(F), primal, dual, gap, activation])
+    values = np.stack([eom, bounds, np.zeros(F), primal, dual, gap, activation], axis=1)
     values[~finite] = np.inf
     failures: dict[int, list[str]] = {}
-    for k in np.flatnonzero(~finite | np.any(np.column_stack(list(failing.values())), axis=1)):
+    any_failing = ~finite
+    for mask in failing.values():
+        any_failing |= mask
+    for k in np.flatnonzero(any_failing):
         failures[int(k)] = (["status: the active set was not found"] if not finite[k] else [
             f"{name}: {measured[name][k]:.3g}{limits[name][1]} > {limits[name][0]:.1g}"
             for name in measured if failing[name][k]])

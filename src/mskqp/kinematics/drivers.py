@@ -2,14 +2,38 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ..model.schema import Driver
 
 
 def driver_angle(driver: Driver, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """θ (rad), θ' (rad/s) and θ'' (rad/s²) of ``driver`` at times ``t`` (s)."""
-    t = np.asarray(t, dtype=float)
+    """θ (rad), θ' (rad/s) and θ'' (rad/s²) of ``driver`` at times ``t`` (s), read-only.
+
+    A law is a pure function of the driver and the times, and every layer of a solve
+    (checks, tree kinematics, constraint terms) asks for the same ones: they are kept,
+    for time grids of up to ``KEPT_FRAMES`` frames (longer ones would hold memory).
+    """
+    t = np.ascontiguousarray(t, dtype=float)
+    if t.size > KEPT_FRAMES:
+        return _evaluate(driver, t)
+    return _law(driver, t.tobytes())
+
+
+KEPT_FRAMES = 10_000
+
+
+@lru_cache(maxsize=64)
+def _law(driver: Driver, times: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    levels = _evaluate(driver, np.frombuffer(times))
+    for level in levels:
+        level.flags.writeable = False
+    return levels
+
+
+def _evaluate(driver: Driver, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     theta = np.full_like(t, driver.offset)
     dtheta = np.zeros_like(t)
     ddtheta = np.zeros_like(t)

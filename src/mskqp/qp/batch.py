@@ -76,6 +76,9 @@ class FrameSolutions:
     iterations: np.ndarray
 
 
+_TINY = np.finfo(float).tiny
+
+
 @lru_cache(maxsize=16)
 def _identity(m: int) -> np.ndarray:
     eye = np.eye(m)
@@ -94,13 +97,9 @@ def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
     return x, state
 
 
-def _schur(Q: FrameQPs, idx: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """S = X W Xᵀ and a flag of the regular ones (:func:`regular_psd`; a determinant test
-    would shrink with the size of S whatever its conditioning)."""
-    w = np.where(state == 0, Q.inverse_p[idx], 0.0)
-    X = Q.X[idx]
-    S = (X * w[:, None, :]) @ np.swapaxes(X, 1, 2)
-    return S, regular_psd(S)
+def _schur(X: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """S = X W Xᵀ of frames' X (F, m, n) and free-variable weights w = 1/p (0 if held)."""
+    return (X * w[:, None, :]) @ X.swapaxes(1, 2)
 
 
 def regular_psd(S: np.ndarray) -> np.ndarray:
@@ -108,8 +107,8 @@ def regular_psd(S: np.ndarray) -> np.ndarray:
     eigenvalue above 1e-12 of the largest."""
     if S.shape[-1] == 0:
         return np.ones(S.shape[0], dtype=bool)
-    eig = np.linalg.eigvalsh(S)
-    return eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], np.finfo(float).tiny)
+    eig = np.linalg.eigvalsh(S)  # (a determinant would shrink with m whatever S's conditioning)
+    return eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], _TINY)
 
 
 def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
@@ -117,16 +116,20 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     (-1 lower, +1 upper, 0 free), for frames ``idx``; ok marks a regular Schur system."""
     q, X, y = Q.q[idx], Q.X[idx], Q.y[idx]
     p = Q.p[idx]
+    free = state == 0
     held = np.where(state < 0, Q.lb[idx], np.where(state > 0, Q.ub[idx], 0.0))
-    w = np.where(state == 0, Q.inverse_p[idx], 0.0)
+    w = np.where(free, Q.inverse_p[idx], 0.0)
     m = X.shape[1]
-    S, ok = _schur(Q, idx, state) if m else (np.zeros((len(idx), 0, 0)), np.ones(len(idx), bool))
-    r = -(y - np.einsum("fen,fn->fe", X, held) + np.einsum("fen,fn->fe", X, w * q))
-    S = np.where(ok[:, None, None], S, _identity(m))
-    mu = np.linalg.solve(S, r[..., None])[..., 0] if m else np.zeros((len(idx), 0))
+    if m:
+        S = _schur(X, w)
+        ok = regular_psd(S)
+        r = np.einsum("fen,fn->fe", X, held - w * q) - y
+        mu = np.linalg.solve(np.where(ok[:, None, None], S, _identity(m)), r[..., None])[..., 0]
+    else:
+        ok, mu = np.ones(len(idx), dtype=bool), np.zeros((len(idx), 0))
     grad = q + np.einsum("fen,fe->fn", X, mu)
-    x = np.where(state == 0, -w * grad, held)
-    z = np.where(state == 0, 0.0, -(p * x + grad))
+    x = np.where(free, -w * grad, held)
+    z = np.where(free, 0.0, -(p * x + grad))
     return x, mu, z, ok
 
 
@@ -169,9 +172,9 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     times = np.concatenate([enter, leave], axis=1)
     change = np.concatenate([np.where(np.isfinite(enter), slope_i, 0.0),
                              np.where(np.isfinite(leave), -slope_i, 0.0)], axis=1)
-    order = np.argsort(times, axis=1)
-    times = np.take_along_axis(times, order, axis=1)
-    change = np.take_along_axis(change, order, axis=1)
+    rows = np.arange(len(idx))[:, None]
+    order = times.argsort(axis=1)
+    times, change = times[rows, order], change[rows, order]
     starts = np.concatenate([np.zeros((len(idx), 1)), times], axis=1)  # interval starts
     slopes = slope0[:, None] + np.concatenate(
         [np.zeros((len(idx), 1)), np.cumsum(change, axis=1)], axis=1)
@@ -185,11 +188,10 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
         [np.zeros((len(idx), 1)), np.cumsum(rise[:, :-1], axis=1)], axis=1)
     # the first interval whose end has φ' ≤ 0 holds the zero
     phi_end = phi_start + rise
-    k = np.argmax(phi_end <= 0, axis=1)
-    found = np.take_along_axis(phi_end <= 0, k[:, None], axis=1)[:, 0]
-    s0 = np.take_along_axis(starts, k[:, None], axis=1)[:, 0]
-    f0 = np.take_along_axis(phi_start, k[:, None], axis=1)[:, 0]
-    sl = np.take_along_axis(slopes, k[:, None], axis=1)[:, 0]
+    reached = phi_end <= 0
+    k = reached.argmax(axis=1)
+    at = (rows[:, 0], k)
+    found, s0, f0, sl = reached[at], starts[at], phi_start[at], slopes[at]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(sl < 0, s0 + f0 / -sl, s0)
     return np.where(found, t, np.inf)
@@ -233,8 +235,9 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
         # singular S gets a small ridge so that the direction stays defined.
         step, xc, state = todo[~warm], xc[~warm], state[~warm]
         if len(step):
-            grad = np.einsum("fen,fn->fe", Q.X[step], xc) - Q.y[step]
-            S, _ = _schur(Q, step, state)
+            X = Q.X[step]
+            grad = np.einsum("fen,fn->fe", X, xc) - Q.y[step]
+            S = _schur(X, np.where(state == 0, Q.inverse_p[step], 0.0))
             ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
             d = np.linalg.solve(S + ridge[:, None, None] * _identity(m), grad[..., None])[..., 0]
             t = _line_search(Q, step, mu[step], d)

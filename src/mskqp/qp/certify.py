@@ -146,38 +146,38 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
     from by at most ‖r‖₂/min p; so |x - x*| ≤ |Δ|∞ + ‖r‖₂/min p (inf when the
     premises fail: a bound multiplier off its bound or of the wrong sign).
     """
+    # (array methods rather than numpy's functions: this runs once per case, on every frame)
     x, mu, z = sol.x, sol.mu, sol.z
-    finite = np.all(np.isfinite(x), axis=1) & np.all(np.isfinite(mu), axis=1)
+    finite = np.isfinite(x).all(axis=1) & np.isfinite(mu).all(axis=1)
     F = len(x)
     with np.errstate(invalid="ignore"):
         balance = np.einsum("fen,fn->fe", Q.X, x) - Q.y
-        eom = np.max(np.abs(balance), axis=1, initial=0.0)
+        eom = np.abs(balance).max(axis=1, initial=0.0)
         a = x[:, :nm]
-        bounds = np.maximum(np.max(-a, axis=1, initial=0.0), np.max(a - 1.0, axis=1, initial=0.0))
-        outside = np.maximum(np.max(Q.lb - x, axis=1, initial=0.0),
-                             np.max(x - Q.ub, axis=1, initial=0.0))
+        bounds = np.maximum((-a).max(axis=1, initial=0.0), (a - 1.0).max(axis=1, initial=0.0))
+        outside = np.maximum((Q.lb - x).max(axis=1, initial=0.0),
+                             (x - Q.ub).max(axis=1, initial=0.0))
         primal = np.maximum(eom, outside)
         grad = Q.p * x + Q.q + np.einsum("fen,fe->fn", Q.X, mu)
-        dual = np.max(np.abs(grad + z), axis=1, initial=0.0)
+        dual = np.abs(grad + z).max(axis=1, initial=0.0)
         support = (np.where(np.isfinite(Q.ub), Q.ub, 0.0) * np.maximum(z, 0.0)
                    + np.where(np.isfinite(Q.lb), Q.lb, 0.0) * np.minimum(z, 0.0)).sum(axis=1)
-        gap = np.abs(np.sum(Q.p * x * x + Q.q * x, axis=1) + np.sum(Q.y * mu, axis=1) + support)
-        free = (z == 0) & (Q.lb != Q.ub)  # pinned variables (lb = ub) cannot move
-        premises = (np.all(np.where(z < 0, x == Q.lb, True), axis=1)
-                    & np.all(np.where(z > 0, x == Q.ub, True), axis=1))
+        gap = np.abs((Q.p * x * x + Q.q * x).sum(axis=1) + (Q.y * mu).sum(axis=1) + support)
+        free = (z == 0) & ~Q.pinned  # pinned variables (lb = ub) cannot move
+        premises = ((~(z < 0) | (x == Q.lb)) & (~(z > 0) | (x == Q.ub))).all(axis=1)
         Xf = Q.X * free[:, None, :]
-        S = np.einsum("fen,fgn->feg", Xf, Xf)
+        S = Xf @ Xf.swapaxes(1, 2)
         m = Q.X.shape[1]
         regular = regular_psd(S)
-        S = np.where(regular[:, None, None], S, np.eye(m))  # keeps the batch solvable; irregular frames get inf below
+        S = np.where(regular[:, None, None], S, np.eye(m))  # solvable; irregular frames get inf
         delta = (np.einsum("fen,fe->fn", Xf, np.linalg.solve(S, -balance[..., None])[..., 0])
                  if m else np.zeros_like(x))
         moved = x + delta
-        inside = np.all(np.where(free, (moved >= Q.lb) & (moved <= Q.ub), True), axis=1)
+        inside = (~free | ((moved >= Q.lb) & (moved <= Q.ub))).all(axis=1)
         r = Q.p * moved + Q.q + np.einsum("fen,fe->fn", Q.X, mu) + z
         # strong convexity over the variables that can move (pinned ones, lb = ub, cannot)
-        curvature = np.where(Q.lb == Q.ub, np.inf, Q.p).min(axis=1, initial=np.inf)
-        bound = np.max(np.abs(delta), axis=1, initial=0.0) + np.linalg.norm(r, axis=1) / curvature
+        curvature = np.where(Q.pinned, np.inf, Q.p).min(axis=1, initial=np.inf)
+        bound = np.abs(delta).max(axis=1, initial=0.0) + np.sqrt((r * r).sum(axis=1)) / curvature
         activation = np.where(premises & regular & inside & finite, bound, np.inf)
     measured = {"eom": eom, "primal": primal, "bounds": bounds, "dual": dual, "gap": gap,
                 "activation": activation}

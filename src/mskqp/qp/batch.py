@@ -111,6 +111,25 @@ def regular_psd(S: np.ndarray) -> np.ndarray:
     return eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], _TINY)
 
 
+def _schur_solve(S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """μ with S μ = r per frame, and which frames got one.
+
+    With x from μ as :func:`_solve_guess` builds it, S μ - r is exactly -(X x - y): a
+    solve with a small residual gives a KKT point even where S is ill-conditioned, so a
+    residual test is all that acceptance needs. Only an exactly singular S, for which
+    the batched LU raises, sends the batch to the eigenvalue test."""
+    try:
+        mu = np.linalg.solve(S, r[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        ok = regular_psd(S)
+        mu = np.linalg.solve(np.where(ok[:, None, None], S, _identity(S.shape[-1])),
+                             r[..., None])[..., 0]
+        return mu, ok
+    residual = np.abs(np.einsum("fij,fj->fi", S, mu) - r).max(axis=1)
+    scale = np.abs(S).max(axis=(1, 2)) * np.abs(mu).max(axis=1) + np.abs(r).max(axis=1)
+    return mu, np.isfinite(mu).all(axis=1) & (residual <= 1e-12 * scale)
+
+
 def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     """x, μ, z of the KKT conditions with variables held as ``state`` says
     (-1 lower, +1 upper, 0 free), for frames ``idx``; ok marks a regular Schur system."""
@@ -122,9 +141,8 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     m = X.shape[1]
     if m:
         S = _schur(X, w)
-        ok = regular_psd(S)
         r = np.einsum("fen,fn->fe", X, held - w * q) - y
-        mu = np.linalg.solve(np.where(ok[:, None, None], S, _identity(m)), r[..., None])[..., 0]
+        mu, ok = _schur_solve(S, r)
     else:
         ok, mu = np.ones(len(idx), dtype=bool), np.zeros((len(idx), 0))
     grad = q + np.einsum("fen,fe->fn", X, mu)
@@ -156,7 +174,7 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     lb, ub = Q.lb[idx], Q.ub[idx]
     u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) * inverse_p)
     b = np.where(pinned, 0.0, -c * inverse_p)  # a pinned variable stays on its bound
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # b tiny or 0: ±inf
         t_low, t_up = (lb - u0) / b, (ub - u0) / b
     # free just after t = 0 (a variable exactly on a bound counts by where it is heading)
     inside = (((u0 > lb) | ((u0 == lb) & (b > 0)))

@@ -16,7 +16,7 @@ Symbols (per frame and MTU; SI units):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -43,7 +43,7 @@ class MuscleState:
     F_pe: np.ndarray
     F0: np.ndarray
 
-    @property
+    @cached_property
     def cos_alpha(self) -> np.ndarray:
         return np.cos(self.alpha)
 

@@ -104,20 +104,27 @@ def _schur(X: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def regular_psd(S: np.ndarray) -> np.ndarray:
     """Which positive semidefinite matrices of a batch (F, m, m) are regular: smallest
-    eigenvalue above 1e-12 of the largest."""
+    eigenvalue above 1e-12 of the largest (1×1: positive)."""
     if S.shape[-1] == 0:
         return np.ones(S.shape[0], dtype=bool)
+    if S.shape[-1] == 1:
+        return S[:, 0, 0] > 0.0
     eig = np.linalg.eigvalsh(S)  # (a determinant would shrink with m whatever S's conditioning)
     return eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], _TINY)
 
 
-def _schur_solve(S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """μ with S μ = r per frame, and which frames got one.
+def spd_solve(S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """μ with S μ = r per frame for positive semidefinite S (F, m, m), and which frames got one.
 
     With x from μ as :func:`_solve_guess` builds it, S μ - r is exactly -(X x - y): a
     solve with a small residual gives a KKT point even where S is ill-conditioned, so a
     residual test is all that acceptance needs. Only an exactly singular S, for which
-    the batched LU raises, sends the batch to the eigenvalue test."""
+    the batched LU raises, sends the batch to the eigenvalue test. With one muscle-driven
+    coordinate (one row) S is 1×1, and the solve a division."""
+    if S.shape[-1] == 1:
+        s = S[:, 0, 0]
+        ok = s > 0.0  # S ⪰ 0: regular where positive
+        return (r[:, 0] / np.where(ok, s, 1.0))[:, None], ok
     try:
         mu = np.linalg.solve(S, r[..., None])[..., 0]
     except np.linalg.LinAlgError:
@@ -142,7 +149,7 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     if m:
         S = _schur(X, w)
         r = np.einsum("fen,fn->fe", X, held - w * q) - y
-        mu, ok = _schur_solve(S, r)
+        mu, ok = spd_solve(S, r)
     else:
         ok, mu = np.ones(len(idx), dtype=bool), np.zeros((len(idx), 0))
     grad = q + np.einsum("fen,fe->fn", X, mu)

@@ -85,7 +85,9 @@ class StaticOptimization:
         self.motion, self.muscles = motion, muscles
         self.star = np.asarray(lambda_star_rows, dtype=int)
         self.nm, self.m = len(case.mtus), len(formulation.constraints)
-        self.free = np.flatnonzero(~np.isin(np.arange(self.m), self.star))
+        is_star = np.zeros(self.m, dtype=bool)
+        is_star[self.star] = True
+        self.free = np.flatnonzero(~is_star)
         self.reserve_weight = check_weight(reserves)
         self.nr = len(self.star) if reserves is not None else 0
         self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u
@@ -98,7 +100,7 @@ class StaticOptimization:
         star_drivers = [drivers.index(i) for i in self.star]
         D = motion.driver_jacobian
         self.R = paths.length_rates(D, motion.bodies, star_drivers)  # ∂l_MT/∂θ*, m/rad
-        self.X_star = np.swapaxes(self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None], 1, 2)
+        self.X_star = (self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None]).swapaxes(1, 2)
         # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
         self.y_star = (np.einsum("fn,fnd->fd", self.Q_known, D[:, :, star_drivers])
                        - np.einsum("fid,fi->fd", self.R, muscles.F_pe * muscles.cos_alpha))

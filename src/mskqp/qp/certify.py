@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .batch import FrameQPs, FrameSolutions, regular_psd
+from .batch import FrameQPs, FrameSolutions, regular_psd, spd_solve
 from .build import FrameTerms, StaticOptimization
 from .exact import exact_solve
 from .problem import QP, QPSolution, residuals
@@ -168,10 +168,9 @@ def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -
         Xf = Q.X * free[:, None, :]
         S = Xf @ Xf.swapaxes(1, 2)
         m = Q.X.shape[1]
-        regular = regular_psd(S)
-        S = np.where(regular[:, None, None], S, np.eye(m))  # solvable; irregular frames get inf
-        delta = (np.einsum("fen,fe->fn", Xf, np.linalg.solve(S, -balance[..., None])[..., 0])
-                 if m else np.zeros_like(x))
+        regular = regular_psd(S)  # the bound's premise: X full row rank on the free variables
+        delta = (np.einsum("fen,fe->fn", Xf, spd_solve(S, -balance)[0]) if m
+                 else np.zeros_like(x))
         moved = x + delta
         inside = (~free | ((moved >= Q.lb) & (moved <= Q.ub))).all(axis=1)
         r = Q.p * moved + Q.q + np.einsum("fen,fe->fn", Q.X, mu) + z

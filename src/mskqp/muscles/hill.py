@@ -84,13 +84,17 @@ def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) 
     alpha = np.arctan2(h, slack)
     v_m = v_mt * np.cos(alpha)
     l_tilde, v_tilde = l_m / p["l0"], v_m / p["v0"]
-    f_l, f_v, f_pe = (np.empty_like(l_mt) for _ in range(3))
     names = [m.curves for m in case.mtus]
-    for name in dict.fromkeys(names):  # each curve set once, on all its MTUs
-        curves, cols = CURVE_SETS[name], [i for i, n in enumerate(names) if n == name]
-        f_l[:, cols] = curves.f_l(l_tilde[:, cols])
-        f_v[:, cols] = curves.f_v(v_tilde[:, cols])
-        f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])
+    if len(set(names)) == 1:  # one curve set for every MTU, the usual case
+        curves = CURVE_SETS[names[0]]
+        f_l, f_v, f_pe = curves.f_l(l_tilde), curves.f_v(v_tilde), curves.f_pe(l_tilde)
+    else:
+        f_l, f_v, f_pe = (np.empty_like(l_mt) for _ in range(3))
+        for name in dict.fromkeys(names):  # each curve set once, on all its MTUs
+            curves, cols = CURVE_SETS[name], [i for i, n in enumerate(names) if n == name]
+            f_l[:, cols] = curves.f_l(l_tilde[:, cols])
+            f_v[:, cols] = curves.f_v(v_tilde[:, cols])
+            f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])
     return MuscleState(
         l_mt=l_mt, v_mt=v_mt, l_m=l_m, v_m=v_m, l_tilde=l_tilde, v_tilde=v_tilde, alpha=alpha,
         f_l=f_l, f_v=f_v, f_pe=f_pe, f_hat_ce=p["F0"] * f_l * f_v, F_pe=p["F0"] * f_pe,

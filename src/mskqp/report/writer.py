@@ -40,7 +40,7 @@ MTU_COLUMNS = (
 BODY_COLUMNS = (("x", "m"), ("y", "m"), ("z", "m"), ("v_x", "m/s"), ("v_y", "m/s"), ("v_z", "m/s"))
 OPTIMIZATION_COLUMNS = (
     ("frame", "-"), ("t", "s"), ("solver", "-"), ("status", "-"), ("iterations", "-"),
-    ("solve_time", "s"), ("objective", "Pa^2"), ("eom_residual", "N"),
+    ("solve_time", "s"), ("objective", "Pa^2"), ("eom_residual", "N|N*m"),
     ("max_abs_lambda_star", "N*m"), ("bound_violation", "-"), ("primal_residual", "-"),
     ("dual_residual", "-"), ("duality_gap", "-"), ("activation_error", "-"),
     ("phi", "-"), ("phi_dot", "-"), ("phi_ddot", "-"), ("newton_iterations", "-"),

@@ -63,6 +63,7 @@ class BackendInfo:
     profiles: dict[str, Profile]
     qpsolvers_name: str | None = None
     description: str = ""
+    forms: tuple[str, ...] = ("full", "reduced")  # the QP forms it can solve
 
     def version(self) -> str:
         try:
@@ -116,6 +117,7 @@ def known_backends() -> dict[str, BackendInfo]:
             name=data["name"], package=data["package"], distribution=data["distribution"],
             extra=data.get("extra"), profiles=profiles, qpsolvers_name=data.get("qpsolvers"),
             description=data.get("description", ""),
+            forms=tuple(data.get("forms", ("full", "reduced"))),
         )
     return out
 

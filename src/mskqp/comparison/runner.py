@@ -12,6 +12,8 @@ passes, so a solver that claims success wrongly is counted as such.
 
 from __future__ import annotations
 
+import time
+
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -88,7 +90,8 @@ def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = N
                 parse_spec(f"{name}/{one}:{p}")
                 runs.append((name, one, p))
     return [Config(case, name, path, profile, form)
-            for case in cases for form in forms for name, path, profile in runs]
+            for case in cases for form in forms for name, path, profile in runs
+            if form in known_backends()[name].forms]
 
 
 class CaseData:
@@ -112,8 +115,19 @@ class CaseData:
 
 
 def _sequence(config: Config, data: CaseData) -> tuple[list[QPSolution], np.ndarray, int]:
-    """One pass through every frame with a fresh solver: answers, times (s), setups."""
+    """One pass through every frame with a fresh solver: answers, times (s), setups.
+
+    A backend that takes every frame at once (``solve_frames``) gets them so, as
+    :func:`mskqp.solve` runs it, and its time is shared evenly between the frames."""
     solver = make_solver(config.spec)
+    if hasattr(solver, "solve_frames"):
+        start = time.perf_counter()
+        batch = solver.solve_frames(data.so.reduced_frames())
+        per_frame = (time.perf_counter() - start) / len(data.qps)
+        sols = [QPSolution(batch.x[k], batch.mu[k], batch.z[k], bool(batch.converged[k]),
+                           "optimal (KKT verified)" if batch.converged[k] else "not found",
+                           int(batch.iterations[k]), per_frame) for k in range(len(data.qps))]
+        return sols, np.full(len(data.qps), per_frame), 1
     x0, sols, times = None, [], np.empty(len(data.qps))
     for k, qp in enumerate(data.qps):
         sol = solver.solve(qp, x0)

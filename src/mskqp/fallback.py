@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .backends import FrameSolver, make_solver
+from .backends import FrameSolver, SolverSpec, make_solver
 from .errors import MskqpError
 from .qp.build import StaticOptimization
 from .qp.batch import FrameSolutions
@@ -42,7 +42,7 @@ _INF = float("inf")
 
 def label(solver: FrameSolver) -> str:
     """``backend/path:profile`` of a frame solver."""
-    return f"{solver.backend}/{solver.path}:{solver.profile}"
+    return str(SolverSpec(solver.backend, solver.path, solver.profile))
 
 
 @dataclass(frozen=True)

@@ -292,7 +292,8 @@ def _where(section: str, index: int, table: Any) -> str:
     return f"{section}.{name}" if isinstance(name, str) and name else f"{section}[{index}]"
 
 
-def _unique(source: str, section: str, names: list[str], reserved: set[str] = set()) -> set[str]:
+def _unique(source: str, section: str, names: list[str],
+            reserved: frozenset[str] = frozenset()) -> set[str]:
     seen: set[str] = set()
     for name in names:
         if name in reserved:

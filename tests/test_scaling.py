@@ -3,6 +3,8 @@ stops past its budget; the slope fit. Pass/fail only: no timing is asserted."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -80,5 +82,5 @@ def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
     text = readme.read_text()
     assert text.startswith("a\n") and text.endswith("b\n") and "old" not in text
     assert "Target point (20 bodies, 200 MTUs) not in the grid" in text
-    assert "most own time: " in text and " s." in text
+    assert re.search(r"most own time: \S+ \d+ ms", text)
     assert "| 2 | 4 |" in text  # 2 bodies, 4 MTUs

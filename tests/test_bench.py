@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sys
 
 import numpy as np
 import pytest
@@ -132,3 +133,15 @@ def test_bench_user_errors_are_one_line(tmp_path, capsys):
     assert "unknown solver 'nosuch'" in capsys.readouterr().err
     assert main(["bench", "--forms", "half", "--out", str(tmp_path / "x")]) == 2
     assert main(["bench", "report", str(tmp_path / "nothing")]) == 2
+
+
+def test_bench_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
+    args = ["bench", "--cases", "case1", "--solvers", "exact", "--forms", "reduced",
+            "--profiles", "default"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert "mskqp bench" not in capsys.readouterr().err  # captured stderr is no terminal
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    assert "mskqp bench" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "c"), "--no-progress"]) == 0
+    assert "mskqp bench" not in capsys.readouterr().err

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..errors import MskqpError
 from ..qp.build import FORMS
+from . import progress
 
 DEFAULT_MODE = "solvers"
 
@@ -53,11 +54,9 @@ def _threads_option(p: argparse.ArgumentParser) -> None:
 
 @contextmanager
 def _progress(total: int, unit: str, args: argparse.Namespace) -> Iterator[Callable[[str], None]]:
-    """A progress bar on stderr (unless --no-progress); yields step(label)."""
-    _needs("tqdm")
-    from tqdm import tqdm
-
-    with tqdm(total=total, unit=unit, disable=args.no_progress, file=sys.stderr) as bar:
+    """A progress bar on a terminal's stderr (unless --no-progress); yields step(label)."""
+    enabled = progress.wanted(args.no_progress)
+    with progress.progress(total, "mskqp bench", enabled, unit=unit) as bar:
         def step(label: str) -> None:
             bar.set_postfix_str(label, refresh=False)
             bar.update(1)

@@ -9,14 +9,14 @@ from typing import Iterator, Protocol
 
 class Progress(Protocol):
     def update(self, n: int = 1) -> None: ...
-    def set_postfix_str(self, s: str) -> None: ...
+    def set_postfix_str(self, s: str, refresh: bool = True) -> None: ...
 
 
 class _Silent:
     def update(self, n: int = 1) -> None:
         pass
 
-    def set_postfix_str(self, s: str) -> None:
+    def set_postfix_str(self, s: str, refresh: bool = True) -> None:
         pass
 
 

@@ -44,9 +44,11 @@ def test_missing_backend_names_the_extra_that_installs_it(monkeypatch):
     # Simulate the fault of daqp not being installed.
     real = base._importable
     monkeypatch.setattr(base, "_importable", lambda package: package != "daqp" and real(package))
-    with pytest.raises(SolverUnavailable, match=r"'daqp' is not installed: pip install 'mskqp\[daqp\]'"):
+    with pytest.raises(SolverUnavailable,
+                       match=r"'daqp' is not installed: pip install 'mskqp\[daqp\]'"):
         parse_spec("daqp")
-    with pytest.raises(SolverUnavailable, match=r"installable: daqp \(pip install 'mskqp\[daqp\]'\)"):
+    with pytest.raises(SolverUnavailable,
+                       match=r"installable: daqp \(pip install 'mskqp\[daqp\]'\)"):
         parse_spec("nosuch")
 
 
@@ -87,7 +89,8 @@ def test_an_unknown_option_is_an_error_not_ignored(backend, path):
     info = known_backends()[backend]
     base_options = dict(info.profiles["high"].options)
     bad = Profile("typo", 1e-9, {**base_options, "eps_absolute": 1e-9})
-    with pytest.raises(ProfileError, match=rf"solvers/{backend}\.toml: profiles\.typo .*eps_absolute"):
+    with pytest.raises(ProfileError,
+                       match=rf"solvers/{backend}\.toml: profiles\.typo .*eps_absolute"):
         check_profile(info, bad, path)
 
 

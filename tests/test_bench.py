@@ -85,7 +85,8 @@ def test_an_interrupted_bench_keeps_its_rows_and_resumes(bench, tmp_path):
     (out / "frames").mkdir()
     store = Store(bench)
     for row in store.rows()[:2]:
-        name = f"{'__'.join(str(row[k]) for k in ('case', 'solver', 'path', 'profile', 'form'))}.csv"
+        key = ("case", "solver", "path", "profile", "form")
+        name = "__".join(str(row[k]) for k in key) + ".csv"
         (out / "frames" / name).write_text((bench / "frames" / name).read_text())
     kept = (out / "results.csv").read_text().splitlines()[1:3]
     assert main(["bench", "solvers", "--cases", "case1", "--solvers", "daqp/native",

@@ -25,7 +25,8 @@ def test_case1_mtu_lengths_at_t0(form):
 
 def test_curve_values_at_sample_points():
     assert SILVA_2003.f_l(np.array(0.95)) == pytest.approx(1.0, abs=1e-15)
-    assert SILVA_2003.f_v(np.array(0.2)) == pytest.approx(1 + math.pi / (4 * math.atan(5)), abs=1e-15)
+    assert SILVA_2003.f_v(np.array(0.2)) == pytest.approx(1 + math.pi / (4 * math.atan(5)),
+                                                          abs=1e-15)
     assert SILVA_2003.f_v(np.array(0.2)) == pytest.approx(1.5719, abs=1e-4)
     assert SILVA_2003.f_pe(np.array(1.63)) == pytest.approx(8 * 0.63**3, abs=1e-14)  # 2.000376
     assert SILVA_2003.f_pe(np.array(1.63)) == pytest.approx(2.0, abs=1e-3)

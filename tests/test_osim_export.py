@@ -56,7 +56,8 @@ def test_case5_document_content():
     assert len(e12.findall("GeometryPath/PathPointSet/objects/PathPoint")) == 4
     load = model.find("ForceSet/objects/PrescribedForce")
     assert load.findtext("socket_frame") == "/bodyset/body3"
-    assert [float(c.findtext("value")) for c in load.find("FunctionSet[@name='forceFunctions']/objects")] == [0, 0, 20]
+    functions = load.find("FunctionSet[@name='forceFunctions']/objects")
+    assert [float(c.findtext("value")) for c in functions] == [0, 0, 20]
     comments = osim_document(load_case("case5"))
     assert "Silva 2003" in comments and "objective" in comments.lower()
 
@@ -92,7 +93,8 @@ def _opensim_kinematics(osim, path, case, t):
     muscles = [osim.Millard2012EquilibriumMuscle.safeDownCast(model.getMuscles().get(m.name))
                for m in case.mtus]
     F, nm, nc = len(t), len(case.mtus), len(motion.labels)
-    l_mt, arms, l_m, alpha = np.zeros((F, nm)), np.zeros((F, nm, nc)), np.zeros((F, nm)), np.zeros((F, nm))
+    l_mt, l_m, alpha = np.zeros((F, nm)), np.zeros((F, nm)), np.zeros((F, nm))
+    arms = np.zeros((F, nm, nc))
     for k in range(F):
         for j, name in enumerate(motion.labels):
             coords.get(name).setValue(state, motion.data[k, j], False)

@@ -37,7 +37,8 @@ def joint_angles(name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarra
         w = math.pi / 2
         th, thd, thdd = (math.pi / 6) * math.sin(w * t), (math.pi / 6) * w * math.cos(w * t), \
             -(math.pi / 6) * w * w * math.sin(w * t)
-        return np.array([0, th, th - math.pi / 2]), np.array([0, thd, thd]), np.array([0, thdd, thdd])
+        return (np.array([0, th, th - math.pi / 2]), np.array([0, thd, thd]),
+                np.array([0, thdd, thdd]))
     w = math.pi
     th = -(math.pi / 6) * math.sin(w * t)
     thd = -(math.pi / 6) * w * math.cos(w * t)

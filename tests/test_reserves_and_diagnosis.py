@@ -134,7 +134,8 @@ def test_cli_reports_infeasibility_and_reserves(tmp_path, capsys):
     summary = json.loads((tmp_path / "plain" / "case1" / "summary.json").read_text())
     assert len(summary["infeasible_frames"]) == n
     first = summary["infeasible_frames"][0]
-    assert first["missing_Nm"]["theta_J1"] == pytest.approx(weak().infeasible[0].shortfalls[0].missing)
+    missing = weak().infeasible[0].shortfalls[0].missing
+    assert first["missing_Nm"]["theta_J1"] == pytest.approx(missing)
 
     assert main(["run", str(weak_path()), "--out", str(tmp_path / "res"), "--reserves", "1"]) == 0
     err = capsys.readouterr().err

@@ -137,7 +137,8 @@ def test_run_summary_table_quiet_and_json(tmp_path, capsys):
     assert capsys.readouterr().out == ""
     assert main(["run", "case1", "--out", str(tmp_path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc[0]["case"] == "case1" and doc[0]["ok"] and doc[0]["folder"] == str(tmp_path / "case1")
+    assert doc[0]["case"] == "case1" and doc[0]["ok"]
+    assert doc[0]["folder"] == str(tmp_path / "case1")
     assert doc[0]["peak_activation"]["F"] == pytest.approx(float(np.max(solved("case1").a[:, 0])),
                                                          abs=1e-15)
 

@@ -25,7 +25,7 @@ from .result import Result  # noqa: E402
 from .solve import DEFAULT_FORM, DEFAULT_SOLVER, prepare, solve  # noqa: E402
 
 __all__ = [
-    "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError", "Result",
-    "SolverUnavailable", "Tolerances", "__version__", "load_case", "prepare",
+    "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",
+    "Result", "SolverUnavailable", "Tolerances", "__version__", "load_case", "prepare",
     "shipped_cases", "solve",
 ]

@@ -19,7 +19,8 @@ def _law(d: Driver) -> str:
         return f"constant {deg(d.offset):.4g}°"
     span = " for 0 ≤ t ≤ T/2, else the offset" if d.law == "half_sine" else ""
     sign = "-" if d.amplitude < 0 else "+"
-    return (f"{d.law}: {deg(d.offset):.4g}° {sign} {abs(deg(d.amplitude)):.4g}°·sin(2πt/{d.period:g} s"
+    return (f"{d.law}: {deg(d.offset):.4g}° {sign} "
+            f"{abs(deg(d.amplitude)):.4g}°·sin(2πt/{d.period:g} s"
             + (f" + {deg(d.phase):.4g}°" if d.phase else "") + f"){span}")
 
 

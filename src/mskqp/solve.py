@@ -72,8 +72,8 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
     return so
 
 
-def solve(case: Case | str | Path, solver: str | FrameSolver | None = None, form: str = DEFAULT_FORM,
-          formulation: str = "fcc", lambda_star: str = "bound",
+def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
+          form: str = DEFAULT_FORM, formulation: str = "fcc", lambda_star: str = "bound",
           tolerances: Tolerances | None = None, reserves: float | None = None,
           fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
           polish: bool = True) -> Result:

@@ -107,7 +107,8 @@ def known_backends() -> dict[str, BackendInfo]:
             unknown = set(p) - PROFILE_KEYS
             if unknown or "tolerance" not in p:
                 raise ProfileError(f"{file.name}: profiles.{name}: needs 'tolerance' and may have "
-                                   f"{', '.join(sorted(PROFILE_KEYS))}; found {', '.join(sorted(p))}")
+                                   f"{', '.join(sorted(PROFILE_KEYS))}; "
+                                   f"found {', '.join(sorted(p))}")
         profiles = {
             name: Profile(name, float(p["tolerance"]), dict(p.get("options", {})),
                           p.get("description", ""))

@@ -3,9 +3,10 @@
 Native path: ``setup`` once with the constraint rows [A; I_b] (I_b: one row per
 variable with a finite bound, none for free multipliers), then per frame
 ``update`` of q, the bounds and the nonzero values of P and A in the setup's
-pattern (rebuilt with a grown pattern if a new nonzero appears); OSQP starts each solve from its previous primal and dual answer
-(``warm_starting``, on by default). Duals: OSQP's y satisfies P x + q + Mᵀ y = 0,
-so its first rows are the equality duals and the others z_box directly.
+pattern (rebuilt with a grown pattern if a new nonzero appears); OSQP starts each
+solve from its previous primal and dual answer (``warm_starting``, on by default).
+Duals: OSQP's y satisfies P x + q + Mᵀ y = 0, so its first rows are the equality
+duals and the others z_box directly.
 """
 
 from __future__ import annotations

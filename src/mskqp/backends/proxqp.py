@@ -59,7 +59,7 @@ class ProxqpNative(NativeSolver):
 
         self._qp.solve()
         r = self._qp.results
-        return QPSolution(np.array(r.x), np.array(r.y), np.array(r.z), 
+        return QPSolution(np.array(r.x), np.array(r.y), np.array(r.z),
                           r.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED,
                           str(r.info.status).rsplit(".", 1)[-1], int(r.info.iter))
 

@@ -46,7 +46,8 @@ class QpsolversSolver:
                 warnings.simplefilter("ignore")  # status is read from the solution, not warnings
                 sol = self._qpsolvers.solve_problem(problem, self._name, initvals=x0,
                                                     **self.options)
-        except Exception as exc:  # noqa: BLE001 - e.g. quadprog's singular Hessian: this frame fails
+        except Exception as exc:  # noqa: BLE001
+            # e.g. quadprog's singular Hessian: this frame fails, the next ones go on
             return failed(exc, time.perf_counter() - start)
         elapsed = time.perf_counter() - start
         z_box = None

@@ -127,7 +127,8 @@ def run_peers(args: argparse.Namespace) -> int:
     from ..comparison import peers
 
     cases = _names(args.cases) or None
-    total = args.repeat * len(cases or peers.shipped_cases()) * (2 + len(set(args.peers) - {"mskqp"}))
+    passes = 2 + len(set(args.peers) - {"mskqp"})
+    total = args.repeat * len(cases or peers.shipped_cases()) * passes
     if "opensim" in args.peers and peers.opensim_peer.opensim_module() is None:
         print("OpenSim is not installed (pip install 'mskqp[opensim]'): its timings are skipped",
               file=sys.stderr)
@@ -185,8 +186,8 @@ def run_scaling(args: argparse.Namespace) -> int:
     _needs("matplotlib")
     points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
                      args.frames_model, args.seed)
-    for point in points:
-        point.options  # a clear error for a bad spec before anything runs
+    for point in points:  # a clear error for a bad spec before anything runs
+        _ = point.options
     with _progress(len(points), "point", args) as step:
         report = sc.run_scaling(args.out, points, args.repeat, args.budget,
                                 None if args.profile == "none" else args.profile,

@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", help="a case file (.toml), a shipped case name or 'all'")
     p.add_argument("--solver", default=DEFAULT_SOLVER,
                    help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
-    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM, help=f"QP form (default: {DEFAULT_FORM})")
+    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
+                   help=f"QP form (default: {DEFAULT_FORM})")
     p.set_defaults(func=run)
 
 

@@ -58,7 +58,8 @@ def report(result: Result) -> None:
     for coordinate, f in result.reserve_flags().items():
         if f["non_negligible"]:
             print(f"  RESERVE {name}: {coordinate} supplies up to {f['max_abs_Nm']:.4g} N·m, "
-                  f"above {NEGLIGIBLE_SHARE:.0%} of the {f['peak_required_Nm']:.4g} N·m the motion needs in "
+                  f"above {NEGLIGIBLE_SHARE:.0%} of the {f['peak_required_Nm']:.4g} N·m the "
+                  "motion needs in "
                   f"{f['frames_above']} frame(s): the muscles alone do not produce this "
                   "motion (see reserves.txt)", file=sys.stderr)
     rescued = [m for m in result.metrics if m.rejected and m.check.ok]

@@ -205,7 +205,8 @@ def hot_spots(prof: str, count: int = 3) -> str:
     if start is None:
         return ""
     spots = [line.split(None, 5) for line in lines[start + 1:start + 1 + count]]
-    return ", ".join(f"{parts[5]} {1e3 * float(parts[1]):.0f} ms" for parts in spots if len(parts) == 6)
+    return ", ".join(f"{parts[5]} {1e3 * float(parts[1]):.0f} ms"
+                     for parts in spots if len(parts) == 6)
 
 
 def readme_block(rows, meta, prof) -> str:

@@ -46,7 +46,8 @@ DIFFERENCES = (
     "curves; OpenSim's Millard2012EquilibriumMuscle uses its own curve shapes (defaults here). "
     "Forces and activations computed by OpenSim will therefore differ.",
     "- Fibre damping is set to 0 (mskqp's Hill model has none).",
-    "- v0: max_contraction_velocity is v0/l0 in optimal fibre lengths per second (mskqp: v0 in m/s).",
+    "- v0: max_contraction_velocity is v0/l0 in optimal fibre lengths per second "
+    "(mskqp: v0 in m/s).",
     "- Objective: mskqp minimises the total squared muscle stress sum (F_M/PCSA)^2 with "
     "PCSA = F0/specific_tension, F_M = F_CE + F_PE; OpenSim's StaticOptimization minimises "
     "sum a^activation_exponent.",
@@ -269,7 +270,8 @@ def osim_document(case: Case) -> str:
     for force in case.forces:
         _force(forces, force)
     ET.indent(root, space="\t")
-    return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    header = '<?xml version="1.0" encoding="UTF-8" ?>\n'
+    return header + ET.tostring(root, encoding="unicode") + "\n"
 
 
 def export_osim(case: Case, path: str | Path) -> Path:

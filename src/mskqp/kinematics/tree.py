@@ -137,7 +137,8 @@ class TreeKinematics:
         axes: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
         for joint in self.order:
             state[joint.body2] = self._child(joint, t, *state[joint.body1], axes)
-        out = [np.zeros((F, nb, 3)), np.zeros((F, nb, 3, 3))] + [np.zeros((F, nb, 3)) for _ in range(4)]
+        out = [np.zeros((F, nb, 3)), np.zeros((F, nb, 3, 3)),
+               *(np.zeros((F, nb, 3)) for _ in range(4))]
         for i, body in enumerate(self.case.bodies):
             for array, value in zip(out, state[body.name]):
                 array[:, i] = value

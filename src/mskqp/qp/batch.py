@@ -12,13 +12,13 @@ gradient is X x(μ) - y. Semismooth Newton directions on μ, with the Hessian
 -X W Xᵀ (W = 1/p on the unclipped variables), each followed by an exact line
 search on the dual (along a line it is a concave piecewise quadratic whose
 derivative changes slope only where a variable reaches or leaves a bound), find
-which variables sit on a bound, from any start. For that guess the KKT conditions are then solved exactly: a
-Schur system S μ = r per frame, S = X W Xᵀ, all frames in one batched call. The
-answer is accepted only if it satisfies every KKT condition — free variables
-within their bounds, bound multipliers of the right sign — which makes it *the*
-optimum. Frames that do not get there within ``max_iter`` steps, or whose Schur
-system is singular, are returned as not converged for the caller to solve
-otherwise.
+which variables sit on a bound, from any start. For that guess the KKT
+conditions are then solved exactly: a Schur system S μ = r per frame,
+S = X W Xᵀ, all frames in one batched call. The answer is accepted only if it
+satisfies every KKT condition — free variables within their bounds, bound
+multipliers of the right sign — which makes it *the* optimum. Frames that do not
+get there within ``max_iter`` steps, or whose Schur system is singular, are
+returned as not converged for the caller to solve otherwise.
 
 Dual convention as :mod:`.problem`: diag(p) x + q + Xᵀ μ + z = 0, z ≤ 0 on active
 lower bounds, z ≥ 0 on active upper bounds.

@@ -227,7 +227,8 @@ class StaticOptimization:
         holds it (what it was is the moment imbalance, left to the EOM residual)."""
         rhs = self.c - np.einsum("fni,fi->fn", self.B, a)
         if self.nr:
-            rhs = rhs + np.einsum("fdn,fd->fn", self.motion.phi_q[:, self.star[:self.nr]], tau)  # -R τ
+            # -R τ
+            rhs = rhs + np.einsum("fdn,fd->fn", self.motion.phi_q[:, self.star[:self.nr]], tau)
         good = np.all(np.isfinite(rhs), axis=1)
         lam = np.full((self.frames, self.m), np.nan)
         JT = np.swapaxes(self.motion.phi_q[good], 1, 2)

@@ -59,7 +59,8 @@ def read_case(folder: str | Path) -> CaseSeries:
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
         names = list(summary["peak_activation"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise MskqpError(f"{folder / 'summary.json'}: cannot read the case summary ({exc})") from None
+        raise MskqpError(f"{folder / 'summary.json'}: cannot read the case summary "
+                         f"({exc})") from None
     t, values = None, {q: [] for q in QUANTITIES}
     for name in names:
         path = folder / f"{name}.txt"

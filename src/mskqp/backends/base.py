@@ -76,6 +76,18 @@ class BackendInfo:
                 else f"pip install {self.distribution}")
 
 
+class ProfiledSolver:
+    """What every frame solver carries: its backend and profile names, the profile's
+    solver options and the tolerance its answers are judged at."""
+
+    path: str
+
+    def __init__(self, info: BackendInfo, profile: Profile):
+        self.backend, self.profile = info.name, profile.name
+        self.options: dict[str, Any] = dict(profile.options)
+        self.tolerance = profile.tolerance
+
+
 # path name -> factory(info, profile) -> FrameSolver; filled by the path modules.
 PATHS: dict[str, Callable[[BackendInfo, Profile], FrameSolver]] = {}
 # backend name -> factory of its native path (the solver object kept across frames),

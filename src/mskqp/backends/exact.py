@@ -16,7 +16,7 @@ import numpy as np
 
 from ..qp.batch import FrameQPs, FrameSolutions, solve_frames
 from ..qp.problem import QP, QPSolution
-from .base import CHECKS, NATIVE, BackendInfo, Profile, check_names
+from .base import CHECKS, NATIVE, ProfiledSolver, check_names
 
 NAME = "exact"
 
@@ -28,13 +28,8 @@ def check(path: str, options: dict[str, Any]) -> None:
         raise ValueError(f"option 'max_iter' = {options['max_iter']!r}: a positive integer")
 
 
-class ExactSolver:
+class ExactSolver(ProfiledSolver):
     path = "native"
-
-    def __init__(self, info: BackendInfo, profile: Profile):
-        self.backend, self.profile = info.name, profile.name
-        self.options: dict[str, Any] = dict(profile.options)
-        self.tolerance = profile.tolerance
 
     def solve_frames(self, Q: FrameQPs) -> FrameSolutions:
         return solve_frames(Q, **self.options)

@@ -12,24 +12,21 @@ solver is built anew (with the union of the patterns) and ``setups`` counts it.
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
 from ..qp.problem import QP, QPSolution
-from .base import BackendInfo, Profile, failed
+from .base import BackendInfo, Profile, ProfiledSolver, failed
 
 
-class NativeSolver:
+class NativeSolver(ProfiledSolver):
     """Base of the native paths: subclasses define ``setup``, ``update`` and ``run``."""
 
     path = "native"
 
     def __init__(self, info: BackendInfo, profile: Profile):
-        self.backend, self.profile = info.name, profile.name
-        self.options: dict[str, Any] = dict(profile.options)
-        self.tolerance = profile.tolerance
+        super().__init__(info, profile)
         self.setups = 0
         self._structure: tuple | None = None
 

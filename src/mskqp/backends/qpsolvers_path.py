@@ -15,19 +15,17 @@ from typing import Any
 import numpy as np
 
 from ..qp.problem import QP, QPSolution
-from .base import PATHS, BackendInfo, Profile, failed
+from .base import PATHS, BackendInfo, Profile, ProfiledSolver, failed
 
 
-class QpsolversSolver:
+class QpsolversSolver(ProfiledSolver):
     path = "qpsolvers"
 
     def __init__(self, info: BackendInfo, profile: Profile):
         import qpsolvers
 
+        super().__init__(info, profile)
         self._qpsolvers = qpsolvers
-        self.backend, self.profile = info.name, profile.name
-        self.options: dict[str, Any] = dict(profile.options)
-        self.tolerance = profile.tolerance
         self._name = info.qpsolvers_name
         if self._name not in qpsolvers.available_solvers:
             raise RuntimeError(f"qpsolvers does not see '{self._name}' here")

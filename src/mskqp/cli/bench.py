@@ -46,6 +46,12 @@ def _output_options(p: argparse.ArgumentParser, block: str) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def _cases_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cases", nargs="+", metavar="CASE",
+                   help="shipped case names, case files or chain specs (default: every "
+                        "shipped case)")
+
+
 def _threads_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1,
                    help="BLAS threads during the run (default 1, as OpenSim and SLSQP use; "
@@ -70,8 +76,7 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
         description="Solve every case × solver × path × profile × form, judge every frame, "
                     "write OUT/results.csv, OUT/frames/, OUT/report.md and the plots. "
                     "Resumable: runs already in OUT/results.csv are kept and skipped.")
-    p.add_argument("--cases", nargs="+", metavar="CASE",
-                   help="shipped case names or case files (default: every shipped case)")
+    _cases_option(p)
     p.add_argument("--solvers", nargs="+", metavar="SOLVER",
                    help="backend or backend/path (default: every installed backend but the "
                         "cvxpy reference, every path it has)")
@@ -111,8 +116,7 @@ def register_peers(sub: argparse._SubParsersAction) -> None:
                     "StaticOptimization on the exported models (needs the [opensim] extra; "
                     "skipped otherwise). Writes OUT/times.csv, OUT/accuracy.csv, OUT/meta.json "
                     "and OUT/report.md. Exit 1 if a peer gives no valid answer.")
-    p.add_argument("--cases", nargs="+", metavar="CASE",
-                   help="case names, files or chain specs (default: every shipped case)")
+    _cases_option(p)
     p.add_argument("--peers", nargs="+", choices=PEERS, default=list(PEERS),
                    help="which peers (mskqp always; default: all)")
     p.add_argument("--repeat", type=int, default=5, help="timed passes; medians (default 5)")

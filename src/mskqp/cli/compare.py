@@ -6,9 +6,7 @@ import argparse
 import sys
 
 from ..compare import compare_formulations, format_table
-from ..qp.build import FORMS
-from ..solve import DEFAULT_FORM, DEFAULT_SOLVER
-from .run import case_list
+from .run import add_solver_options, case_list
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,10 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "its tolerance (activations 1e-8, everything else 1e-9 in its unit) or "
                     "a frame fails certification, 2 for a usage or model error.")
     p.add_argument("case", help="a case file (.toml), a shipped case name or 'all'")
-    p.add_argument("--solver", default=DEFAULT_SOLVER,
-                   help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
-    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
-                   help=f"QP form (default: {DEFAULT_FORM})")
+    add_solver_options(p)
     p.set_defaults(func=run)
 
 

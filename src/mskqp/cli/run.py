@@ -16,6 +16,15 @@ from . import progress, robustness, summary
 OUTPUT_FORMATS = ("report", "tidy")
 
 
+def add_solver_options(p: argparse.ArgumentParser) -> None:
+    """--solver and --form, as every solving command takes them."""
+    p.add_argument("--solver", default=DEFAULT_SOLVER,
+                   help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
+    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
+                   help="reduced: activations only, multipliers from the equations of motion; "
+                        f"full: activations and multipliers (default: {DEFAULT_FORM})")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="solve cases and write their data reports",
                        description="Solve every frame of one or more cases and write the data "
@@ -24,11 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
                                 "or 'all' for every shipped case")
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
-    p.add_argument("--solver", default=DEFAULT_SOLVER,
-                   help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
-    p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
-                   help="reduced: activations only, multipliers from the equations of motion "
-                        f"(default); full: activations and multipliers (default: {DEFAULT_FORM})")
+    add_solver_options(p)
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")

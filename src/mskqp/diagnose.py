@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from .qp.build import StaticOptimization
 
@@ -62,18 +61,19 @@ class Infeasibility:
 
 def moment_balance(so: StaticOptimization, k: int) -> tuple[np.ndarray, np.ndarray]:
     """(-X*, T) of frame k: muscle moments per unit activation (nd, nm) and required T (nd,)."""
-    qp = so.reduced(k)
-    return -qp.A[:, :so.nm], -qp.b
+    return -so.X_star[k], -so.y_star[k]
 
 
 def required_moments(so: StaticOptimization) -> np.ndarray:
     """T (F, nd): the active moment about each muscle-driven angle, N·m, per frame."""
-    return np.array([moment_balance(so, k)[1] for k in range(so.frames)]).reshape(so.frames, -1)
+    return -so.y_star
 
 
 def diagnose_frame(so: StaticOptimization, k: int, tol: float = 1e-8) -> Infeasibility | None:
     """The shortfall of frame k when its muscles cannot produce its motion (missing
     moment above ``tol`` N·m on some angle), else None."""
+    from scipy.optimize import lsq_linear  # only failed frames need it
+
     mu, T = moment_balance(so, k)
     if T.size == 0:
         return None

@@ -12,12 +12,15 @@ solver is built anew (with the union of the patterns) and ``setups`` counts it.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..qp.problem import QP, QPSolution
 from .base import BackendInfo, Profile, ProfiledSolver, failed
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 class NativeSolver(ProfiledSolver):
@@ -76,6 +79,8 @@ class Pattern:
         self.mask = dense != 0
         if grown is not None and grown.shape == dense.shape:
             self.mask |= grown.mask
+        import scipy.sparse as sp  # only the sparse backends' paths build patterns
+
         csc = sp.csc_matrix(self.mask.astype(float))
         csc.sort_indices()
         self.shape = dense.shape
@@ -90,6 +95,8 @@ class Pattern:
         return dense[self.indices, self.cols]
 
     def matrix(self, dense: np.ndarray) -> sp.csc_matrix:
+        import scipy.sparse as sp
+
         return sp.csc_matrix((self.data(dense), self.indices, self.indptr), shape=self.shape)
 
 

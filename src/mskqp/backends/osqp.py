@@ -14,7 +14,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..qp.problem import QP, QPSolution
 from .base import CHECKS, NATIVE, installed, probe
@@ -26,6 +25,7 @@ NAME = "osqp"
 def check(path: str, options: dict[str, Any]) -> None:
     """OSQP's ``setup`` refuses unknown settings and bad values; both paths pass them there."""
     import osqp
+    import scipy.sparse as sp
 
     one = sp.csc_matrix(np.eye(1))
     probe(options, lambda o: osqp.OSQP().setup(P=one, q=np.zeros(1), A=one, l=-np.ones(1),

@@ -60,14 +60,13 @@ def check_motion(case: Case, motion: Motion) -> None:
         if np.isfinite(values).all():
             continue
         bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
-        if bad.size:
-            raise ModelError(source(case), "drivers",
-                             f"the {label} of the motion overflow at frame {bad[0]} (t = "
-                             f"{motion.t[bad[0]]:.6g} s); check the drivers' amplitude_deg "
-                             "and period and the model's lengths")
+        raise ModelError(source(case), "drivers",
+                         f"the {label} of the motion overflow at frame {bad[0]} (t = "
+                         f"{motion.t[bad[0]]:.6g} s); check the drivers' amplitude_deg "
+                         "and period and the model's lengths")
 
 
-def check_paths(case: Case, f: Formulation, motion: Motion, paths: PathKinematics) -> None:
+def check_paths(case: Case, motion: Motion, paths: PathKinematics) -> None:
     """Every MTU path has segments of positive length and a finite length and velocity."""
     if ((paths.segments >= MIN_SEGMENT).all() and np.isfinite(paths.l_mt).all()
             and np.isfinite(paths.v_mt).all()):

@@ -64,7 +64,7 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
         motion = analyse(f, case.analysis.times)
         check_motion(case, motion)
         paths = path_kinematics(case, f, motion.q, motion.qd)
-        check_paths(case, f, motion, paths)
+        check_paths(case, motion, paths)
         muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
         so = StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
                                 form=form, lambda_star=lambda_star, reserves=reserves)
@@ -121,14 +121,12 @@ def _solve(case, solver, form, formulation, lambda_star, tolerances, reserves, f
         activations = np.where(ok[:, None], answers[:, :nm], np.nan)
         tau = np.where(ok[:, None], so.reserve_moments(answers.T).T, np.nan)
         a_solver = batch.solution.x[:, :nm].copy()
-        failures = batch.checks.failures
         retried, outcome_of = batch.retried, batch.outcome
     else:
         outcomes = chain.solve_all(so, tol)
         ok = np.array([out.check.ok for out in outcomes])
         activations, tau = np.full((F, nm), np.nan), np.full((F, so.nr), np.nan)
         a_solver = np.full((F, nm), np.nan)
-        failures = {k: out.check.failures for k, out in enumerate(outcomes) if not out.check.ok}
         retried, outcome_of = dict(enumerate(outcomes)), outcomes.__getitem__
     multipliers = None if polish else np.full((F, so.m), np.nan)
     for k, out in retried.items():  # frames answered one at a time
@@ -142,16 +140,15 @@ def _solve(case, solver, form, formulation, lambda_star, tolerances, reserves, f
             if multipliers is not None and out.lam is not None:
                 multipliers[k] = out.lam
         a_solver[k] = out.a if out.a is not None else np.nan
-        failures = {**failures, k: out.check.failures} if not out.check.ok else failures
     if multipliers is not None:  # unpolished: the backends' own λ, else from the answer
         derived = ~np.isfinite(multipliers).all(axis=1) & np.isfinite(activations).all(axis=1)
         if derived.any():
             multipliers[derived] = so.multipliers_of(activations, tau)[derived]
     infeasible = []
-    for k in sorted(k for k in failures if not ok[k]):
+    for k in map(int, np.flatnonzero(~ok)):
         diagnosis = None if so.nr else diagnose_frame(so, k, tol.eom)
         if diagnosis is not None:
-            failures[k].insert(0, str(diagnosis))
+            outcome_of(k).check.failures.insert(0, str(diagnosis))  # the list metrics report
             infeasible.append(diagnosis)
     objective = so.case.specific_tension**2 * so.stress_objective(a_solver)
     times = so.motion.t

@@ -131,22 +131,17 @@ class StaticOptimization:
         to the generalized forces (∂Φ*/∂θ = 1 on the assembled branch)."""
         return -self.motion.phi_q[k][self.star].T
 
-    def objective(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
-        """P_a, q_a and the constant of Σ ((a f̂ + F_PE)/F0)² = ½aᵀP_a a + q_aᵀa + const."""
+    def objective(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """P_a and q_a of Σ ((a f̂ + F_PE)/F0)² = ½aᵀP_a a + q_aᵀa + a constant."""
         s = self.muscles
         w = 1.0 / s.F0[k] ** 2
         f_hat, F_pe = s.f_hat_ce[k], s.F_pe[k]
-        return np.diag(2.0 * w * f_hat**2), 2.0 * w * f_hat * F_pe, float(w @ F_pe**2)
+        return np.diag(2.0 * w * f_hat**2), 2.0 * w * f_hat * F_pe
 
     def stress_objective(self, a: np.ndarray) -> np.ndarray:
         """Σ ((a f̂ + F_PE)/F0)² of activations a (F, nm) in every frame (F,)."""
         s = self.muscles
         return np.sum(((a * s.f_hat_ce + s.F_pe) / s.F0) ** 2, axis=1)
-
-    def variables(self) -> int:
-        if self.form == "reduced":
-            return self.nm + self.nr
-        return self.nm + len(self._lambda_columns()) + self.nr
 
     def _lambda_columns(self) -> np.ndarray:
         """The multipliers that are variables of the full form."""
@@ -157,7 +152,7 @@ class StaticOptimization:
 
         With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ_opt u = y*.
         """
-        P_a, q_a, _ = self.objective(k)
+        P_a, q_a = self.objective(k)
         qp = QP(P_a, q_a, self.X_star[k], self.y_star[k], np.zeros(self.nm), self.a_max[k].copy())
         return with_reserves(qp, -self.tau_opt * np.eye(self.nr)) if self.nr else qp
 
@@ -178,7 +173,7 @@ class StaticOptimization:
         """The QP of frame k in this builder's form."""
         if self.form == "reduced":
             return self.reduced(k)
-        P_a, q_a, _ = self.objective(k)
+        P_a, q_a = self.objective(k)
         nm = self.nm
         cols = self._lambda_columns()
         nx = nm + len(cols)
@@ -239,15 +234,6 @@ class StaticOptimization:
     def reserve_moments(self, x: np.ndarray) -> np.ndarray:
         """Reserve moments τ = τ_opt u (N·m, positive along each driven angle) of a solution x."""
         return self.tau_opt * x[len(x) - self.nr:]
-
-    def warm_start(self, k: int, a: np.ndarray, lam: np.ndarray,
-                   tau: np.ndarray | None = None) -> np.ndarray:
-        """The x of this form from a previous frame's activations, multipliers and reserves."""
-        tail = [np.zeros(self.nr) if tau is None else tau / self.tau_opt] if self.nr else []
-        if self.form == "reduced":
-            return np.concatenate([a, *tail])
-        return np.concatenate([a, lam[self._lambda_columns()], *tail])
-
 
 @lru_cache(maxsize=64)
 def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:

@@ -37,7 +37,6 @@ from .qp.certify import FrameCheck, FrameChecks, Tolerances, certify_frame, cert
 from .qp.problem import QP, QPSolution
 
 OWN_TIME_LIMIT = {"osqp": "time_limit", "clarabel": "time_limit"}
-_INF = float("inf")
 
 
 def label(solver: FrameSolver) -> str:
@@ -186,7 +185,7 @@ class SolverChain:
             last = outcome
         if last is None:  # the last backend raised
             reason = rejected[-1].reason
-            check = FrameCheck(*[_INF] * 7, found=False, failures=[reason])
+            check = FrameCheck.failed(False, [reason])
             last = FrameOutcome(None, None, None, None,
                                 QPSolution(None, None, None, False, reason.split(":")[0]),
                                 check, rejected[-1].solver, rejected[-1].seconds, ())

@@ -143,11 +143,7 @@ class Result:
         failed frames: the equations of motion checked on what the report holds."""
         so, out = self.problem, np.full(len(self.metrics), np.nan)
         for k in np.flatnonzero(self.certified):
-            t = so.terms(k)
-            force = t.B @ self.a[k] + t.phi_q.T @ self.multipliers[k] - t.c
-            if t.R is not None:
-                force = force + t.R @ self.reserves[k]
-            out[k] = float(np.max(np.abs(force), initial=0.0))
+            out[k] = so.terms(k).eom_residual(self.a[k], self.multipliers[k], self.reserves[k])
         return out
 
     @property

@@ -68,6 +68,13 @@ class FrameTerms:
     F0: np.ndarray  # (nm,) N
     R: np.ndarray | None = None  # (n, nr): generalized force of unit reserve moments
 
+    def eom_residual(self, a: np.ndarray, lam: np.ndarray, tau: np.ndarray) -> float:
+        """|B a + Φ_qᵀ λ + R τ - c|∞ (N; N·m on rotational rows)."""
+        force = self.B @ a + self.phi_q.T @ lam - self.c
+        if self.R is not None:
+            force = force + self.R @ tau
+        return float(np.max(np.abs(force), initial=0.0))
+
 
 class StaticOptimization:
     """Builds each frame's QP of one case; ``form`` is ``"full"`` or ``"reduced"``."""

@@ -59,6 +59,11 @@ class FrameCheck:
     failures: list[str] = field(default_factory=list)
     optimum: np.ndarray | None = None  # the verified optimum of the reduced QP, [a; τ]
 
+    @classmethod
+    def failed(cls, found: bool, failures: list[str]) -> "FrameCheck":
+        """A frame with no answer to measure: every quantity infinite."""
+        return cls(*[np.inf] * 7, found=found, failures=failures)
+
     @property
     def ok(self) -> bool:
         return not self.failures
@@ -76,13 +81,9 @@ def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarr
     tau = np.zeros(0) if tau is None else tau
     if a is None or lam is None or not (np.all(np.isfinite(a)) and np.all(np.isfinite(lam))
                                         and np.all(np.isfinite(tau))):
-        return FrameCheck(np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, sol.found,
-                          ["finite: the solver returned no finite solution"]
-                          + ([] if sol.found else [f"status: {sol.status}"]))
-    force = terms.B @ a + terms.phi_q.T @ lam - terms.c
-    if terms.R is not None:
-        force = force + terms.R @ tau
-    eom = float(np.max(np.abs(force), initial=0.0))
+        return FrameCheck.failed(sol.found, ["finite: the solver returned no finite solution"]
+                                 + ([] if sol.found else [f"status: {sol.status}"]))
+    eom = terms.eom_residual(a, lam, tau)
     bounds = float(max(np.max(-a, initial=0.0), np.max(a - 1.0, initial=0.0), 0.0))
     lstar = float(np.max(np.abs(lam[star]), initial=0.0))
     res = residuals(qp, sol)
@@ -205,7 +206,7 @@ def certify_frame(so: StaticOptimization, k: int, qp: QP, sol: QPSolution,
     """
     problems = shape_problems(qp, sol)
     if problems:
-        return None, None, FrameCheck(*[np.inf] * 7, found=bool(sol.found), failures=problems)
+        return None, None, FrameCheck.failed(bool(sol.found), problems)
     a = lam = tau = None
     if sol.x is not None and np.all(np.isfinite(sol.x)):
         a, lam = so.unpack(k, sol.x)

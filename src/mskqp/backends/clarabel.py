@@ -17,7 +17,7 @@ import numpy as np
 
 from ..qp.problem import QP, QPSolution
 from .base import CHECKS, NATIVE, installed, set_attributes
-from .native import NativeSolver, Pattern, bound_rows
+from .native import NativeSolver, Pattern
 
 NAME = "clarabel"
 
@@ -40,15 +40,13 @@ class ClarabelNative(NativeSolver):
     _P = _M = None
 
     def _rows(self, qp: QP) -> tuple[np.ndarray, np.ndarray]:
-        up, low = self._up, self._low
-        eye = np.eye(qp.n)
-        return (np.vstack([qp.A, eye[up], -eye[low]]),
-                np.concatenate([qp.b, qp.ub[up], -qp.lb[low]]))
+        G, h = qp.box_inequalities(self._up, self._low)
+        return np.vstack([qp.A, G]), np.concatenate([qp.b, h])
 
     def setup(self, qp: QP) -> None:
         import clarabel
 
-        self._up, self._low = bound_rows(qp)
+        self._up, self._low = qp.bound_rows()
         M, h = self._rows(qp)
         P = np.triu(qp.P)
         self._P, self._M = Pattern(P, self._P), Pattern(M, self._M)
@@ -74,9 +72,7 @@ class ClarabelNative(NativeSolver):
         sol = self._solver.solve()
         z = np.asarray(sol.z)
         me, nu = qp.A.shape[0], len(self._up)
-        z_box = np.zeros(qp.n)
-        z_box[self._up] += z[me:me + nu]
-        z_box[self._low] -= z[me + nu:]
+        z_box = qp.box_duals(self._up, self._low, z[me:me + nu], z[me + nu:])
         return QPSolution(np.asarray(sol.x), z[:me].copy(), z_box,
                           sol.status == clarabel.SolverStatus.Solved,
                           str(sol.status).rsplit(".", 1)[-1], int(sol.iterations))

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..qp.problem import QP, QPSolution
 from .base import CHECKS, NATIVE, installed, probe
-from .native import NativeSolver, bound_rows
+from .native import NativeSolver
 
 NAME = "cvxpy"
 
@@ -56,7 +56,7 @@ class CvxpyReference(NativeSolver):
 
         self._solver, self._kwargs = _split(self.options)
         n, me = qp.n, qp.A.shape[0]
-        self._up, self._low = bound_rows(qp)
+        self._up, self._low = qp.bound_rows()
         self._x = x = cp.Variable(n)
         self._F, self._q = cp.Parameter((n, n)), cp.Parameter(n)
         self._A, self._b = cp.Parameter((me, n)), cp.Parameter(me)
@@ -80,9 +80,8 @@ class CvxpyReference(NativeSolver):
             p.solve(solver=self._solver, **self._kwargs)
         if self._x.value is None:
             return QPSolution(None, None, None, False, str(p.status))
-        z_box = np.zeros(qp.n)
-        z_box[self._up] += self._upper.dual_value
-        z_box[self._low] -= self._lower.dual_value
+        z_box = qp.box_duals(self._up, self._low, self._upper.dual_value,
+                             self._lower.dual_value)
         iterations = p.solver_stats.num_iters
         return QPSolution(np.array(self._x.value), np.array(self._eq.dual_value), z_box,
                           p.status == "optimal", f"{self._solver}: {p.status}",

@@ -99,7 +99,3 @@ class Pattern:
 
         return sp.csc_matrix((self.data(dense), self.indices, self.indptr), shape=self.shape)
 
-
-def bound_rows(qp: QP) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the variables with a finite upper bound and with a finite lower bound."""
-    return np.flatnonzero(np.isfinite(qp.ub)), np.flatnonzero(np.isfinite(qp.lb))

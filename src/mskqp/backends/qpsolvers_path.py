@@ -32,12 +32,8 @@ class QpsolversSolver(ProfiledSolver):
 
     def solve(self, qp: QP, x0: np.ndarray | None = None) -> QPSolution:
         start = time.perf_counter()
-        rows = qp.bounded
-        up = rows[np.isfinite(qp.ub[rows])]
-        low = rows[np.isfinite(qp.lb[rows])]
-        n = qp.n
-        G = np.vstack([np.eye(n)[up], -np.eye(n)[low]])
-        h = np.concatenate([qp.ub[up], -qp.lb[low]])
+        up, low = qp.bound_rows()
+        G, h = qp.box_inequalities(up, low)
         problem = self._qpsolvers.Problem(qp.P, qp.q, G, h, qp.A, qp.b)
         try:
             with warnings.catch_warnings():
@@ -50,9 +46,7 @@ class QpsolversSolver(ProfiledSolver):
         elapsed = time.perf_counter() - start
         z_box = None
         if sol.z is not None and len(sol.z) == len(up) + len(low):
-            z_box = np.zeros(n)
-            z_box[up] += sol.z[: len(up)]
-            z_box[low] -= sol.z[len(up):]
+            z_box = qp.box_duals(up, low, sol.z[:len(up)], sol.z[len(up):])
         x = None if sol.x is None else np.asarray(sol.x, dtype=float)
         y = None if sol.y is None else np.asarray(sol.y, dtype=float)
         info = sol.extras.get("info") if isinstance(sol.extras, dict) else None

@@ -32,6 +32,24 @@ class QP:
         """Indices of variables with at least one finite bound."""
         return np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
 
+    def bound_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the variables with a finite upper bound and with a finite lower bound."""
+        return np.flatnonzero(np.isfinite(self.ub)), np.flatnonzero(np.isfinite(self.lb))
+
+    def box_inequalities(self, up: np.ndarray, low: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The finite bounds as rows G x ≤ h: G = [I_up; -I_low], h = [ub_up; -lb_low]."""
+        eye = np.eye(self.n)
+        return np.vstack([eye[up], -eye[low]]), np.concatenate([self.ub[up], -self.lb[low]])
+
+    def box_duals(self, up: np.ndarray, low: np.ndarray, z_up: np.ndarray,
+                  z_low: np.ndarray) -> np.ndarray:
+        """z_box of this module's convention from the (≥ 0) duals of the rows of
+        :meth:`box_inequalities`."""
+        z_box = np.zeros(self.n)
+        z_box[up] += z_up
+        z_box[low] -= z_low
+        return z_box
+
 
 @dataclass
 class QPSolution:

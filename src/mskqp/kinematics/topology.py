@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 from collections import defaultdict
+from functools import lru_cache
 
 from ..model.schema import Case, Driver, Joint
 
+_Sides = tuple[tuple[Joint, frozenset[str], bool], ...]
 
-def _sides(case: Case) -> list[tuple[Joint, set[str], bool]]:
+
+@lru_cache(maxsize=64)
+def _sides(case: Case) -> _Sides:
     """Per joint: the bodies connected to its ``body2`` once it is removed, and whether
     the joint closes a loop (its ``body1`` is then among them). One graph walk per joint
-    over an adjacency list: linear in the model size per joint."""
+    over an adjacency list: linear in the model size per joint; once per case, as every
+    driver and MTU of the case asks."""
     around: dict[str, list[tuple[int, str]]] = defaultdict(list)
     for k, j in enumerate(case.joints):
         around[j.body1].append((k, j.body2))
@@ -23,11 +28,11 @@ def _sides(case: Case) -> list[tuple[Joint, set[str], bool]]:
                 if k != cut and other not in seen:
                     seen.add(other)
                     stack.append(other)
-        out.append((joint, seen, joint.body1 in seen))
-    return out
+        out.append((joint, frozenset(seen), joint.body1 in seen))
+    return tuple(out)
 
 
-def _spanned(bodies: set[str], sides: list[tuple[Joint, set[str], bool]]) -> list[str]:
+def _spanned(bodies: set[str], sides: _Sides) -> list[str]:
     return [joint.name for joint, side, loop in sides
             if (loop and len(bodies) > 1) or (not loop and bodies & side and bodies - side)]
 
@@ -46,7 +51,7 @@ def muscle_driven(case: Case, driver: Driver) -> bool:
     """Whether a driver's multiplier is a λ* (explicit in the file, else from spanning)."""
     if driver.muscle_driven is not None:
         return driver.muscle_driven
-    sides = [s for s in _sides(case) if s[0].name == driver.joint]
+    sides = tuple(s for s in _sides(case) if s[0].name == driver.joint)
     return any(_spanned({p.body for p in m.points}, sides) for m in case.mtus)
 
 

@@ -56,7 +56,7 @@ class Motion:
             v, omega = self.bodies.driver_twists()
             A = self.bodies.A[:, None]
             return np.swapaxes(self.formulation.velocity_coordinates(A, v, omega), 1, 2)
-        rows = [i for i, c in enumerate(self.formulation.constraints) if c.kind == "driver"]
+        rows = list(self.formulation.driver_rows)
         E = np.zeros((len(self.formulation.constraints), len(rows)))
         E[rows, np.arange(len(rows))] = 1.0
         return np.linalg.solve(self.phi_q, np.broadcast_to(E, self.phi_q.shape[:1] + E.shape))
@@ -197,7 +197,7 @@ def _check_branch(f: Formulation, q: np.ndarray, times: np.ndarray) -> None:
     bad = np.argwhere(c < 0.0)
     if bad.size:
         k, d = bad[0]
-        name = [c.name for c in f.constraints if c.kind == "driver"][d]
+        name = f.constraints[f.driver_rows[d]].name
         raise KinematicsError(
             f"position analysis at {_where(int(k), float(times[k]))} assembled driver "
             f"'{name}' {np.degrees(np.arccos(np.clip(c[k, d], -1, 1))):.0f}° away from its "

@@ -45,6 +45,7 @@ class Formulation(Protocol):
     name: str
     n: int
     constraints: tuple[ConstraintInfo, ...]
+    driver_rows: tuple[int, ...]  # the rows of Φ that are drivers, in the case's driver order
     coordinate_names: tuple[str, ...]
 
     def initial_guess(self) -> np.ndarray:

@@ -139,8 +139,9 @@ class VectorConstraints:
         if G is not None:  # linear vectors: gathered terms and linear rows are matrix products
             n = G.shape[-1]
             self._g = vectors.values(np.zeros((1, n)))[0]  # the vectors at q = 0
+            self._KG = self.K @ G.reshape(-1, n)  # the linear rows' Jacobian
             # one product gives every vector and every linear row of the three levels
-            self._GK = np.vstack([G.reshape(-1, n), self.K @ G.reshape(-1, n)])
+            self._GK = np.vstack([G.reshape(-1, n), self._KG])
             self._Kg = self.K @ self._g.ravel()
 
     def _coefficients(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -167,7 +168,7 @@ class VectorConstraints:
         if G is not None:  # FCC-GRB: X is constant, contract with its (nt, 3, n) slices
             rows = (np.einsum("ftk,tkn->ftn", V[:, self.t_b], G[self.t_a])
                     + np.einsum("ftk,tkn->ftn", V[:, self.t_a], G[self.t_b]))
-            lin = self.K @ G.reshape(-1, G.shape[-1])
+            lin = self._KG
         else:
             X = self.map.jacobians(q)
             rows = (np.einsum("ftk,ftkn->ftn", V[:, self.t_b], X[:, self.t_a])

@@ -46,6 +46,7 @@ class RigidBodyFormulation(ABC):
             *own, VectorConstraints(terms, case.drivers, self._vectors))
         self.constraints: tuple[ConstraintInfo, ...] = tuple(
             info for block in self._blocks for info in block.info)
+        self.driver_rows = tuple(i for i, c in enumerate(self.constraints) if c.kind == "driver")
         self._point_maps: dict[tuple[bytes, bytes], VectorMap] = {}
         self._loads = self._applied_loads()
 

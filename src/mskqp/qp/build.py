@@ -103,8 +103,7 @@ class StaticOptimization:
         self.paths = paths
         self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd)  # (F, n)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
-        drivers = [i for i, c in enumerate(formulation.constraints) if c.kind == "driver"]
-        star_drivers = [drivers.index(i) for i in self.star]
+        star_drivers = [formulation.driver_rows.index(i) for i in self.star]
         D = motion.driver_jacobian
         self.R = paths.length_rates(D, motion.bodies, star_drivers)  # ∂l_MT/∂θ*, m/rad
         self.X_star = (self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None]).swapaxes(1, 2)

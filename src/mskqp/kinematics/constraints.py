@@ -54,6 +54,9 @@ class VectorMap(Protocol):
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         """X = ∂x/∂q (F, nv, 3, n)."""
 
+    def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """ẋ = X q̇ (F, nv, 3)."""
+
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
 
@@ -176,15 +179,8 @@ class VectorConstraints:
             lin = np.einsum("cj,fjn->fcn", self.K, X.reshape(X.shape[0], -1, X.shape[-1]))
         return np.matmul(self.S.T, c[..., None] * rows) + lin
 
-    def _velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """ẋ = X q̇ of every vector, (F, nv, 3)."""
-        G = self.map.constant_jacobians
-        if G is not None:
-            return (qd @ G.reshape(-1, G.shape[-1]).T).reshape(qd.shape[0], *G.shape[:2])
-        return np.einsum("fvkn,fn->fvk", self.map.jacobians(q), qd)
-
     def _gamma(self, q, qd, V, c, c1, c2) -> np.ndarray:
-        W, H = self._velocities(q, qd), self.map.velocity_terms(q, qd)
+        W, H = self.map.velocities(q, qd), self.map.velocity_terms(q, qd)
         terms = (c2 * self._dots(V, V) + 2 * c1 * (self._dots(W, V) + self._dots(V, W))
                  + c * (self._dots(H, V) + self._dots(V, H) + 2 * self._dots(W, W)))
         return -terms @ self.S - self._lin(H)
@@ -229,8 +225,8 @@ class VectorConstraints:
             dot = lambda x, y: np.einsum("tkf,tkf->ft", x, y)  # noqa: E731
         else:
             V = self.map.values(q)
-            W = self._velocities(q, qd)
-            Acc = self._velocities(q, qdd) + self.map.velocity_terms(q, qd)
+            W = self.map.velocities(q, qd)
+            Acc = self.map.velocities(q, qdd) + self.map.velocity_terms(q, qd)
             Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
             Aa, Ab = Acc[:, self.t_a], Acc[:, self.t_b]
             lin = (self._lin(V), self._lin(W), self._lin(Acc))

@@ -78,6 +78,9 @@ class EulerVectors:
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.einsum("fvj,vjkn->fvkn", self._p(q), self.TS) + self.Sr
 
+    def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return np.einsum("fvkn,fn->fvk", self.jacobians(q), qd)
+
     constant_jacobians = None
 
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

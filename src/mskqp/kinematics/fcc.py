@@ -54,6 +54,9 @@ class LinearVectors:
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.G, (q.shape[0],) + self.G.shape)
 
+    def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return self.linear(qd)
+
     @property
     def constant_jacobians(self) -> np.ndarray:
         return self.G

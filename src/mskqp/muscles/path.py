@@ -105,9 +105,7 @@ def path_kinematics(case: Case, f: Formulation, q: np.ndarray, qd: np.ndarray) -
     first_segment = np.cumsum([0, *(c - 1 for c in counts[:-1])])
     points_of = f.point_map(bodies, local)
     P = points_of.values(q)  # (F, np, 3)
-    G = points_of.constant_jacobians
-    P_dot = ((qd @ G.reshape(-1, G.shape[-1]).T).reshape(P.shape) if G is not None
-             else np.einsum("fpkn,fn->fpk", points_of.jacobians(q), qd))
+    P_dot = points_of.velocities(q, qd)
     d = P[:, start + 1] - P[:, start]
     length = np.linalg.norm(d, axis=2)  # (F, ns)
     with np.errstate(invalid="ignore", divide="ignore"):  # zero-length segments: check_paths

@@ -120,6 +120,12 @@ class Normalisation:
         return dot(p, p) - 1.0, 2.0 * dot(p, pd), 2.0 * (dot(pd, pd) + dot(p, pdd))
 
 
+def _rates(L: np.ndarray, A: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """w' = Aᵀ w in body axes and ½ Lᵀ w': ṗ for w = ω, the α part of p̈ for w = α."""
+    w_body = np.einsum("...kl,...k->...l", A, w)
+    return w_body, 0.5 * np.einsum("...kj,...k->...j", L, w_body)
+
+
 class EulerFormulation(RigidBodyFormulation):
     """Cartesian coordinates with Euler parameters of a :class:`Case`
     (implements :class:`~.base.Formulation`)."""
@@ -160,19 +166,14 @@ class EulerFormulation(RigidBodyFormulation):
     def coordinates(self, motion):
         # p from A; p̈ = ½ Lᵀω̇' - ¼|ω'|² p, with ω' = Aᵀω and ω̇' = Aᵀα
         p = euler_parameters_from_rotation(motion.A)
-        Lt = np.swapaxes(euler_L(p), -1, -2)
-        w_body = np.einsum("...kl,...k->...l", motion.A, motion.omega)
-        al_body = np.einsum("...kl,...k->...l", motion.A, motion.alpha)
-        pdd = (0.5 * np.einsum("...jk,...k->...j", Lt, al_body)
+        L = euler_L(p)
+        w_body, pd = _rates(L, motion.A, motion.omega)
+        pdd = (_rates(L, motion.A, motion.alpha)[1]
                - 0.25 * np.sum(w_body**2, axis=-1, keepdims=True) * p)
-        return (_join(motion.r, p), self.velocity_coordinates(motion.A, motion.v, motion.omega),
-                _join(motion.a, pdd))
+        return (_join(motion.r, p), _join(motion.v, pd), _join(motion.a, pdd))
 
     def velocity_coordinates(self, A, v, omega):
-        # ṗ = ½ Lᵀ ω' with ω' = Aᵀ ω
-        p = euler_parameters_from_rotation(A)
-        w_body = np.einsum("...kl,...k->...l", A, omega)
-        pd = 0.5 * np.einsum("...kj,...k->...j", euler_L(p), w_body)
+        _, pd = _rates(euler_L(euler_parameters_from_rotation(A)), A, omega)
         return _join(v, np.broadcast_to(pd, v.shape[:-1] + (4,)))
 
     def initial_guess(self) -> np.ndarray:

@@ -108,12 +108,12 @@ class FCCFormulation(RigidBodyFormulation):
         return q
 
     def coordinates(self, motion):
-        # q_i = [r; u; v; w] with u, v, w the columns of A; ë = α × e + ω × (ω × e)
+        # q_i = [r; u; v; w] with u, v, w the columns of A; ė = ω × e, ë = α × e + ω × ė
         e = np.swapaxes(motion.A, -1, -2)  # (F, nb, 3 vectors, 3 components)
-        e_ddot = cross(motion.alpha[:, :, None], e) + cross(
-            motion.omega[:, :, None], cross(motion.omega[:, :, None], e))
-        return (_stack(motion.r, e), self.velocity_coordinates(motion.A, motion.v, motion.omega),
-                _stack(motion.a, e_ddot))
+        omega = motion.omega[:, :, None]
+        e_dot = cross(omega, e)
+        e_ddot = cross(motion.alpha[:, :, None], e) + cross(omega, e_dot)
+        return _stack(motion.r, e), _stack(motion.v, e_dot), _stack(motion.a, e_ddot)
 
     def velocity_coordinates(self, A, v, omega):
         # ė = ω × e for each of u, v, w (the columns of A)

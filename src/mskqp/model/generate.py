@@ -271,11 +271,11 @@ class ChainKinematics:
 
     def lengths(self, mtus: list[dict[str, Any]], R: np.ndarray, p: np.ndarray) -> np.ndarray:
         """l_MT (T, nm) of MTUs given as documents, at poses R, p."""
-        names = [b.name for b in self.case.bodies]
+        index = {b.name: i for i, b in enumerate(self.case.bodies)}
         out = np.zeros((R.shape[0], len(mtus)))
         for m, mtu in enumerate(mtus):
             P = [np.broadcast_to(pt["local"], (R.shape[0], 3)) if pt["body"] == GROUND
-                 else p[:, names.index(pt["body"])] + R[:, names.index(pt["body"])] @ pt["local"]
+                 else p[:, index[pt["body"]]] + R[:, index[pt["body"]]] @ pt["local"]
                  for pt in mtu["points"]]
             out[:, m] = sum(np.linalg.norm(b - a, axis=1) for a, b in zip(P, P[1:]))
         return out
@@ -364,12 +364,15 @@ def _mtus(opts: ChainOptions, chain: ChainKinematics, rng: np.random.Generator,
             groups.append((j, False))
 
     t = case.analysis.times
-    mean = {d.name: np.array([d.offset]) for d in case.drivers}
-    l_ref = chain.lengths(mtus, *chain.pose(t[:1], mean)[:2])[0]
-    arms = {}  # driver -> moment arms -∂l_MT/∂θ (m) of every MTU at the mean pose
-    for d in case.drivers:
-        moved = {**mean, d.name: mean[d.name] + _ARM_STEP}
-        arms[d.name] = -(chain.lengths(mtus, *chain.pose(t[:1], moved)[:2])[0] - l_ref) / _ARM_STEP
+    # pose 0 the mean pose, pose k + 1 driver k moved by _ARM_STEP: all in one batch
+    nd = len(case.drivers)
+    poses = {d.name: np.full(nd + 1, d.offset) for d in case.drivers}
+    for k, d in enumerate(case.drivers):
+        poses[d.name][k + 1] += _ARM_STEP
+    L = chain.lengths(mtus, *chain.pose(np.zeros(nd + 1), poses)[:2])
+    l_ref = L[0]
+    # driver -> moment arms -∂l_MT/∂θ (m) of every MTU at the mean pose
+    arms = {d.name: -(L[k + 1] - l_ref) / _ARM_STEP for k, d in enumerate(case.drivers)}
     need = {k: float(np.max(np.abs(v))) for k, v in chain.joint_moments(t).items()}
     floor = 1e-3 * opts.mass * 9.81 * opts.length  # N·m: muscles of a joint at rest keep some size
     F0 = np.zeros(len(mtus))

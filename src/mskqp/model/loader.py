@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,12 @@ class _Key:
     default: Any = None
 
 
+def _suggestion(name: str, choices: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``choices``, or nothing."""
+    hint = difflib.get_close_matches(name, list(choices), n=1)
+    return f" (did you mean '{hint[0]}'?)" if hint else ""
+
+
 class _Reader:
     """Checks one table against its allowed keys and converts its values."""
 
@@ -54,10 +60,8 @@ class _Reader:
         self.table = table
         for key in table:
             if key not in keys:
-                hint = difflib.get_close_matches(key, list(keys), n=1)
-                suggestion = f" (did you mean '{hint[0]}'?)" if hint else ""
                 allowed = ", ".join(keys)
-                self.fail(key, f"unknown key{suggestion}; allowed keys: {allowed}")
+                self.fail(key, f"unknown key{_suggestion(key, keys)}; allowed keys: {allowed}")
 
     def fail(self, key: str, message: str) -> None:
         full = f"{self.where}.{key}" if self.where and key else (self.where or key)
@@ -330,9 +334,8 @@ def _body_ref(r: _Reader, key: str, names: set[str], allow_ground: bool = True) 
         return name
     if name not in names:
         choices = sorted(names | ({GROUND} if allow_ground else set()))
-        hint = difflib.get_close_matches(name, choices, n=1)
-        suggestion = f" (did you mean '{hint[0]}'?)" if hint else ""
-        r.fail(key, f"no body named '{name}'{suggestion}; bodies: {', '.join(choices)}")
+        r.fail(key, f"no body named '{name}'{_suggestion(name, choices)}; bodies: "
+                    f"{', '.join(choices)}")
     return name
 
 
@@ -432,9 +435,7 @@ def _driver(source: str, index: int, table: Any, joints: dict[str, Joint]) -> Dr
     r = _Reader(source, _where("drivers", index, table), table, _DRIVER)
     joint_name = r.get("joint")
     if joint_name not in joints:
-        hint = difflib.get_close_matches(joint_name, list(joints), n=1)
-        suggestion = f" (did you mean '{hint[0]}'?)" if hint else ""
-        r.fail("joint", f"no joint named '{joint_name}'{suggestion}")
+        r.fail("joint", f"no joint named '{joint_name}'{_suggestion(joint_name, joints)}")
     joint = joints[joint_name]
     coordinate = r.get("coordinate")
     allowed = _COORDINATES.get(joint.type, ())

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model.schema import Case
-from .curves import CURVE_SETS
+from .curves import CURVE_SETS, CurveSet
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,17 @@ def mtu_parameters(case: Case) -> dict[str, np.ndarray]:
     return out
 
 
+@lru_cache(maxsize=64)
+def curve_groups(case: Case) -> tuple[tuple[CurveSet, slice | list[int]], ...]:
+    """Each curve set of the case once, with the MTU columns it applies to (all of them,
+    as a slice, in the usual case of one set)."""
+    names = [m.curves for m in case.mtus]
+    if len(set(names)) == 1:
+        return ((CURVE_SETS[names[0]], slice(None)),)
+    return tuple((CURVE_SETS[name], [i for i, n in enumerate(names) if n == name])
+                 for name in dict.fromkeys(names))
+
+
 def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) -> MuscleState:
     """Fibre kinematics and curve values of every MTU of ``case``.
 
@@ -84,17 +95,11 @@ def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) 
     alpha = np.arctan2(h, slack)
     v_m = v_mt * np.cos(alpha)
     l_tilde, v_tilde = l_m / p["l0"], v_m / p["v0"]
-    names = [m.curves for m in case.mtus]
-    if len(set(names)) == 1:  # one curve set for every MTU, the usual case
-        curves = CURVE_SETS[names[0]]
-        f_l, f_v, f_pe = curves.f_l(l_tilde), curves.f_v(v_tilde), curves.f_pe(l_tilde)
-    else:
-        f_l, f_v, f_pe = (np.empty_like(l_mt) for _ in range(3))
-        for name in dict.fromkeys(names):  # each curve set once, on all its MTUs
-            curves, cols = CURVE_SETS[name], [i for i, n in enumerate(names) if n == name]
-            f_l[:, cols] = curves.f_l(l_tilde[:, cols])
-            f_v[:, cols] = curves.f_v(v_tilde[:, cols])
-            f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])
+    f_l, f_v, f_pe = (np.empty_like(l_mt) for _ in range(3))
+    for curves, cols in curve_groups(case):
+        f_l[:, cols] = curves.f_l(l_tilde[:, cols])
+        f_v[:, cols] = curves.f_v(v_tilde[:, cols])
+        f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])
     return MuscleState(
         l_mt=l_mt, v_mt=v_mt, l_m=l_m, v_m=v_m, l_tilde=l_tilde, v_tilde=v_tilde, alpha=alpha,
         f_l=f_l, f_v=f_v, f_pe=f_pe, f_hat_ce=p["F0"] * f_l * f_v, F_pe=p["F0"] * f_pe,

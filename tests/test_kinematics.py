@@ -74,8 +74,11 @@ def test_point_jacobians_and_velocity_terms_match_finite_differences(name, form)
     bodies = np.array([case.body_index(b) for b, _ in pts])
     local = np.array([x for _, x in pts], dtype=float)
     q, qd, _ = _random_state(f)
-    C = f.point_jacobians(q[None], bodies, local)[0]
-    assert np.max(np.abs(C - _fd_jacobian(lambda x: f.points(x, bodies, local), q))) < 1e-8
+    points = f.point_map(bodies, local)
+    C = points.jacobians(q[None])[0]
+    assert np.max(np.abs(C - _fd_jacobian(points.values, q))) < 1e-8
+    # ẋ = X q̇, however the formulation evaluates it
+    assert np.max(np.abs(points.velocities(q[None], qd[None])[0] - C @ qd)) < 1e-12
     # Along q + s q̇ (q̈ = 0) a vector's second derivative is its velocity term Ẋ q̇.
     table = VectorTable(bodies, local, rng.uniform(size=len(bodies)) < 0.5)
     vectors = f.vector_map(table)

@@ -88,12 +88,6 @@ class Formulation(Protocol):
         """The body-fixed points as functions of q: values, Jacobians (constant ones
         exposed as ``constant_jacobians``) and velocity terms."""
 
-    def points(self, q: np.ndarray, bodies: np.ndarray, local: np.ndarray) -> np.ndarray:
-        """Global positions (F, P, 3) of body-fixed points (body index -1: ground)."""
-
-    def point_jacobians(self, q: np.ndarray, bodies: np.ndarray, local: np.ndarray) -> np.ndarray:
-        """∂r_P/∂q (F, P, 3, n) of body-fixed points."""
-
     def com(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """CoM positions and velocities of every body, (F, nb, 3) each."""
 

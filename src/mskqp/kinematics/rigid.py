@@ -99,12 +99,6 @@ class RigidBodyFormulation(ABC):
             self._point_maps[key] = self.vector_map(VectorTable.points(bodies, local))
         return self._point_maps[key]
 
-    def points(self, q, bodies, local):
-        return self.point_map(bodies, local).values(q)
-
-    def point_jacobians(self, q, bodies, local):
-        return self.point_map(bodies, local).jacobians(q)
-
     def _applied_loads(self) -> tuple[VectorTable, np.ndarray]:
         """Points where loads act (every CoM, then the external force points) and the
         loads (N, global): m g, then the forces' vectors."""

@@ -4,6 +4,8 @@ and 4 (FCC-GRB unit vectors; Euler parameters and angular velocities)."""
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,13 @@ from support import CASES, FORMULATIONS
 rng = np.random.default_rng(20261213)
 H = 1e-6
 both = pytest.mark.parametrize("form", FORMULATIONS)
+
+
+@cache
+def _motion(name: str, form: str, closed_form: bool = True):
+    """The motion of a shipped case, analysed once for the tests that read it."""
+    case = load_case(name)
+    return analyse(formulation_for(case, form), case.analysis.times, closed_form=closed_form)
 
 
 def _random_state(f):
@@ -106,8 +115,7 @@ def test_path_jacobian_matches_finite_differences(name, form):
 @pytest.mark.parametrize("name", CASES)
 @pytest.mark.parametrize("closed_form", [True, False], ids=["tree", "newton"])
 def test_constraints_hold_at_every_frame(name, form, closed_form):
-    case = load_case(name)
-    motion = analyse(formulation_for(case, form), case.analysis.times, closed_form=closed_form)
+    motion = _motion(name, form, closed_form)
     assert motion.t.shape == (201,)
     assert np.all(motion.violation <= 1e-10), motion.violation.max(axis=0)
     # the violations are what the constraint equations give, recomputed with Φ_q
@@ -123,10 +131,7 @@ def test_constraints_hold_at_every_frame(name, form, closed_form):
 def test_closed_form_tree_motion_is_the_newton_solution(name, form):
     # Two independent routes to the same motion: joint composition, and Newton with
     # linear solves from the file's initial pose; they agree to the Newton tolerance.
-    case = load_case(name)
-    f = formulation_for(case, form)
-    tree = analyse(f, case.analysis.times)
-    newton = analyse(f, case.analysis.times, closed_form=False)
+    tree, newton = _motion(name, form), _motion(name, form, closed_form=False)
     if form == "euler":  # p and -p are the same rotation
         sign = np.sign(np.einsum("fbj,fbj->fb", *(m.q.reshape(201, -1, 7)[..., 3:]
                                                   for m in (tree, newton))))
@@ -207,10 +212,8 @@ def test_initial_velocities_are_exactly_those_of_the_drivers(form):
 def test_driver_jacobian_solves_the_constraint_jacobian(name, form):
     # D = ∂q/∂θ from the closed-form tree: Φ_q D must be the driver rows of the identity,
     # and it must equal the solve the general path uses.
-    case = load_case(name)
-    f = formulation_for(case, form)
-    tree = analyse(f, case.analysis.times)
-    newton = analyse(f, case.analysis.times, closed_form=False)
+    tree, newton = _motion(name, form), _motion(name, form, closed_form=False)
+    f = tree.formulation
     assert tree.bodies is not None and newton.bodies is None
     D = tree.driver_jacobian
     rows = [i for i, c in enumerate(f.constraints) if c.kind == "driver"]

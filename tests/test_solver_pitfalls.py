@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from functools import cache
 
 import numpy as np
 import pytest
@@ -15,11 +16,9 @@ from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QP
 
 
+@cache
 def _data(case: str, form: str) -> CaseData:
-    return _CACHE.setdefault((case, form), CaseData(case, form))
-
-
-_CACHE: dict[tuple[str, str], CaseData] = {}
+    return CaseData(case, form)
 
 
 def _run(case, solver, path, profile, form):

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import replace
-from functools import cache
 
 import numpy as np
 import pytest
@@ -20,15 +19,12 @@ from mskqp.model.toml_writer import toml_text
 from mskqp.muscles import path_kinematics
 from mskqp.muscles.moment_arms import moment_arms
 
+from support import solved
+
 # small chains covering revolute and universal joints, uni- and biarticular MTUs
 SPECS = ("chain:bodies=1,mtus=2", "chain:bodies=2,mtus=3,seed=4",
          "chain:bodies=3,mtus=4,universal=2,frames=41",
          "chain:bodies=4,mtus=6,universal=3,biarticular=0.5,seed=7,frames=41")
-
-
-@cache
-def solved(spec: str) -> mskqp.Result:
-    return mskqp.solve(spec)
 
 
 def test_same_seed_same_model_other_seed_other_model():
@@ -111,8 +107,7 @@ def test_muscle_moments_are_the_moments_the_motion_needs(spec):
     # relative, rounding ~1e-16 m / h² ~ 1e-8 m/s².
     r = solved(spec)
     so = r.problem
-    paths = path_kinematics(r.case, so.formulation, so.motion.q, so.motion.qd)
-    drivers, arms = moment_arms(so.formulation, so.motion, paths.L)
+    drivers, arms = moment_arms(so.formulation, so.motion, so.paths.L)
     ours = np.einsum("fid,fi->fd", arms, r.F_mt)
     need = ChainKinematics(r.case).joint_moments(r.t)
     theirs = np.stack([need[d] for d in drivers], axis=1)

@@ -18,7 +18,6 @@ from mskqp.interop.results import motion_storage
 from mskqp.interop.storage import read_storage, write_storage
 from mskqp.kinematics.drivers import driver_angle
 from mskqp.kinematics.rotations import rotation_from_euler_parameters
-from mskqp.muscles import path_kinematics
 from mskqp.muscles.moment_arms import moment_arms
 from mskqp.solve import prepare
 from support import CASES, opensim_or_skip, solved
@@ -111,9 +110,8 @@ def _opensim_kinematics(osim, path, case, t):
 @pytest.mark.parametrize("name", CASES)
 def test_opensim_agrees_on_paths_and_moment_arms(name, tmp_path):
     osim = opensim_or_skip()
-    case = load_case(name)
-    so = prepare(case)
-    paths = path_kinematics(case, so.formulation, so.motion.q, so.motion.qd)
+    so = solved(name).problem
+    case, paths = so.case, so.paths
     drivers, ours = moment_arms(so.formulation, so.motion, paths.L)
     path = export_osim(case, tmp_path / f"{name}.osim")
     labels, l_mt, arms, l_m, alpha = _opensim_kinematics(osim, path, case, so.motion.t)
@@ -132,8 +130,8 @@ def test_moment_arms_give_the_path_velocity_in_both_formulations():
     for name in CASES:
         arms = []
         for formulation in ("fcc", "euler"):
-            so = prepare(name, formulation=formulation)
-            paths = path_kinematics(so.case, so.formulation, so.motion.q, so.motion.qd)
+            so = solved(name, formulation=formulation).problem
+            paths = so.paths
             _, r = moment_arms(so.formulation, so.motion, paths.L)
             rate = np.stack([driver_angle(d, so.motion.t)[1] for d in so.case.drivers], axis=1)
             assert np.allclose(-np.einsum("fid,fd->fi", r, rate), paths.v_mt, rtol=0, atol=1e-12)
@@ -162,8 +160,7 @@ def test_opensim_inverse_dynamics_needs_the_moments_of_mskqps_muscle_forces(name
 
     r = solved(name)
     so = r.problem
-    paths = path_kinematics(r.case, so.formulation, so.motion.q, so.motion.qd)
-    drivers, arms = moment_arms(so.formulation, so.motion, paths.L)
+    drivers, arms = moment_arms(so.formulation, so.motion, so.paths.L)
     model = osim.Model(str(export_osim(r.case, tmp_path / f"{name}.osim")))
     state = model.initSystem()
     for i in range(model.getMuscles().getSize()):
@@ -216,8 +213,7 @@ def test_opensim_static_optimization_runs_on_the_exported_model(tmp_path):
     forces = read_storage(tmp_path / "so" / "case5_StaticOptimization_force.sto")
     assert np.allclose(forces.time, r.t, atol=1e-8) and forces.labels[:5] == r.mtu_names
     F_osim = forces.data[:, :5]
-    paths = path_kinematics(r.case, r.problem.formulation, r.problem.motion.q, r.problem.motion.qd)
-    _, arms = moment_arms(r.problem.formulation, r.problem.motion, paths.L)
+    _, arms = moment_arms(r.problem.formulation, r.problem.motion, r.problem.paths.L)
     theirs = np.einsum("fid,fi->fd", arms, F_osim)
     ours = np.einsum("fid,fi->fd", arms, r.F_mt)
     # OpenSim takes the accelerations from splines fitted to the .mot angles, not the exact
@@ -273,7 +269,7 @@ def test_turned_body_frames_export_the_same_model(tmp_path):
     so, so_t = prepare(case), prepare(turned)
     assert np.allclose(so_t.muscles.l_mt, so.muscles.l_mt, rtol=0, atol=1e-12)
     osim = opensim_or_skip()
-    paths = path_kinematics(turned, so_t.formulation, so_t.motion.q, so_t.motion.qd)
+    paths = so_t.paths
     _, ours = moment_arms(so_t.formulation, so_t.motion, paths.L)
     path = export_osim(turned, tmp_path / "turned.osim")
     _, l_mt, arms, _, _ = _opensim_kinematics(osim, path, turned, so_t.motion.t)

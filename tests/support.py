@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import tempfile
 from functools import cache
+from pathlib import Path
 
 import mskqp
 
@@ -13,10 +15,47 @@ FORMULATIONS = ("fcc", "euler")
 FULL_FORM_SOLVER = "proxqp:tight"  # the default exact backend solves the reduced form only
 
 
+def solver_for(form: str) -> str | None:
+    """The solver the tests use for a QP form: the default one, or a full-form backend."""
+    return FULL_FORM_SOLVER if form == "full" else None
+
+
 @cache
 def solved(case: str, form: str = mskqp.DEFAULT_FORM, formulation: str = "fcc") -> mskqp.Result:
-    solver = FULL_FORM_SOLVER if form == "full" else None
-    return mskqp.solve(case, solver=solver, form=form, formulation=formulation)
+    return mskqp.solve(case, solver=solver_for(form), form=form, formulation=formulation)
+
+
+@cache
+def case_text(name: str) -> str:
+    """The text of a shipped case file."""
+    return Path(mskqp.load_case(name).source).read_text()
+
+
+def edited(*pairs: tuple[str, str], name: str = "case1") -> str:
+    """A shipped case file's text with each ``old`` replaced once by ``new`` (``old``
+    must occur: an edit that silently does nothing would test nothing)."""
+    text = case_text(name)
+    for old, new in pairs:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return text
+
+
+# case 1 with muscles 100 times weaker (F0 = 1 N): it cannot hold its motion
+WEAK_EDIT = ("F0 = 100.0", "F0 = 1.0")
+
+
+@cache
+def weak_path() -> Path:
+    """The weak case 1 as a file (name ``weak``), written once per session."""
+    path = Path(tempfile.mkdtemp()) / "weak.toml"
+    path.write_text(case_text("case1").replace(*WEAK_EDIT))
+    return path
+
+
+@cache
+def weak(reserves: float | None = None, form: str = "full") -> mskqp.Result:
+    return mskqp.solve(weak_path(), reserves=reserves, form=form, solver=solver_for(form))
 
 
 def opensim_or_skip():

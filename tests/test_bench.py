@@ -11,7 +11,7 @@ import pytest
 from mskqp.cli import main
 from mskqp.comparison.report import readme_block, shifted_geometric_mean, update_readme
 from mskqp.comparison.store import RESULT_COLUMNS, Store
-from mskqp.model import load_case
+from support import weak_path
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("tqdm")
@@ -111,10 +111,8 @@ def test_readme_block_is_rewritten_between_markers(bench, tmp_path):
 
 def test_an_infeasible_case_fails_its_frames_in_the_bench(tmp_path, capsys):
     # muscles 100 times weaker cannot hold case1's motion
-    weak = tmp_path / "weak.toml"
-    weak.write_text(load_case("case1").source.read_text().replace("F0 = 100.0", "F0 = 1.0"))
     out = tmp_path / "out"
-    assert main(["bench", "--cases", str(weak), "--solvers", "daqp/native",
+    assert main(["bench", "--cases", str(weak_path()), "--solvers", "daqp/native",
                  "--profiles", "high", "--forms", "reduced", "--out", str(out),
                  "--no-progress"]) == 0
     rows = Store(out).rows()

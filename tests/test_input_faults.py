@@ -16,8 +16,9 @@ from mskqp.cli import main
 from mskqp.kinematics.analysis import analyse, dependent_constraints
 from mskqp.solve import formulation_for
 from mskqp.kinematics.fcc import FCCFormulation
+from support import case_text, edited
 
-CASE1 = Path(load_case("case1").source).read_text()
+CASE1 = case_text("case1")
 MODELS = Path(__file__).parent / "models"
 J1 = '''[[joints]]
 name = "J1"
@@ -30,14 +31,6 @@ axis1 = [0.0, 1.0, 0.0]            # eta1 || eta2
 ref1 = [0.0, 0.0, 1.0]             # zero angle: zeta1 || zeta2
 '''
 DRIVER = re.search(r"\[\[drivers\]\].*?period = 2.0[^\n]*\n", CASE1, re.S).group(0)
-
-
-def edit(*pairs: tuple[str, str]) -> str:
-    text = CASE1
-    for old, new in pairs:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    return text
 
 
 def joint(name: str, axis: str, ref: str) -> str:
@@ -57,66 +50,66 @@ def spherical(name: str, body1: str, point1: str, point2: str) -> str:
 
 # (label, model text, key the message names, what it must say)
 FAULTS = [
-    ("malformed TOML", edit(("mass = 1.0", "mass = = 1.0")), "", "malformed TOML"),
-    ("unknown key", edit(("mass = 1.0", "mas = 1.0")), "bodies.body1.mas",
+    ("malformed TOML", edited(("mass = 1.0", "mass = = 1.0")), "", "malformed TOML"),
+    ("unknown key", edited(("mass = 1.0", "mas = 1.0")), "bodies.body1.mas",
      "unknown key (did you mean 'mass'?)"),
-    ("missing key", edit(("F0 = 100.0", "")), "mtus.F.F0", "missing required key"),
-    ("wrong type", edit(("F0 = 100.0", 'F0 = "strong"')), "mtus.F.F0",
+    ("missing key", edited(("F0 = 100.0", "")), "mtus.F.F0", "missing required key"),
+    ("wrong type", edited(("F0 = 100.0", 'F0 = "strong"')), "mtus.F.F0",
      "must be a number, got a string"),
-    ("not finite", edit(("period = 2.0", "period = inf")), "drivers.theta_J1.period",
+    ("not finite", edited(("period = 2.0", "period = inf")), "drivers.theta_J1.period",
      "must be a finite number"),
-    ("NaN", edit(("position = [0.0, 0.0, -1.5]", "position = [0.0, nan, -1.5]")),
+    ("NaN", edited(("position = [0.0, 0.0, -1.5]", "position = [0.0, nan, -1.5]")),
      "bodies.body2.position[1]", "must be a finite number"),
-    ("zero mass", edit(("mass = 1.0", "mass = 0.0")), "bodies.body1.mass", "must be positive"),
-    ("negative mass", edit(("mass = 1.0", "mass = -2.0")), "bodies.body1.mass",
+    ("zero mass", edited(("mass = 1.0", "mass = 0.0")), "bodies.body1.mass", "must be positive"),
+    ("negative mass", edited(("mass = 1.0", "mass = -2.0")), "bodies.body1.mass",
      "must be positive"),
-    ("triangle inequality", edit(("inertia = [0.08333333333333333, 0.08333333333333333, "
+    ("triangle inequality", edited(("inertia = [0.08333333333333333, 0.08333333333333333, "
                                   "3.125e-4]", "inertia = [0.5, 0.1, 0.1]")),
      "bodies.body1.inertia", "triangle inequality"),
-    ("point on no body", edit(('{ body = "body2", local = [0.075', '{ body = "body3", local = '
+    ("point on no body", edited(('{ body = "body2", local = [0.075', '{ body = "body3", local = '
                                                                      '[0.075')),
      "mtus.F.points[1].body", "no body named 'body3' (did you mean 'body2'?)"),
-    ("joint on no body", edit(('body2 = "body2"', 'body2 = "bodyX"')), "joints.J1.body2",
+    ("joint on no body", edited(('body2 = "body2"', 'body2 = "bodyX"')), "joints.J1.body2",
      "no body named 'bodyX'"),
-    ("duplicate body", edit(('name = "body2"', 'name = "body1"')), "bodies.body1",
+    ("duplicate body", edited(('name = "body2"', 'name = "body1"')), "bodies.body1",
      "duplicate name 'body1'"),
-    ("duplicate MTU", edit(('name = "E"', 'name = "F"')), "mtus.F", "duplicate name 'F'"),
-    ("coincident points", edit(('{ body = "body2", local = [0.075, 0.0, 0.400] }',
+    ("duplicate MTU", edited(('name = "E"', 'name = "F"')), "mtus.F", "duplicate name 'F'"),
+    ("coincident points", edited(('{ body = "body2", local = [0.075, 0.0, 0.400] }',
                                 '{ body = "body1", local = [0.075, 0.0, 0.500] }')),
      "mtus.F.points[1]", "coincides with points[0]"),
-    ("points meet in motion", edit(
+    ("points meet in motion", edited(
         ('{ body = "body1", local = [0.075, 0.0, 0.500] }',
          '{ body = "body1", local = [0.0, 0.0, -0.5] }'),
         ('{ body = "body2", local = [0.075, 0.0, 0.400] }',
          '{ body = "body2", local = [0.0, 0.0, 0.5] }')),
      "mtus.F.points[1]", "meets points[0] at frame 0 (t = 0 s"),
-    ("slack length", edit(("l_ref = 1.100", "l_ref = 1.5")), "mtus.F",
+    ("slack length", edited(("l_ref = 1.100", "l_ref = 1.5")), "mtus.F",
      "l_MT = 1.1 m falls to or below the tendon slack length l_s = 1.125 m at t = 0 s"),
-    ("doubled joint", edit(("[[drivers]]", DOUBLED + "[[drivers]]")),
+    ("doubled joint", edited(("[[drivers]]", DOUBLED + "[[drivers]]")),
      "", "over-constrained, 29 constraints for 24 coordinates; dependent constraints at the "
          "initial pose: J1b.x (on J1.x); J1b.y (on J1.y); J1b.z (on J1.z); J1b.axis.ref (on "
          "J1.axis.ref); J1b.axis.normal (on J1.axis.normal)"),
-    ("driver on a locked angle", edit(("[[drivers]]", LOCKING + "[[drivers]]")),
+    ("driver on a locked angle", edited(("[[drivers]]", LOCKING + "[[drivers]]")),
      "", "theta_J1 (on J1x.axis.ref)"),  # x1·z2 = 0 is what holds the angle about y
-    ("free spin (singular)", edit(
+    ("free spin (singular)", edited(
         (J1, spherical("J1", "body1", "[0.0, 0.0, -0.5]", "[0.0, 0.0, 0.5]")
          + spherical("J2", "ground", "[0.0, 0.0, -2.0]", "[0.0, 0.0, -0.5]")), (DRIVER, "")),
      "", "singular constraint Jacobian at frame 0 (t = 0 s): dependent constraints J2.z"),
-    ("free spin, pose to correct", edit(
+    ("free spin, pose to correct", edited(
         (J1, spherical("J1", "body1", "[0.0, 0.0, -0.5]", "[0.0, 0.0, 0.5]")
          + spherical("J2", "ground", "[0.0, 0.0, -2.0]", "[0.0, 0.0, -0.5]")), (DRIVER, ""),
         ("position = [0.0, 0.0, -1.5]", "position = [0.01, 0.0, -1.49]")),
      "", "position analysis failed at frame 0 (t = 0 s): residual max |Φ| = 0.01 (largest in "
          "'J1.z') where the constraint Jacobian is singular (dependent: J2.z"),
-    ("overflow", edit(("mass = 1.0", "mass = 1e308")), "bodies.body1",
+    ("overflow", edited(("mass = 1.0", "mass = 1e308")), "bodies.body1",
      "overflow at frame 0 (t = 0 s) in coordinate body1."),
-    ("too many frames", edit(("rate = 100.0", "rate = 1e308")), "analysis.rate",
+    ("too many frames", edited(("rate = 100.0", "rate = 1e308")), "analysis.rate",
      "gives inf frames"),
-    ("path in a name", edit(('name = "case1"', 'name = "../elsewhere"')), "name",
+    ("path in a name", edited(('name = "case1"', 'name = "../elsewhere"')), "name",
      "no path separators"),
-    ("reserved MTU name", edit(('name = "F"', 'name = "optimization"')), "mtus.optimization",
+    ("reserved MTU name", edited(('name = "F"', 'name = "optimization"')), "mtus.optimization",
      "is reserved (the data report has a file of that name); reserved: optimization, reserves"),
-    ("names equal but for case", edit(('name = "E"', 'name = "f"')), "mtus.f",
+    ("names equal but for case", edited(('name = "E"', 'name = "f"')), "mtus.f",
      "differ only in case"),
     ("no MTU", CASE1[:CASE1.index("[[mtus]]")], "mtus", "at least one MTU is needed"),
 ]
@@ -175,7 +168,7 @@ def test_bad_solver_options_list_what_is_available(tmp_path, capsys, extra, expe
 def test_dependent_constraints_are_exactly_the_redundant_rows():
     # A doubled hinge: its five rows depend each on its twin and on nothing else; the
     # Jacobian is evaluated at a random state, so no coincidence of the pose helps.
-    path_text = edit(("[[drivers]]", DOUBLED + "[[drivers]]"))
+    path_text = edited(("[[drivers]]", DOUBLED + "[[drivers]]"))
     from mskqp.model import parse_case
     import tomllib
 
@@ -194,14 +187,14 @@ def test_dependent_constraints_are_exactly_the_redundant_rows():
 
 def test_library_raises_the_same_located_error(tmp_path):
     path = tmp_path / "locked.toml"
-    path.write_text(edit(("[[drivers]]", LOCKING + "[[drivers]]")))
+    path.write_text(edited(("[[drivers]]", LOCKING + "[[drivers]]")))
     import mskqp
 
     with pytest.raises(KinematicsError, match=re.escape(f"{path}: the model is over-constrained")):
         mskqp.solve(path)
 
 
-FLIPPED = edit(("orientation = [1.0, 0.0, 0.0, 0.0]\nlength = 1.0\nradius = 0.025\n\n[[joints]]",
+FLIPPED = edited(("orientation = [1.0, 0.0, 0.0, 0.0]\nlength = 1.0\nradius = 0.025\n\n[[joints]]",
                "orientation = [0.0, 0.0, 1.0, 0.0]\nlength = 1.0\nradius = 0.025\n\n[[joints]]"))
 
 

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
 from mskqp import ModelError, load_case
 from mskqp.model import shipped_cases
+from support import case_text
 
-CASE1 = Path(load_case("case1").source).read_text()
+CASE1 = case_text("case1")
 
 
 def test_shipped_cases_are_the_five_benchmark_cases():

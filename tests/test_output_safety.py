@@ -19,9 +19,9 @@ import mskqp
 import mskqp.report.writer as writer
 from mskqp.cli import main
 from mskqp.report.folder import OutputError
-from support import FULL_FORM_SOLVER, solved
+from support import FULL_FORM_SOLVER, case_text, solved
 
-CASE1 = Path(mskqp.load_case("case1").source).read_text()
+CASE1 = case_text("case1")
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:

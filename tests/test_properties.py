@@ -21,7 +21,6 @@ import signal
 import sys
 import tomllib
 from contextlib import contextmanager
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,7 +28,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import mskqp
-from support import FULL_FORM_SOLVER
+from support import case_text, solver_for
 from mskqp.cli import main
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.model import parse_case, shipped_cases
@@ -140,7 +139,7 @@ def test_random_chains_certify_and_their_derivatives_match(text, weight, seed):
 
     answers = {}
     for form in ("full", "reduced"):
-        r = mskqp.solve(case, solver=FULL_FORM_SOLVER if form == "full" else None, form=form,
+        r = mskqp.solve(case, solver=solver_for(form), form=form,
                         reserves=weight, polish=False, fallback=CHAIN)
         assert r.ok, r.failures[:2]
         assert np.max(r.kinematic_violation) < 1e-10
@@ -154,8 +153,7 @@ def test_random_chains_certify_and_their_derivatives_match(text, weight, seed):
 TOKENS = ["nan", "inf", "-inf", "0", "0.0", "-1", "1e308", "-1e308", "1e-308", '"text"',
           '""', "true", "[]", "[1.0, 2.0]", "[0.0, 0.0, 0.0]", "{}", '"ground"', '"body1"',
           '"J1"', '"revolute"', '"spherical"', '"fixed"', '"axis2"', "[1e308, 0.0, 0.0]"]
-BASES = {name: Path(mskqp.load_case(name).source).read_text().replace("rate = 100.0",
-                                                                        "rate = 10.0")
+BASES = {name: case_text(name).replace("rate = 100.0", "rate = 10.0")
          for name in shipped_cases()}
 
 

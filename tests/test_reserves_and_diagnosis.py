@@ -8,35 +8,15 @@ of mskqp's multibody core."""
 from __future__ import annotations
 
 import json
-from functools import cache
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import minimize
 
 import mskqp
-from support import FULL_FORM_SOLVER
+from support import case_text, weak, weak_path
 from mskqp.cli import main
 from test_physics import muscle_moment, required_moment
-
-WEAK_TEXT = Path(mskqp.load_case("case1").source).read_text().replace("F0 = 100.0", "F0 = 1.0")
-
-
-@cache
-def weak_path() -> Path:
-    import tempfile
-
-    path = Path(tempfile.mkdtemp()) / "weak.toml"
-    path.write_text(WEAK_TEXT)
-    return path
-
-
-@cache
-def weak(reserves: float | None = None, form: str = "full") -> mskqp.Result:
-    return mskqp.solve(weak_path(), reserves=reserves, form=form,
-                       solver=FULL_FORM_SOLVER if form == "full" else None)
-
 
 def joint_space(result: mskqp.Result, k: int) -> tuple[float, float, float, float]:
     """Active moment T needed about y at J1, and the range of the muscles' active moment,
@@ -152,8 +132,7 @@ def test_cli_reports_infeasibility_and_reserves(tmp_path, capsys):
 def test_an_mtu_without_active_force_is_held_inactive():
     # v0 = 0.05 m/s: the fibres shorten faster than v0 in many frames, where f_v = 0 and
     # the MTU's activation would be arbitrary; it is held at 0 there, and frames certify.
-    text = Path(mskqp.load_case("case1").source).read_text().replace(
-        "alpha0_deg = 10.0", "alpha0_deg = 10.0\nv0 = 0.05")
+    text = case_text("case1").replace("alpha0_deg = 10.0", "alpha0_deg = 10.0\nv0 = 0.05")
     path = weak_path().parent / "slow.toml"
     path.write_text(text)
     r = mskqp.solve(path, reserves=1e-2)

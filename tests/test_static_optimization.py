@@ -10,7 +10,7 @@ import mskqp
 from mskqp.qp.certify import Tolerances, certify
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QPSolution
-from support import CASES, solved
+from support import CASES, solved, weak
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -81,12 +81,9 @@ def test_certification_rejects_a_wrong_answer_that_claims_success():
     assert bad.activation_error == pytest.approx(1e-6, rel=1e-6)
 
 
-def test_an_infeasible_frame_is_reported_failed_not_written_as_good(tmp_path):
+def test_an_infeasible_frame_is_reported_failed_not_written_as_good():
     # Muscles 100 times weaker cannot hold the motion: no activation in [0, 1] balances it.
-    text = mskqp.load_case("case1").source.read_text().replace("F0 = 100.0", "F0 = 1.0")
-    path = tmp_path / "weak.toml"
-    path.write_text(text)
-    r = mskqp.solve(path)
+    r = weak(form="reduced")
     assert not r.ok and len(r.failures) > 100
     bad = [f.frame for f in r.failures]
     assert np.all(np.isnan(r.a[bad])) and np.all(np.isnan(r.F_mt[bad]))

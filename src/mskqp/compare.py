@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .model import Case
-from .report.writer import mtu_table
+from .report.writer import mtu_tables
 from .result import Result
 from .solve import DEFAULT_FORM, solve
 
@@ -72,12 +72,11 @@ def _max_abs(x: np.ndarray, y: np.ndarray) -> float:
 
 def _report_columns(r: Result) -> dict[str, tuple[str, np.ndarray]]:
     """Every column of the data report but t, stacked over MTUs: name -> (unit, (F, k))."""
-    tables = [mtu_table(r, i) for i in range(len(r.mtu_names))]
-    names = tables[0][0]
+    names, tables = mtu_tables(r)
     out = {}
     for j, (name, unit) in enumerate(names[1:], start=1):
         per_mtu = "." not in name  # body CoM columns repeat in every MTU file
-        data = np.column_stack([t[1][:, j] for t in tables]) if per_mtu else tables[0][1][:, [j]]
+        data = np.column_stack([t[:, j] for t in tables]) if per_mtu else tables[0][:, [j]]
         out[name] = (unit, data)
     return out
 

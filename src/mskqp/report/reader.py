@@ -78,4 +78,4 @@ def read_case(folder: str | Path) -> CaseSeries:
     if t is None:
         raise MskqpError(f"{folder}: the summary lists no MTU")
     return CaseSeries(summary.get("case", folder.name), summary.get("description", ""), t, names,
-                      {q: np.column_stack(v) for q, v in values.items()}, summary)
+                      {q: np.column_stack(v) for q, v in values.items()})

@@ -7,8 +7,8 @@ Quantities and units are the data report's (:data:`~.writer.MTU_COLUMNS` after t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,7 +30,6 @@ class CaseSeries:
     t: np.ndarray
     mtu_names: list[str]
     values: dict[str, np.ndarray]
-    summary: dict[str, Any] = field(default_factory=dict)
 
     @property
     def failed_frames(self) -> int:
@@ -40,8 +39,6 @@ class CaseSeries:
 
 def series_of(result: "Result") -> CaseSeries:
     """The time series of a solved case."""
-    from .writer import summary
-
     values = dict(zip(QUANTITIES, mtu_quantities(result)))
     return CaseSeries(result.case.name, result.case.description, result.t, result.mtu_names,
-                      values, summary(result))
+                      values)

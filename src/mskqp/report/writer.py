@@ -93,15 +93,17 @@ def mtu_quantities(result: "Result") -> list[np.ndarray]:
             s.alpha, s.f_l, s.f_v]
 
 
-def mtu_table(result: "Result", i: int) -> tuple[list[tuple[str, str]], np.ndarray]:
-    """Columns and rows (F, 11 + 6 nb) of MTU ``i``'s data report."""
+def mtu_tables(result: "Result") -> tuple[list[tuple[str, str]], list[np.ndarray]]:
+    """The columns of every MTU's data report and, per MTU, its rows (F, 11 + 6 nb)."""
     pos, vel = result.com
-    cols = [result.t, *(x[:, i] for x in mtu_quantities(result))]
     names = list(MTU_COLUMNS)
+    bodies = []
     for b, body in enumerate(result.body_names):
-        cols += [pos[:, b, 0], pos[:, b, 1], pos[:, b, 2], vel[:, b, 0], vel[:, b, 1], vel[:, b, 2]]
+        bodies += [pos[:, b, k] for k in range(3)] + [vel[:, b, k] for k in range(3)]
         names += [(f"{body}.{n}", u) for n, u in BODY_COLUMNS]
-    return names, np.column_stack(cols)
+    quantities = mtu_quantities(result)
+    return names, [np.column_stack([result.t, *(x[:, i] for x in quantities), *bodies])
+                   for i in range(len(result.mtu_names))]
 
 
 def _table_text(rows: np.ndarray) -> str:
@@ -225,8 +227,8 @@ def write_case(result: "Result", directory: Path) -> Path:
     out = directory / result.case.name
     head = provenance(result)
     with staged(out) as stage:
-        for i, name in enumerate(result.mtu_names):
-            columns, rows = mtu_table(result, i)
+        columns, tables = mtu_tables(result)
+        for name, rows in zip(result.mtu_names, tables):
             atomic_write(stage / f"{name}.txt",
                          _header(head + [f"MTU {name}"], columns) + _table_text(rows))
         atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),

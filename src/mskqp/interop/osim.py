@@ -33,6 +33,7 @@ from ..kinematics.drivers import driver_angle
 from ..kinematics.rotations import rotation_from_euler_parameters
 from ..model.schema import GROUND, Case, Driver, Joint
 from ..report.files import atomic_write
+from .storage import number_text
 
 OSIM_DOCUMENT_VERSION = "40600"  # OpenSim 4.6
 _JOINT_CLASS = {"fixed": "WeldJoint", "revolute": "PinJoint", "universal": "UniversalJoint",
@@ -143,12 +144,8 @@ def body_fixed_xyz(R: np.ndarray) -> tuple[float, float, float]:
     return math.atan2(-R[1, 2], R[2, 2]), b, math.atan2(-R[0, 1], R[0, 0])
 
 
-def _num(x: float) -> str:
-    return repr(float(x) + 0.0)
-
-
 def _vec(values) -> str:
-    return " ".join(_num(v) for v in values)
+    return " ".join(number_text(v) for v in values)
 
 
 def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrib: str) -> ET.Element:
@@ -180,7 +177,7 @@ def _joint(parent: ET.Element, joint: Joint, coords: list[Coordinate],
         cs = _sub(e, "coordinates")
         for c in mine:
             ce = _sub(cs, "Coordinate", name=c.name)
-            _sub(ce, "default_value", _num(defaults[c.name]))
+            _sub(ce, "default_value", number_text(defaults[c.name]))
             _sub(ce, "default_speed_value", "0")
             _sub(ce, "range", _vec(ranges[c.name]))
             _sub(ce, "clamped", "false")
@@ -198,11 +195,11 @@ def _body(parent: ET.Element, body) -> None:
         frame = _sub(_sub(e, "components"), "PhysicalOffsetFrame", name=f"{body.name}_shape")
         cylinder = _sub(_sub(frame, "attached_geometry"), "Cylinder", name=f"{body.name}_cylinder")
         _sub(cylinder, "socket_frame", "..")
-        _sub(cylinder, "radius", _num(body.radius))
-        _sub(cylinder, "half_height", _num(body.length / 2))
+        _sub(cylinder, "radius", number_text(body.radius))
+        _sub(cylinder, "half_height", number_text(body.length / 2))
         _sub(frame, "socket_parent", "..")
         _sub(frame, "orientation", _vec((math.pi / 2, 0.0, 0.0)))
-    _sub(e, "mass", _num(body.mass))
+    _sub(e, "mass", number_text(body.mass))
     _sub(e, "mass_center", "0 0 0")
     _sub(e, "inertia", _vec([*body.inertia, 0.0, 0.0, 0.0]))
 
@@ -220,7 +217,7 @@ def _muscle(parent: ET.Element, mtu) -> None:
     for tag, value in (("max_isometric_force", mtu.F0), ("optimal_fiber_length", mtu.l0),
                        ("tendon_slack_length", mtu.l_s), ("pennation_angle_at_optimal", mtu.alpha0),
                        ("max_contraction_velocity", mtu.v0 / mtu.l0)):
-        _sub(e, tag, _num(value))
+        _sub(e, tag, number_text(value))
     _sub(e, "ignore_tendon_compliance", "true")
     _sub(e, "ignore_activation_dynamics", "true")
     _sub(e, "fiber_damping", "0")
@@ -235,7 +232,7 @@ def _force(parent: ET.Element, force) -> None:
     for set_name, values in (("forceFunctions", force.vector), ("pointFunctions", force.point)):
         objects = _sub(_sub(e, "FunctionSet", name=set_name), "objects")
         for v in values:
-            _sub(_sub(objects, "Constant"), "value", _num(v))
+            _sub(_sub(objects, "Constant"), "value", number_text(v))
 
 
 def osim_document(case: Case) -> str:

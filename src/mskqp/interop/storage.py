@@ -51,7 +51,8 @@ class Storage:
             raise KeyError(f"no column '{label}'; columns: {', '.join(self.labels)}") from None
 
 
-def _number(value: float) -> str:
+def number_text(value: float) -> str:
+    """A number as OpenSim files hold it: shortest round-trip repr, nan, never -0.0."""
     return "nan" if math.isnan(value) else repr(float(value) + 0.0)  # + 0.0: no "-0.0"
 
 
@@ -67,7 +68,7 @@ def storage_text(table: Storage, comments: list[str] = ()) -> str:
              f"inDegrees={'yes' if table.in_degrees else 'no'}", *comments, "endheader",
              "\t".join(["time", *table.labels])]
     body = np.column_stack([table.time, table.data])
-    lines += ["\t".join(_number(v) for v in row) for row in body]
+    lines += ["\t".join(number_text(v) for v in row) for row in body]
     return "\n".join(lines) + "\n"
 
 

@@ -65,10 +65,9 @@ def check_target(folder: Path) -> None:
 
 
 def _remove_leftovers(parent: Path, name: str) -> None:
-    for stale in parent.glob(f".{name}.partial-*"):
-        shutil.rmtree(stale, ignore_errors=True)
-    for stale in parent.glob(f".{name}.old-*"):
-        shutil.rmtree(stale, ignore_errors=True)
+    for kind in ("partial", "old"):
+        for stale in parent.glob(f".{name}.{kind}-*"):
+            shutil.rmtree(stale, ignore_errors=True)
 
 
 @contextmanager

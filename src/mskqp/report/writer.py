@@ -71,8 +71,7 @@ def provenance(result: "Result") -> list[str]:
         f"lambda_star: {result.problem.lambda_star}"
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
            else "") + "; reported: "
-        + ("exact optimum on the verified active set" if result.polished else "backend answers")
-        + "; reserves: "
+        + _answer(result) + "; reserves: "
         + (f"weight {result.problem.reserve_weight:g} /(N*m)^2 on {', '.join(result.reserve_names)}"
            if result.problem.nr else "none"),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
@@ -203,11 +202,15 @@ def summary(result: "Result") -> dict[str, Any]:
             "kinematic_velocity": float(kin[:, 1].max()),
             "kinematic_acceleration": float(kin[:, 2].max()),
         },
-        "answer": "exact optimum on the verified active set" if result.polished
-                  else "backend answers",
+        "answer": _answer(result),
         "run_record": OPTIMIZATION,
         "files": report_files(result),
     }
+
+
+def _answer(result: "Result") -> str:
+    """What the report holds: the polished optimum, or the backends' own answers."""
+    return "exact optimum on the verified active set" if result.polished else "backend answers"
 
 
 def _nanmax(values: np.ndarray) -> float:

@@ -23,7 +23,6 @@ against mskqp's certified activations (:func:`accuracy`).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,16 +86,10 @@ def activation_bound(frame: NLPFrame) -> float:
 
 @dataclass
 class NLPRun:
-    """SLSQP over a case's frames: solutions (F, nm + m), per-frame time (s) and counts."""
+    """SLSQP over a case's frames: solutions (F, nm + m) and iterations (F,)."""
 
     x: np.ndarray
-    seconds: np.ndarray
     iterations: np.ndarray
-    evaluations: np.ndarray
-
-    @property
-    def total_s(self) -> float:
-        return float(self.seconds.sum())
 
 
 def first_guess(nm: int, m: int, star: np.ndarray) -> np.ndarray:
@@ -115,21 +108,18 @@ def solve_sequence(frames: list[NLPFrame], nm: int, star: np.ndarray, label: str
         bounds[nm + i] = (-LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND)
     x = first_guess(nm, m, star)
     F = len(frames)
-    xs, seconds = np.zeros((F, nm + m)), np.zeros(F)
-    iterations, evaluations = np.zeros(F, dtype=int), np.zeros(F, dtype=int)
+    xs, iterations = np.zeros((F, nm + m)), np.zeros(F, dtype=int)
     for k, fr in enumerate(frames):
-        start = time.perf_counter()
         res = minimize(fr.objective, x, jac=fr.gradient, method="SLSQP", bounds=bounds,
                        constraints=[{"type": "eq", "fun": fr.residual, "jac": fr.jacobian}],
                        options={"ftol": FTOL, "maxiter": MAXITER})
-        seconds[k] = time.perf_counter() - start
         if not res.success:
             where = f"frame {k}" + (f" of {label}" if label else "")
             raise BaselineFailure(f"SLSQP did not converge on {where}: {res.message} "
                                   f"(status {res.status}, {res.nit} iterations)")
         x = xs[k] = res.x
-        iterations[k], evaluations[k] = res.nit, res.nfev
-    return NLPRun(xs, seconds, iterations, evaluations)
+        iterations[k] = res.nit
+    return NLPRun(xs, iterations)
 
 
 @dataclass(frozen=True)

@@ -62,10 +62,6 @@ class OpenSimRun:
     frames: int  # rows of the activation file it wrote
     messages: tuple[str, ...]  # warnings and errors OpenSim logged
 
-    @property
-    def total_s(self) -> float:
-        return self.load_s + self.setup_s + self.run_s
-
 
 def static_optimization(osim: ModuleType, case: Case, files: OpenSimFiles,
                         results: Path) -> OpenSimRun:

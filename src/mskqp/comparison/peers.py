@@ -31,9 +31,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import DEFAULT_SOLVER, load_case, prepare, shipped_cases, solve
+from .. import DEFAULT_SOLVER, load_case, shipped_cases, solve
 from ..errors import MskqpError
 from ..model.schema import Analysis, Case
+from ..qp.build import StaticOptimization
 from ..report.files import atomic_write
 from . import machine, nlp, opensim_peer
 from .store import csv_text, read_rows
@@ -70,10 +71,12 @@ class _CaseState:
     case: Case
     frames: int
     reference: np.ndarray  # mskqp's certified activations (F, nm)
+    problem: StaticOptimization  # the case prepared, as mskqp.solve prepared it
     nlp_frames: list[nlp.NLPFrame] | None = None
-    nm: int = 0
-    star: np.ndarray | None = None
     files: opensim_peer.OpenSimFiles | None = None
+    # the last timed runs, whose answers the accuracy row judges
+    nlp_run: nlp.NLPRun | None = None
+    opensim_run: opensim_peer.OpenSimRun | None = None
 
 
 def _certified(result, label: str) -> None:
@@ -126,7 +129,7 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
                     times += _time_once(st, rep, peer, osim, Path(tmp) / f"run{rep}")
                     if progress:
                         progress(f"{peer} {st.name} ({rep + 1}/{repeat})")
-        accuracy = [_accuracy(st, peers, osim, Path(tmp)) for st in states]
+        accuracy = [_accuracy(st, osim) for st in states]
     meta["load_average_end"] = list(os.getloadavg())
     atomic_write(out / "times.csv", csv_text(times, TIME_COLUMNS))
     atomic_write(out / "accuracy.csv", csv_text(accuracy, ACCURACY_COLUMNS))
@@ -144,10 +147,9 @@ def _prepare(name: str, frames: int | None, peers: tuple[str, ...], osim, tmp: P
     case = truncated(load_case(name), frames)
     result = solve(case)
     _certified(result, name)
-    st = _CaseState(name, case, case.analysis.times.size, result.a)
+    st = _CaseState(name, case, case.analysis.times.size, result.a, result.problem)
     if "slsqp" in peers:
-        so = prepare(case)
-        st.nlp_frames, st.nm, st.star = nlp.nlp_frames(so), so.nm, so.star
+        st.nlp_frames = nlp.nlp_frames(st.problem)
     if osim is not None:
         st.files = opensim_peer.export(case, tmp / "models")
     return st
@@ -174,10 +176,11 @@ def _time_once(st: _CaseState, rep: int, peer: str, osim, tmp: Path) -> list[dic
         _certified(result, st.name)
     if peer == "slsqp" and st.nlp_frames is not None:
         start = time.perf_counter()
-        nlp.solve_sequence(st.nlp_frames, st.nm, st.star, st.name)
+        st.nlp_run = nlp.solve_sequence(st.nlp_frames, st.problem.nm, st.problem.star, st.name)
         row("slsqp", "optimize", time.perf_counter() - start)
     if peer == "opensim" and osim is not None:
-        run = opensim_peer.static_optimization(osim, st.case, st.files, tmp / st.name)
+        run = st.opensim_run = opensim_peer.static_optimization(osim, st.case, st.files,
+                                                                tmp / st.name)
         _opensim_ok(run, st)
         row("opensim", "load", run.load_s)
         row("opensim", "setup", run.setup_s)
@@ -192,14 +195,14 @@ def _opensim_ok(run: opensim_peer.OpenSimRun, st: _CaseState) -> None:
                           f"{run.ok}, {run.frames} of {st.frames} frames written ({detail})")
 
 
-def _accuracy(st: _CaseState, peers: tuple[str, ...], osim, tmp: Path) -> dict[str, Any]:
-    """How close each peer's answer is, from one more (untimed) pass."""
+def _accuracy(st: _CaseState, osim) -> dict[str, Any]:
+    """How close each peer's answer is, judged on its last timed run."""
     certified = int(np.all(np.isfinite(st.reference), axis=1).sum())
     row: dict[str, Any] = {"case": st.name, "frames": st.frames,
                            "mskqp_certified_frames": certified}
     row.update({k: float("nan") for k in ACCURACY_COLUMNS if k not in row})
-    if st.nlp_frames is not None:
-        run = nlp.solve_sequence(st.nlp_frames, st.nm, st.star, st.name)
+    if st.nlp_run is not None:
+        run = st.nlp_run
         acc = nlp.accuracy(st.nlp_frames, run, st.reference)
         beyond = acc.beyond_bound
         if beyond.size:
@@ -214,10 +217,9 @@ def _accuracy(st: _CaseState, peers: tuple[str, ...], osim, tmp: Path) -> dict[s
                    slsqp_max_eom_residual=float(acc.eom_residual.max()),
                    slsqp_median_iterations=float(np.median(run.iterations)),
                    slsqp_max_iterations=int(run.iterations.max()))
-    if osim is not None:
-        run = opensim_peer.static_optimization(osim, st.case, st.files, tmp / "check" / st.name)
-        _opensim_ok(run, st)
-        ours = prepare(st.case).muscles.l_mt
+    if st.opensim_run is not None:
+        run = st.opensim_run
+        ours = st.problem.muscles.l_mt
         theirs = opensim_peer.path_lengths(osim, st.case, st.files)
         row.update(opensim_frames=run.frames, opensim_messages=len(run.messages),
                    opensim_max_path_length_difference_m=float(np.max(np.abs(theirs - ours))))

@@ -44,6 +44,14 @@ class FrameSolver(Protocol):
         """Solve ``qp``; ``x0`` is the previous frame's primal solution, if any."""
 
 
+def distribution_version(name: str) -> str:
+    """The installed version of a PyPI distribution, or ``"not installed"``."""
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
 @dataclass(frozen=True)
 class Profile:
     name: str
@@ -66,10 +74,7 @@ class BackendInfo:
     forms: tuple[str, ...] = ("full", "reduced")  # the QP forms it can solve
 
     def version(self) -> str:
-        try:
-            return importlib.metadata.version(self.distribution)
-        except importlib.metadata.PackageNotFoundError:
-            return "not installed"
+        return distribution_version(self.distribution)
 
     def install_hint(self) -> str:
         return (f"pip install 'mskqp[{self.extra}]'" if self.extra

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.metadata
+import json
 import os
 import platform
 from contextlib import nullcontext
 from datetime import datetime, timezone
+from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .. import DEFAULT_SOLVER, __version__
 from ..backends import known_backends
+from ..backends.base import distribution_version
+from ..errors import MskqpError
+from ..report.files import atomic_write
 
 BASE_PACKAGES = ("numpy", "scipy", "qpsolvers")
 
@@ -27,13 +31,8 @@ def cpu_model() -> str:
 
 
 def versions() -> dict[str, str]:
-    out = {"mskqp": __version__}
-    names = list(BASE_PACKAGES) + [i.distribution for i in known_backends().values()]
-    for name in names:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = "not installed"
+    out = {"mskqp": __version__, **{name: distribution_version(name) for name in BASE_PACKAGES}}
+    out.update({i.distribution: i.version() for i in known_backends().values()})
     return out
 
 
@@ -47,6 +46,27 @@ def describe() -> dict[str, Any]:
         "python": platform.python_version(),
         "versions": versions(),
     }
+
+
+def timed_run(command: str, repeat: int, threads: int | None, **extra: Any) -> dict[str, Any]:
+    """The meta.json of a timed run (bench peers, scaling) as it starts: :func:`describe`
+    and what :func:`run_line` reads; :func:`write_meta` adds the load at the end."""
+    return {**describe(), "command": command, "repeat": repeat, "blas_threads": threads,
+            "default_solver": DEFAULT_SOLVER, **extra,
+            "load_average_start": list(os.getloadavg())}
+
+
+def write_meta(out: Path, meta: dict[str, Any]) -> None:
+    """``out/meta.json`` of a finished timed run, with the load average at its end."""
+    meta["load_average_end"] = list(os.getloadavg())
+    atomic_write(out / "meta.json", json.dumps(meta, indent=2) + "\n")
+
+
+def read_meta(out: Path, data: str, command: str) -> dict[str, Any]:
+    """The meta.json of a folder whose data file ``data`` a timed run ``command`` wrote."""
+    if not (out / data).exists():
+        raise MskqpError(f"{out}: no {data} (not a folder written by mskqp bench {command})")
+    return json.loads((out / "meta.json").read_text(encoding="utf-8"))
 
 
 def summary_line(meta: dict[str, Any]) -> str:

@@ -21,8 +21,6 @@ Data first, in OUT: ``times.csv`` (every timed repetition), ``accuracy.csv`` (pe
 
 from __future__ import annotations
 
-import json
-import os
 import tempfile
 import time
 from dataclasses import dataclass, replace
@@ -31,7 +29,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import DEFAULT_SOLVER, load_case, shipped_cases, solve
+from .. import load_case, shipped_cases, solve
 from ..errors import MskqpError
 from ..model.schema import Analysis, Case
 from ..qp.build import StaticOptimization
@@ -109,10 +107,7 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     osim = opensim_peer.opensim_module() if "opensim" in peers else None
-    meta: dict[str, Any] = {**machine.describe(), "command": command, "repeat": repeat,
-                            "frames_limit": frames, "blas_threads": threads,
-                            "default_solver": DEFAULT_SOLVER, "peers": list(peers),
-                            "load_average_start": list(os.getloadavg())}
+    meta = machine.timed_run(command, repeat, threads, frames_limit=frames, peers=list(peers))
     meta["versions"]["opensim"] = _opensim_version(osim)
     if "opensim" in peers and osim is None:
         meta["opensim_skipped"] = "opensim is not installed: pip install 'mskqp[opensim]'"
@@ -130,10 +125,9 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
                     if progress:
                         progress(f"{peer} {st.name} ({rep + 1}/{repeat})")
         accuracy = [_accuracy(st, osim) for st in states]
-    meta["load_average_end"] = list(os.getloadavg())
     atomic_write(out / "times.csv", csv_text(times, TIME_COLUMNS))
     atomic_write(out / "accuracy.csv", csv_text(accuracy, ACCURACY_COLUMNS))
-    atomic_write(out / "meta.json", json.dumps(meta, indent=2) + "\n")
+    machine.write_meta(out, meta)
     return write_peers_report(out, readme)
 
 
@@ -230,9 +224,7 @@ def read_peers(out: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, An
                                          dict[str, Any]]:
     """times.csv rows, accuracy.csv rows and meta.json of a peers folder."""
     out = Path(out)
-    if not (out / "times.csv").exists():
-        raise MskqpError(f"{out}: no times.csv (not a folder written by mskqp bench peers)")
+    meta = machine.read_meta(out, "times.csv", "peers")
     times = read_rows(out / "times.csv", TIME_COLUMNS, TEXT)
     accuracy = read_rows(out / "accuracy.csv", ACCURACY_COLUMNS, TEXT)
-    meta = json.loads((out / "meta.json").read_text(encoding="utf-8"))
     return times, accuracy, meta

@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import cProfile
 import io
-import json
-import os
 import pstats
 import time
 import tracemalloc
@@ -33,7 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import DEFAULT_SOLVER, load_case, solve
+from .. import load_case, solve
 from ..errors import MskqpError
 from ..report.files import atomic_write
 from . import machine
@@ -173,10 +171,7 @@ def run_scaling(out: str | Path, points: list[Point], repeat: int = 3, budget: f
         raise MskqpError("--repeat must be at least 1 and --budget positive")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    meta: dict[str, Any] = {**machine.describe(), "command": command, "repeat": repeat,
-                            "budget_s": budget, "blas_threads": threads,
-                            "default_solver": DEFAULT_SOLVER,
-                            "load_average_start": list(os.getloadavg())}
+    meta = machine.timed_run(command, repeat, threads, budget_s=budget)
     rows, stages = [], []
     with machine.blas_limits(threads):
         solve(load_case("chain:bodies=2,mtus=2,frames=11"))  # warm the process: imports, caches
@@ -208,10 +203,9 @@ def run_scaling(out: str | Path, points: list[Point], repeat: int = 3, budget: f
         spec = _profiled(rows) if profile_spec == "auto" else profile_spec
         if spec is not None:
             atomic_write(out / "profile.txt", profile(spec))
-    meta["load_average_end"] = list(os.getloadavg())
     atomic_write(out / "scaling.csv", csv_text(rows, COLUMNS))
     atomic_write(out / "stages.csv", csv_text(stages, STAGE_COLUMNS))
-    atomic_write(out / "meta.json", json.dumps(meta, indent=2) + "\n")
+    machine.write_meta(out, meta)
     return write_scaling_report(out, readme)
 
 
@@ -219,10 +213,8 @@ def read_scaling(out: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, 
                                            dict[str, Any], str]:
     """scaling.csv rows, stages.csv rows, meta.json and profile.txt ('' if none) of a folder."""
     out = Path(out)
-    if not (out / "scaling.csv").exists():
-        raise MskqpError(f"{out}: no scaling.csv (not a folder written by mskqp bench scaling)")
+    meta = machine.read_meta(out, "scaling.csv", "scaling")
     prof = out / "profile.txt"
     return (read_rows(out / "scaling.csv", COLUMNS, TEXT),
-            read_rows(out / "stages.csv", STAGE_COLUMNS, TEXT),
-            json.loads((out / "meta.json").read_text(encoding="utf-8")),
+            read_rows(out / "stages.csv", STAGE_COLUMNS, TEXT), meta,
             prof.read_text(encoding="utf-8") if prof.exists() else "")

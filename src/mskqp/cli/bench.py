@@ -190,8 +190,6 @@ def run_scaling(args: argparse.Namespace) -> int:
     _needs("matplotlib")
     points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
                      args.frames_model, args.seed)
-    for point in points:  # a clear error for a bad spec before anything runs
-        _ = point.options
     with _progress(len(points), "point", args) as step:
         report = sc.run_scaling(args.out, points, args.repeat, args.budget,
                                 None if args.profile == "none" else args.profile,

@@ -26,6 +26,7 @@ import pstats
 import time
 import tracemalloc
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable
 
@@ -56,7 +57,7 @@ class Point:
     series: str  # "size" or "frames"
     spec: str  # the chain spec string, frames included
 
-    @property
+    @cached_property
     def options(self):
         from ..model.generate import parse_spec
 
@@ -74,11 +75,15 @@ def _with(spec: str, **keys: Any) -> str:
 
 def grid(bodies=DEFAULT_BODIES, per_joint=DEFAULT_PER_JOINT, size_frames=DEFAULT_SIZE_FRAMES,
          frames=DEFAULT_FRAMES, frames_model=DEFAULT_FRAMES_MODEL, seed: int = 1) -> list[Point]:
-    """The points of both series, each series from cheap to dear."""
+    """The points of both series, each series from cheap to dear; a bad spec is a
+    :class:`~mskqp.errors.ModelError` here, before anything runs."""
     size = [Point("size", f"chain:bodies={n},mtus={k},frames={size_frames},seed={seed}")
             for k in sorted(per_joint) for n in sorted(bodies)]
     long = [Point("frames", _with(frames_model, frames=f)) for f in sorted(frames)]
-    return size + long
+    points = size + long
+    for point in points:
+        _ = point.options
+    return points
 
 
 def _peak_mib(case) -> float:

@@ -14,8 +14,8 @@ import sys
 from .. import __version__
 from ..errors import MskqpError
 
-COMMANDS = ("run", "bench", "compare", "plot", "cases", "show", "export-osim")
-_MODULES = {"export-osim": "export"}  # command name -> module, where they differ
+# the command modules, in the order of the help; each names its own command
+COMMAND_MODULES = ("run", "bench", "compare", "plot", "cases", "show", "export")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 
@@ -27,8 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "and forces of a prescribed motion, every frame certified.")
     parser.add_argument("--version", action="version", version=f"mskqp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{_MODULES.get(name, name)}").register(sub)
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
 
 

@@ -131,8 +131,8 @@ def run_peers(args: argparse.Namespace) -> int:
     from ..comparison import peers
 
     cases = _names(args.cases) or None
-    passes = 2 + len(set(args.peers) - {"mskqp"})
-    total = args.repeat * len(cases or peers.shipped_cases()) * passes
+    names, stages = peers.plan(cases, tuple(args.peers))
+    total = args.repeat * len(names) * len(stages)
     if "opensim" in args.peers and peers.opensim_peer.opensim_module() is None:
         print("OpenSim is not installed (pip install 'mskqp[opensim]'): its timings are skipped",
               file=sys.stderr)

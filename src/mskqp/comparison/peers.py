@@ -84,6 +84,12 @@ def _certified(result, label: str) -> None:
                           f"uncertified, e.g. {first}")
 
 
+def plan(cases: list[str] | None, peers: tuple[str, ...]) -> tuple[list[str], list[str]]:
+    """The cases and the timed stages (per repeat, each over every case) of a run."""
+    stages = ["mskqp", "mskqp+load"] + [p for p in ("slsqp", "opensim") if p in peers]
+    return list(cases or shipped_cases()), stages
+
+
 def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
               peers: tuple[str, ...] = PEERS, frames: int | None = None,
               threads: int | None = 1, progress: Callable[[str], None] | None = None,
@@ -111,13 +117,12 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
     meta["versions"]["opensim"] = _opensim_version(osim)
     if "opensim" in peers and osim is None:
         meta["opensim_skipped"] = "opensim is not installed: pip install 'mskqp[opensim]'"
-    names = list(cases or shipped_cases())
+    names, stages = plan(cases, peers)
     times: list[dict[str, Any]] = []
     with machine.blas_limits(threads), tempfile.TemporaryDirectory(prefix="mskqp-peers-") as tmp:
         states = [_prepare(name, frames, peers, osim, Path(tmp)) for name in names]
         # Within a repeat each peer takes every case in turn, so that each is timed in the
         # steady state of its own work rather than right after another peer's.
-        stages = ["mskqp", "mskqp+load"] + [p for p in ("slsqp", "opensim") if p in peers]
         for rep in range(repeat):
             for peer in stages:
                 for st in states:

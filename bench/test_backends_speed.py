@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from mskqp.backends import available_backends, backend_paths, load_all, make_solver
-from mskqp.comparison.runner import REFERENCES, CaseData
-from mskqp.model import shipped_cases
+from mskqp.bench.runner import REFERENCES, CaseData
+from mskqp import shipped_cases
 
 load_all()
 PROFILE = "high"

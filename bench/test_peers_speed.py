@@ -15,8 +15,8 @@ from __future__ import annotations
 import pytest
 
 from mskqp import load_case, prepare, shipped_cases, solve
-from mskqp.comparison import nlp, opensim_peer
-from mskqp.comparison.machine import blas_limits
+from mskqp.bench import nlp, opensim_peer
+from mskqp.bench.machine import blas_limits
 
 SCALING = ("chain:bodies=20,mtus=10,seed=1",  # the target: 200 MTUs, ≤ 1 ms per frame
            "chain:bodies=2,mtus=4,frames=10001")  # 10⁴ frames of a small model

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from mskqp.cli import main
-from mskqp.comparison.report import readme_block, shifted_geometric_mean, update_readme
-from mskqp.comparison.store import RESULT_COLUMNS, Store
+from mskqp.bench.report import readme_block, shifted_geometric_mean, update_readme
+from mskqp.bench.store import RESULT_COLUMNS, Store
 from support import weak_path
 
 pytest.importorskip("matplotlib")

@@ -8,7 +8,7 @@ import pytest
 
 from mskqp import load_case
 from mskqp.cli import main
-from mskqp.compare import ACTIVATION_TOLERANCE, VALUE_TOLERANCE, compare_results
+from mskqp.validation.formulations import ACTIVATION_TOLERANCE, VALUE_TOLERANCE, compare_results
 from mskqp.kinematics.euler import EulerFormulation
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.kinematics.rotations import euler_L, rotation_from_euler_parameters

@@ -14,8 +14,8 @@ from mskqp.cli import main
 from mskqp.errors import ModelError
 from mskqp.kinematics.topology import spanned_joints
 from mskqp.model import load_case_file
-from mskqp.model.generate import ChainKinematics, chain_case, chain_document, parse_spec
-from mskqp.model.toml_writer import toml_text
+from mskqp.generate.chains import ChainKinematics, chain_case, chain_document, parse_spec
+from mskqp.io.toml import toml_text
 from mskqp.muscles import path_kinematics
 from mskqp.muscles.moment_arms import moment_arms
 

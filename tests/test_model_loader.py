@@ -7,7 +7,7 @@ import math
 import pytest
 
 from mskqp import ModelError, load_case
-from mskqp.model import shipped_cases
+from mskqp import shipped_cases
 from support import case_text
 
 CASE1 = case_text("case1")

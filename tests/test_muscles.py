@@ -11,7 +11,7 @@ from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.muscles import SILVA_2003, muscle_state, path_kinematics
-from mskqp.solve import formulation_for
+from mskqp.pipeline.solve import formulation_for
 
 
 @pytest.mark.parametrize("form", ["fcc", "euler"])
@@ -96,7 +96,7 @@ def test_length_rates_of_the_tree_are_the_path_jacobian_times_D(name):
     general = paths.length_rates(motion.driver_jacobian, None, drivers)
     assert np.allclose(closed, general, rtol=0, atol=1e-13)
     # and the lengthening velocity is R θ̇
-    from mskqp.kinematics.drivers import driver_angle
+    from mskqp.motion.laws import driver_angle
 
     rates = np.column_stack([driver_angle(d, motion.t)[1] for d in case.drivers])
     assert np.allclose(paths.v_mt, np.einsum("fid,fd->fi", closed, rates), rtol=0, atol=1e-13)

@@ -13,13 +13,13 @@ from scipy.spatial.transform import Rotation
 from mskqp import load_case
 from mskqp.cli import main
 from mskqp.errors import ModelError
-from mskqp.interop.osim import body_fixed_xyz, export_osim, osim_document
-from mskqp.interop.results import motion_storage
-from mskqp.interop.storage import read_storage, write_storage
-from mskqp.kinematics.drivers import driver_angle
+from mskqp.export.osim import body_fixed_xyz, export_osim, osim_document
+from mskqp.report.storage import motion_storage
+from mskqp.io.storage import read_storage, write_storage
+from mskqp.motion.laws import driver_angle
 from mskqp.kinematics.rotations import rotation_from_euler_parameters
 from mskqp.muscles.moment_arms import moment_arms
-from mskqp.solve import prepare
+from mskqp.pipeline.solve import prepare
 from support import CASES, opensim_or_skip, solved
 
 AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issue 5)

@@ -11,8 +11,8 @@ import pytest
 
 from mskqp import Tolerances, solve
 from mskqp.cli import main
-from mskqp.comparison import nlp, peers
-from mskqp.comparison.peers_report import README_END, README_START, summary
+from mskqp.bench import nlp, peers
+from mskqp.bench.peers_report import README_END, README_START, summary
 from support import solved
 
 

@@ -31,7 +31,8 @@ import mskqp
 from support import case_text, solver_for
 from mskqp.cli import main
 from mskqp.kinematics.fcc import FCCFormulation
-from mskqp.model import parse_case, shipped_cases
+from mskqp import shipped_cases
+from mskqp.model import parse_case
 from mskqp.muscles import path_kinematics
 
 H = 1e-6

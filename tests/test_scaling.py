@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from mskqp.cli import main
-from mskqp.comparison import scaling
-from mskqp.comparison.scaling_report import frames_slope
+from mskqp.bench import scaling
+from mskqp.bench.scaling_report import frames_slope
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_cli_scaling_and_bad_specs(tmp_path, capsys):
 
 
 def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
-    from mskqp.comparison.scaling_report import README_END, README_START, write_scaling_report
+    from mskqp.bench.scaling_report import README_END, README_START, write_scaling_report
 
     out, _ = tiny
     readme = tmp_path / "README.md"

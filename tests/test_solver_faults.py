@@ -134,7 +134,7 @@ def test_cli_fallback_rescues_frames_a_loose_solver_gets_wrong(tmp_path, capsys)
 
 
 def test_time_limit_is_handed_to_solvers_that_have_one():
-    from mskqp.fallback import SolverChain
+    from mskqp.pipeline.chain import SolverChain
 
     chain = SolverChain.of("osqp:high", ["clarabel:high", "proxqp:high"], time_limit=2.0)
     assert [s.options.get("time_limit") for s in chain.solvers] == [2.0, 2.0, None]

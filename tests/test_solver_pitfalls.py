@@ -10,7 +10,7 @@ import pytest
 
 from mskqp.backends import base, known_backends, make_solver
 from mskqp.backends.base import check_profile
-from mskqp.comparison.runner import CaseData, Config, run_config
+from mskqp.bench.runner import CaseData, Config, run_config
 from mskqp.errors import ProfileError
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QP

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mskqp
-from mskqp.qp.certify import Tolerances, certify
+from mskqp.pipeline.certify import Tolerances, certify
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QPSolution
 from support import CASES, solved, weak

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from mskqp.errors import MskqpError
-from mskqp.interop.results import storage_names
-from mskqp.interop.storage import Storage, read_storage, storage_text, write_storage
+from mskqp.report.storage import storage_names
+from mskqp.io.storage import Storage, read_storage, storage_text, write_storage
 from support import opensim_or_skip, solved
 
 

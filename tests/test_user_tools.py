@@ -13,7 +13,7 @@ import pytest
 from mskqp import load_case
 from mskqp.cli import main
 from mskqp.errors import MskqpError
-from mskqp.overview import degrees_of_freedom
+from mskqp.cli.show import degrees_of_freedom
 from mskqp.report.reader import case_folders, read_case
 from mskqp.report.series import QUANTITIES, series_of
 from mskqp.report.tidy import TIDY_COLUMNS, tidy_columns
@@ -220,7 +220,7 @@ def test_readme_fig8_commands(tmp_path, monkeypatch):
 
 
 def test_show_reads_a_model_file(capsys):
-    from mskqp.model.locate import data_dir
+    from mskqp.io.data import data_dir
 
     assert main(["show", str(data_dir("cases") / "case4.toml")]) == 0
     out = capsys.readouterr().out

@@ -11,18 +11,13 @@ Library entry points::
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("mskqp")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+source"
-
-from .errors import KinematicsError, ModelError, MskqpError, SolverUnavailable  # noqa: E402
-from .model import Case, load_case, shipped_cases  # noqa: E402
-from .qp.certify import Tolerances  # noqa: E402
-from .result import Result  # noqa: E402
-from .solve import DEFAULT_FORM, DEFAULT_SOLVER, prepare, solve  # noqa: E402
+from .errors import KinematicsError, ModelError, MskqpError, SolverUnavailable
+from .io.version import __version__
+from .model import Case
+from .pipeline.cases import load_case, shipped_cases
+from .pipeline.certify import Tolerances
+from .pipeline.result import Result
+from .pipeline.solve import DEFAULT_FORM, DEFAULT_SOLVER, prepare, solve
 
 __all__ = [
     "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",

@@ -27,7 +27,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from ..errors import ProfileError, SolverUnavailable
-from ..model.locate import data_dir
+from ..io.data import data_dir
 from ..qp.problem import QP, QPSolution
 
 

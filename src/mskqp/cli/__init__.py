@@ -11,11 +11,11 @@ import argparse
 import importlib
 import sys
 
-from .. import __version__
+from ..io.version import __version__
 from ..errors import MskqpError
 
 # the command modules, in the order of the help; each names its own command
-COMMAND_MODULES = ("run", "bench", "compare", "plot", "cases", "show", "export")
+COMMAND_MODULES = ("run", "bench", "compare_formulations", "plot", "cases", "show", "export")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import MskqpError
-from ..qp.build import FORMS
+from ..problem.static_optimization import FORMS
 from . import progress
 
 DEFAULT_MODE = "solvers"
@@ -90,8 +90,8 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
 
 
 def run_solvers(args: argparse.Namespace) -> int:
-    from ..comparison import expand, run_bench
-    from ..comparison.report import write_report
+    from ..bench import expand, run_bench
+    from ..bench.report import write_report
 
     _needs("matplotlib")
     configs = expand(_names(args.cases), _names(args.solvers), _names(args.profiles),
@@ -107,7 +107,7 @@ def run_solvers(args: argparse.Namespace) -> int:
 
 
 def register_peers(sub: argparse._SubParsersAction) -> None:
-    from ..comparison.peers import PEERS
+    from ..bench.peers import PEERS
 
     p = sub.add_parser(
         "peers", help="frames per second of mskqp, the classical NLP (SLSQP) and OpenSim",
@@ -128,7 +128,7 @@ def register_peers(sub: argparse._SubParsersAction) -> None:
 
 
 def run_peers(args: argparse.Namespace) -> int:
-    from ..comparison import peers
+    from ..bench import peers
 
     cases = _names(args.cases) or None
     names, stages = peers.plan(cases, tuple(args.peers))
@@ -143,7 +143,7 @@ def run_peers(args: argparse.Namespace) -> int:
         except (peers.PeerFailure, peers.nlp.BaselineFailure) as exc:
             print(f"mskqp: error: {exc}", file=sys.stderr)
             return 1
-    from ..comparison.peers_report import summary
+    from ..bench.peers_report import summary
 
     for label, ratio in summary(peers.read_peers(args.out)[0])["ratios"]:
         print(f"{label}: {ratio:,.1f}x")
@@ -152,7 +152,7 @@ def run_peers(args: argparse.Namespace) -> int:
 
 
 def register_scaling(sub: argparse._SubParsersAction) -> None:
-    from ..comparison import scaling as sc
+    from ..bench import scaling as sc
 
     p = sub.add_parser(
         "scaling", help="µs per frame and peak memory against model size and frames",
@@ -185,7 +185,7 @@ def register_scaling(sub: argparse._SubParsersAction) -> None:
 
 
 def run_scaling(args: argparse.Namespace) -> int:
-    from ..comparison import scaling as sc
+    from ..bench import scaling as sc
 
     _needs("matplotlib")
     points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
@@ -195,7 +195,7 @@ def run_scaling(args: argparse.Namespace) -> int:
                                 None if args.profile == "none" else args.profile,
                                 args.threads or None, lambda point: step(point.spec),
                                 _command(), args.readme)
-    from ..comparison.scaling_report import verdicts
+    from ..bench.scaling_report import verdicts
 
     rows = sc.read_scaling(args.out)[0]
     for line in verdicts(rows):
@@ -214,9 +214,9 @@ def register_report(sub: argparse._SubParsersAction) -> None:
 
 
 def run_report(args: argparse.Namespace) -> int:
-    from ..comparison.peers_report import write_peers_report
-    from ..comparison.report import write_report
-    from ..comparison.scaling_report import write_scaling_report
+    from ..bench.peers_report import write_peers_report
+    from ..bench.report import write_report
+    from ..bench.scaling_report import write_scaling_report
 
     _needs("matplotlib")
     writers = {"times.csv": write_peers_report, "scaling.csv": write_scaling_report,

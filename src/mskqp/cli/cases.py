@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..model import load_case, shipped_cases
+from ..pipeline.cases import load_case, shipped_cases
 
 GENERATED = "chain:bodies=N,mtus=K[,seed=S,…]"
 
@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.write:
-        from ..model.generate import write_spec
+        from ..generate.chains import write_spec
 
         spec, path = args.write
         print(f"wrote {write_spec(spec, Path(path))} ({len(load_case(spec).mtus)} MTUs)")

@@ -6,10 +6,10 @@ import argparse
 from pathlib import Path
 
 from ..errors import MskqpError
-from ..interop.osim import export_osim
-from ..interop.results import motion_storage
-from ..interop.storage import write_storage
-from ..model import load_case
+from ..export.osim import export_osim
+from ..report.storage import motion_storage
+from ..io.storage import write_storage
+from ..pipeline.cases import load_case
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -9,8 +9,8 @@ import sys
 from typing import Any
 
 from ..errors import MskqpError
-from ..qp.reserves import NEGLIGIBLE_SHARE
-from ..result import Result
+from ..problem.reserves import NEGLIGIBLE_SHARE
+from ..pipeline.result import Result
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

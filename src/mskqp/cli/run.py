@@ -7,10 +7,10 @@ import sys
 import time
 from pathlib import Path
 
-from ..model import load_case, shipped_cases
-from ..qp.build import FORMS
+from ..pipeline.cases import load_case, shipped_cases
+from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
-from ..solve import DEFAULT_FORM, DEFAULT_SOLVER, FORMULATIONS, solve
+from ..pipeline.solve import DEFAULT_FORM, DEFAULT_SOLVER, FORMULATIONS, solve
 from . import progress, robustness, summary
 
 OUTPUT_FORMATS = ("report", "tidy")

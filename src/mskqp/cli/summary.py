@@ -11,7 +11,7 @@ import numpy as np
 from ..report.writer import summary
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..pipeline.result import Result
 
 # (label, FrameCheck field, unit) of the residual line: the backends' own answers
 _RESIDUALS = (("EOM", "eom_residual", " N"), ("|λ*|", "lambda_star_max", " N·m"),

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..model.schema import Driver
 from .base import ConstraintInfo
-from .drivers import driver_angle
+from ..motion.laws import driver_angle
 
 
 @dataclass(frozen=True)

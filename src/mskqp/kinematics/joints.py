@@ -13,7 +13,7 @@ import numpy as np
 from ..model.schema import Case, Driver, Joint
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms
-from .drivers import driver_angle
+from ..motion.laws import driver_angle
 from .rotations import rotation_from_euler_parameters
 
 

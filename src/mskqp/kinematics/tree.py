@@ -22,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..model.schema import GROUND, Case, Joint
-from .drivers import driver_angle
+from ..motion.laws import driver_angle
 from .rotations import cross, rotation_from_euler_parameters, skew
 
 

@@ -19,7 +19,7 @@ from .series import CaseSeries, series_of
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..result import Result
+    from ..pipeline.result import Result
 
 INSTALL_HINT = "install the plotting extra: pip install 'mskqp[plot]'"
 

@@ -15,7 +15,7 @@ import numpy as np
 from .writer import MTU_COLUMNS, mtu_quantities
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..pipeline.result import Result
 
 QUANTITIES: dict[str, str] = dict(MTU_COLUMNS[1:])  # name -> unit
 

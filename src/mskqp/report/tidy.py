@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Iterable
 import numpy as np
 
 from ..errors import MskqpError
-from .files import atomic_write
+from ..io.files import atomic_write
 from .series import QUANTITIES, CaseSeries
 
 if TYPE_CHECKING:

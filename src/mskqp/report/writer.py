@@ -25,13 +25,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import __version__
-from ..interop.results import storage_names, write_result_storage
-from .files import atomic_write
+from ..io.version import __version__
+from .storage import storage_names, write_result_storage
+from ..io.files import atomic_write
 from .folder import SUMMARY, staged
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..pipeline.result import Result
 
 MTU_COLUMNS = (
     ("t", "s"), ("a", "-"), ("F_MT", "N"), ("F_CE", "N"), ("F_PE", "N"), ("f_hat_CE", "N"),

@@ -1,0 +1,221 @@
+"""Solve and judge: one run is a case's 201 frames through one solver, path, profile, form.
+
+Kinematics, muscle states and every frame's QP are computed once per case and
+form, before any timing; the time of a frame is that of the backend call
+(``FrameSolver.solve``, the solver's data handling included), the median over
+``repeat`` passes through the whole sequence, each pass with a fresh solver so
+warm starts run as they would in one analysis. Every frame of the first pass is
+judged by :func:`~mskqp.qp.certify.certify` with every check at the profile's
+tolerance; a frame succeeds only if the solver claims success *and* every check
+passes, so a solver that claims success wrongly is counted as such.
+"""
+
+from __future__ import annotations
+
+import time
+
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from ..backends import available_backends, backend_paths, known_backends, make_solver, parse_spec
+from ..errors import MskqpError
+from ..pipeline.cases import shipped_cases
+from ..problem.static_optimization import FORMS
+from ..pipeline.certify import Tolerances, certify_frame
+from ..qp.exact import error_bound, exact_solve
+from ..qp.problem import QP, QPSolution
+from ..pipeline.solve import prepare
+from . import machine
+from .store import Store, row_key
+
+REFERENCES = ("cvxpy",)  # backends that are references, not contenders: run when named
+
+
+def case_label(case: str) -> str:
+    """A case's name in the results: the shipped name, or a case file's stem."""
+    return Path(case).stem if case.endswith(".toml") else case
+
+
+@dataclass(frozen=True)
+class Config:
+    case: str  # shipped case name or case file
+    solver: str  # backend name
+    path: str
+    profile: str
+    form: str
+
+    @property
+    def fields(self) -> dict[str, str]:
+        """The row fields that identify this run."""
+        return {**vars(self), "case": case_label(self.case)}
+
+    @property
+    def key(self) -> str:
+        return row_key(self.fields)
+
+    @property
+    def spec(self) -> str:
+        return f"{self.solver}/{self.path}:{self.profile}"
+
+
+def default_solvers() -> list[str]:
+    return [b for b in available_backends() if b not in REFERENCES]
+
+
+def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = None,
+           profiles: Iterable[str] | None = None,
+           forms: Iterable[str] | None = None) -> list[Config]:
+    """Every run of the comparison, ordered case, form, solver, path, profile.
+
+    ``solvers``: backend names (every path it has here) or ``backend/path``;
+    default every installed backend but the references. ``profiles``: default
+    every profile of each backend.
+    """
+    cases = list(cases or shipped_cases())
+    forms = list(forms or FORMS)
+    for form in forms:
+        if form not in FORMS:
+            raise MskqpError(f"unknown form '{form}'; forms: {', '.join(FORMS)}")
+    runs = []
+    for item in solvers or default_solvers():
+        name, _, path = item.partition("/")
+        spec = parse_spec(item)  # a clear error for an unknown or missing backend or path
+        paths = [path] if path else backend_paths(spec.backend)
+        for p in profiles or known_backends()[name].profiles:
+            for one in paths:
+                parse_spec(f"{name}/{one}:{p}")
+                runs.append((name, one, p))
+    return [Config(case, name, path, profile, form)
+            for case in cases for form in forms for name, path, profile in runs
+            if form in known_backends()[name].forms]
+
+
+class CaseData:
+    """A case's frames in one form, built once: every QP, as the backends get them."""
+
+    def __init__(self, case: str, form: str):
+        self.so = prepare(case, form=form)
+        self.qps: list[QP] = [self.so.build(k) for k in range(self.so.frames)]
+
+    @cached_property
+    def reference(self) -> dict[str, Any]:
+        """The accuracy of the reference optimum (exact active set) over every frame."""
+        so = self.so
+        bounds = []
+        for k in range(so.frames):
+            reduced = so.reduced(k)
+            ref = exact_solve(reduced)
+            bounds.append(error_bound(reduced, ref) if ref.found else np.inf)
+        return {"frames": so.frames, "max_error_bound": max(bounds),
+                "median_error_bound": float(np.median(bounds))}
+
+
+def _sequence(config: Config, data: CaseData) -> tuple[list[QPSolution], np.ndarray, int]:
+    """One pass through every frame with a fresh solver: answers, times (s), setups.
+
+    A backend that takes every frame at once (``solve_frames``) gets them so, as
+    :func:`mskqp.solve` runs it, and its time is shared evenly between the frames."""
+    solver = make_solver(config.spec)
+    if hasattr(solver, "solve_frames"):
+        start = time.perf_counter()
+        batch = solver.solve_frames(data.so.reduced_frames())
+        per_frame = (time.perf_counter() - start) / len(data.qps)
+        sols = [QPSolution(batch.x[k], batch.mu[k], batch.z[k], bool(batch.converged[k]),
+                           "optimal (KKT verified)" if batch.converged[k] else "not found",
+                           int(batch.iterations[k]), per_frame) for k in range(len(data.qps))]
+        return sols, np.full(len(data.qps), per_frame), 1
+    x0, sols, times = None, [], np.empty(len(data.qps))
+    for k, qp in enumerate(data.qps):
+        sol = solver.solve(qp, x0)
+        times[k] = sol.solve_time
+        if sol.x is not None and sol.x.shape == (qp.n,) and np.all(np.isfinite(sol.x)):
+            x0 = sol.x
+        sols.append(sol)
+    return sols, times, getattr(solver, "setups", len(data.qps))
+
+
+def run_config(config: Config, data: CaseData,
+               repeat: int = 1) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Solve and judge one run: its results row and its frame rows."""
+    tolerance = known_backends()[config.solver].profiles[config.profile].tolerance
+    tol = Tolerances.uniform(tolerance)
+    sols, first, setups = _sequence(config, data)
+    times = [first] + [_sequence(config, data)[1] for _ in range(repeat - 1)]
+    solve_us = np.median(np.array(times), axis=0) * 1e6
+    so = data.so
+    frames = []
+    for k, (qp, sol) in enumerate(zip(data.qps, sols)):
+        c = certify_frame(so, k, qp, sol, tol)[2]
+        frames.append({
+            "frame": k, "t": float(so.motion.t[k]), "status": sol.status, "found": sol.found,
+            "iterations": sol.iterations, "solve_us": float(solve_us[k]),
+            "eom_residual": c.eom_residual, "primal_residual": c.primal_residual,
+            "dual_residual": c.dual_residual, "duality_gap": c.duality_gap,
+            "bound_violation": c.bound_violation, "lambda_star_max": c.lambda_star_max,
+            "activation_error": c.activation_error, "success": c.ok,
+            "failures": "; ".join(c.failures) or "-",
+        })
+    return summarize(config, tolerance, frames, solve_us, setups, repeat), frames
+
+
+def _max(values: list[float]) -> float:
+    arr = np.array(values, dtype=float)
+    return float(np.nanmax(arr)) if np.any(~np.isnan(arr)) else float("nan")
+
+
+def summarize(config: Config, tolerance: float, frames: list[dict[str, Any]],
+              solve_us: np.ndarray, setups: int, repeat: int) -> dict[str, Any]:
+    success = np.array([f["success"] for f in frames])
+    found = np.array([f["found"] for f in frames])
+    iterations = [f["iterations"] for f in frames if f["iterations"] >= 0]
+    return {
+        **config.fields, "tolerance": tolerance, "frames": len(frames),
+        "success_rate": float(success.mean()),
+        "claimed_but_failed": int(np.sum(found & ~success)),
+        "failed_frames": int(np.sum(~success)),
+        "max_activation_error": _max([f["activation_error"] for f in frames]),
+        "max_primal_residual": _max([f["primal_residual"] for f in frames]),
+        "max_dual_residual": _max([f["dual_residual"] for f in frames]),
+        "max_duality_gap": _max([f["duality_gap"] for f in frames]),
+        "median_solve_us": float(np.median(solve_us)),
+        "p95_solve_us": float(np.percentile(solve_us, 95)),
+        "total_s": float(np.sum(solve_us) * 1e-6),
+        "median_iterations": float(np.median(iterations)) if iterations else -1.0,
+        "setups": setups, "repeat": repeat,
+    }
+
+
+def run_bench(out: str, configs: list[Config], repeat: int = 1,
+              progress: Callable[[Config], None] | None = None,
+              command: str = "") -> Store:
+    """Run every config not yet in ``out/results.csv``; finished rows are kept."""
+    if repeat < 1:
+        raise MskqpError(f"--repeat must be at least 1, got {repeat}")
+    store = Store(out)
+    store.create()
+    store.add_session({**machine.describe(), "command": command})
+    done = store.done()
+    references = store.references()
+    data: dict[tuple[str, str], CaseData] = {}
+    for config in configs:
+        if config.key in done:
+            if progress:
+                progress(config)
+            continue
+        case_form = (config.case, config.form)
+        if case_form not in data:
+            data.clear()  # configs come ordered by case and form: keep one in memory
+            data[case_form] = CaseData(*case_form)
+            label = case_label(config.case)
+            if label not in references:
+                references[label] = {**data[case_form].reference, "case": label}
+                store.add_reference(references[label])
+        row, frames = run_config(config, data[case_form], repeat)
+        store.add(row, frames)
+        if progress:
+            progress(config)
+    return store

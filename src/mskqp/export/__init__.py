@@ -1,0 +1,1 @@
+"""Models written for other tools: OpenSim model files."""

@@ -1,0 +1,1 @@
+"""Generated models: chains of N bodies with k MTUs per joint."""

@@ -1,0 +1,1 @@
+"""Driver motion laws: θ(t), θ̇(t), θ̈(t) of each prescribed coordinate."""

@@ -1,0 +1,1 @@
+"""The pipeline: case → kinematics → muscles → problem → solver chain → certified Result."""

@@ -1,0 +1,116 @@
+"""Checks of a prepared case that turn numerical trouble into a located user error.
+
+The pipeline's stages compute with floating point; a model whose numbers overflow
+(a mass of 1e308 kg), or whose muscle path folds onto itself (two consecutive path
+points on different bodies meeting during the motion), would otherwise carry NaN
+or inf into the QP. These checks run before any QP is solved and raise a
+:class:`ModelError` naming the model file, the item, the frame and the fix.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+from ..errors import KinematicsError, ModelError
+from ..kinematics.analysis import Motion
+from ..kinematics.base import Formulation
+from ..motion.laws import driver_angle
+from ..model.schema import Case
+from ..muscles.path import PathKinematics
+
+# A path segment shorter than this (m) has no direction: its MTU force has no line of action.
+MIN_SEGMENT = 1e-9
+
+
+def source(case: Case) -> str:
+    return str(case.source) if case.source else case.name
+
+
+@contextmanager
+def located(case: Case) -> Iterator[None]:
+    """Prefix kinematic errors with the model file they come from."""
+    try:
+        yield
+    except KinematicsError as exc:
+        raise KinematicsError(f"{source(case)}: {exc}") from None
+
+
+def check_drivers(case: Case) -> None:
+    """Every driver's angle, rate and acceleration are finite over the time window."""
+    t = case.analysis.times
+    for d in case.drivers:
+        levels = driver_angle(d, t)
+        if np.isfinite(levels).all():  # the usual case, in one test
+            continue
+        for label, values in zip(("angle", "rate", "acceleration"), levels):
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise ModelError(source(case), f"drivers.{d.name}",
+                                 f"the prescribed {label} overflows at frame {bad[0]} "
+                                 f"(t = {t[bad[0]]:.6g} s); check amplitude_deg and period")
+
+
+def check_motion(case: Case, motion: Motion) -> None:
+    """Positions, velocities and accelerations of every frame are finite."""
+    for label, values in (("positions", motion.q), ("velocities", motion.qd),
+                          ("accelerations", motion.qdd)):
+        if np.isfinite(values).all():
+            continue
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        raise ModelError(source(case), "drivers",
+                         f"the {label} of the motion overflow at frame {bad[0]} (t = "
+                         f"{motion.t[bad[0]]:.6g} s); check the drivers' amplitude_deg "
+                         "and period and the model's lengths")
+
+
+def check_paths(case: Case, motion: Motion, paths: PathKinematics) -> None:
+    """Every MTU path has segments of positive length and a finite length and velocity."""
+    if ((paths.segments >= MIN_SEGMENT).all() and np.isfinite(paths.l_mt).all()
+            and np.isfinite(paths.v_mt).all()):
+        return  # the usual case; otherwise find the first MTU at fault
+    first = 0
+    for i, mtu in enumerate(case.mtus):
+        seg = paths.segments[:, first:first + len(mtu.points) - 1]
+        first += len(mtu.points) - 1
+        short = np.argwhere(~(seg >= MIN_SEGMENT))
+        if short.size:
+            k, s = short[0]
+            raise ModelError(
+                source(case), f"mtus.{mtu.name}.points[{s + 1}]",
+                f"meets points[{s}] at frame {k} (t = {motion.t[k]:.6g} s; segment length "
+                f"{seg[k, s]:.3g} m): the path has no direction there; move one of the points")
+        bad = np.flatnonzero(~(np.isfinite(paths.l_mt[:, i]) & np.isfinite(paths.v_mt[:, i])))
+        if bad.size:
+            k = bad[0]
+            raise ModelError(
+                source(case), f"mtus.{mtu.name}",
+                f"path length or lengthening velocity is not finite at frame {k} (t = "
+                f"{motion.t[k]:.6g} s); check the magnitudes of its points and of the body "
+                "poses (SI units, m)")
+
+
+def check_equations(case: Case, f: Formulation, motion: Motion, Q_known: np.ndarray,
+                    R: np.ndarray) -> None:
+    """The equations of motion of every frame have finite terms: the known forces
+    Q_known (F, n) by coordinate, the MTU length rates R (F, nm, nd) by MTU."""
+    if np.isfinite(Q_known).all() and np.isfinite(R).all():
+        return
+    bad = np.argwhere(~np.isfinite(Q_known))
+    if bad.size:
+        k, j = bad[0]
+        coordinate = f.coordinate_names[j]
+        raise ModelError(
+            source(case), f"bodies.{coordinate.split('.')[0]}",
+            f"the known forces (gravity, loads, inertia) overflow at frame {k} "
+            f"(t = {motion.t[k]:.6g} s) in coordinate {coordinate}; check the magnitudes of "
+            "this body's mass, inertia, forces and points (SI units)")
+    bad = np.argwhere(~np.all(np.isfinite(R), axis=2))
+    if bad.size:
+        k, i = bad[0]
+        raise ModelError(
+            source(case), f"mtus.{case.mtus[i].name}",
+            f"its moment arms are not finite at frame {k} (t = {motion.t[k]:.6g} s); check "
+            "the magnitudes of its points and of the body poses (SI units, m)")

@@ -1,0 +1,91 @@
+"""Why a frame has no solution: the degrees of freedom whose muscles lack capacity.
+
+The reduced QP's equality rows are one moment balance per muscle-driven angle θ_d
+(N·m): X*_d a - τ_d = y*_d, where a are the activations and τ_d a reserve moment
+(zero without reserves). Written as moments along θ_d:
+
+    T_d  = -y*_d              the active moment the motion needs (passive forces counted)
+    μ_d  = -X*_d a            the moment the muscles produce at activations a
+    μ_d ∈ [Σ min(0, -X*_di), Σ max(0, -X*_di)] over 0 ≤ a ≤ 1, one θ_d at a time
+
+A frame is infeasible when no a in [0, 1] gives μ = T for all θ_d at once. The
+missing moments are the smallest reserves that would make it feasible, in the
+least-squares sense: τ = T - μ(a_ls) with a_ls = argmin |μ(a) - T| over 0 ≤ a ≤ 1
+(a bounded least-squares problem, solved exactly by BVLS). A coordinate can lack
+capacity even when its own range contains T_d: its muscles are needed elsewhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..problem.static_optimization import StaticOptimization
+
+
+@dataclass(frozen=True)
+class Shortfall:
+    """One muscle-driven angle of an infeasible frame; moments in N·m along the angle."""
+
+    coordinate: str  # the driver's name
+    joint: str
+    required: float  # T_d
+    low: float  # smallest μ_d over 0 ≤ a ≤ 1
+    high: float  # largest μ_d
+    missing: float  # least-squares reserve moment T_d - μ_d(a_ls)
+
+    def __str__(self) -> str:
+        return (f"{self.coordinate} ({self.joint}) lacks {abs(self.missing):.4g} N·m "
+                f"(needs {self.required:.4g} N·m, its muscles reach {self.low:.4g} to "
+                f"{self.high:.4g} N·m)")
+
+
+@dataclass(frozen=True)
+class Infeasibility:
+    """A frame whose motion the muscles cannot produce at 0 ≤ a ≤ 1."""
+
+    frame: int
+    t: float
+    shortfalls: tuple[Shortfall, ...]  # only the coordinates that lack capacity
+
+    @property
+    def missing(self) -> float:
+        """Largest missing moment over the coordinates, N·m."""
+        return max(abs(s.missing) for s in self.shortfalls)
+
+    def __str__(self) -> str:
+        return ("infeasible: the muscles cannot produce this frame's motion: "
+                + "; ".join(map(str, self.shortfalls)))
+
+
+def moment_balance(so: StaticOptimization, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(-X*, T) of frame k: muscle moments per unit activation (nd, nm) and required T (nd,)."""
+    return -so.X_star[k], -so.y_star[k]
+
+
+def required_moments(so: StaticOptimization) -> np.ndarray:
+    """T (F, nd): the active moment about each muscle-driven angle, N·m, per frame."""
+    return -so.y_star
+
+
+def diagnose_frame(so: StaticOptimization, k: int, tol: float = 1e-8) -> Infeasibility | None:
+    """The shortfall of frame k when its muscles cannot produce its motion (missing
+    moment above ``tol`` N·m on some angle), else None."""
+    from scipy.optimize import lsq_linear  # only failed frames need it
+
+    mu, T = moment_balance(so, k)
+    if T.size == 0:
+        return None
+    fit = lsq_linear(mu, T, bounds=(0.0, 1.0), method="bvls", tol=1e-14)
+    missing = T - mu @ fit.x
+    if not np.max(np.abs(missing)) > tol:
+        return None
+    constraints = so.formulation.constraints
+    drivers = {d.name: d for d in so.case.drivers}
+    shortfalls = tuple(
+        Shortfall(constraints[row].name, drivers[constraints[row].owner].joint, float(T[d]),
+                  float(np.minimum(mu[d], 0).sum()), float(np.maximum(mu[d], 0).sum()),
+                  float(missing[d]))
+        for d, row in enumerate(so.star) if abs(missing[d]) > tol)
+    return Infeasibility(k, float(so.motion.t[k]), shortfalls)

@@ -1,0 +1,1 @@
+"""Cross-validation of mskqp against itself: the two multibody formulations."""

@@ -66,7 +66,7 @@ def test_scaling_point(benchmark, spec):
     case = load_case(spec)
     solve(load_case("chain:bodies=2,mtus=2,frames=11"))  # warm
     benchmark.group = "scaling"
-    benchmark.extra_info["mtus"] = len(case.mtus)
-    benchmark.extra_info["frames"] = int(case.analysis.times.size)
+    benchmark.extra_info["mtus"] = len(case.model.mtus)
+    benchmark.extra_info["frames"] = int(case.motion.analysis.times.size)
     result = benchmark.pedantic(solve, args=(case,), rounds=2, iterations=1)
     assert result.certified.sum() > 0  # a sanity check: certification is the tests' job

@@ -28,7 +28,7 @@ def solved(case: str, form: str = mskqp.DEFAULT_FORM, formulation: str = "fcc") 
 @cache
 def case_text(name: str) -> str:
     """The text of a shipped case file."""
-    return Path(mskqp.load_case(name).source).read_text()
+    return Path(mskqp.load_case(name).model.source).read_text()
 
 
 def edited(*pairs: tuple[str, str], name: str = "case1") -> str:
@@ -66,3 +66,10 @@ def opensim_or_skip():
     osim.Logger.removeFileSink()
     osim.Logger.setLevelString("warn")
     return osim
+
+
+def with_model(case: mskqp.Case, **changes) -> mskqp.Case:
+    """``case`` with its model's fields replaced (its motion kept)."""
+    from dataclasses import replace
+
+    return replace(case, model=replace(case.model, **changes))

@@ -11,7 +11,7 @@ from mskqp.cli import main
 from mskqp.validation.formulations import ACTIVATION_TOLERANCE, VALUE_TOLERANCE, compare_results
 from mskqp.kinematics.euler import EulerFormulation
 from mskqp.kinematics.fcc import FCCFormulation
-from mskqp.kinematics.rotations import euler_L, rotation_from_euler_parameters
+from mskqp.geometry.rotations import euler_L, rotation_from_euler_parameters
 from mskqp.report.writer import BODY_COLUMNS, MTU_COLUMNS
 from support import CASES, solved
 
@@ -48,7 +48,7 @@ def test_both_formulations_do_the_same_virtual_work_in_3d_motion():
     case = load_case("case5")  # three bodies, gravity and an external point force
     f, e = FCCFormulation(case), EulerFormulation(case)
     for _ in range(5):
-        (qf, qdf, qddf, dqf), (qe, qde, qdde, dqe) = _rigid_motion(len(case.bodies))
+        (qf, qdf, qddf, dqf), (qe, qde, qdde, dqe) = _rigid_motion(len(case.model.bodies))
         inertia_f = dqf @ f.inertia_forces(qf, qdf, qddf)[0]
         inertia_e = dqe @ e.inertia_forces(qe, qde, qdde)[0]
         assert inertia_e == pytest.approx(inertia_f, rel=1e-12, abs=1e-12)
@@ -63,7 +63,7 @@ def test_gyroscopic_term_of_a_spinning_axisymmetric_body():
     # J' = diag(I, I, I_s) and ω̇' = 0 needs the moment ω' × J'ω' = (Ω_t Ω_s (I_s - I), 0, 0).
     case = load_case("case1")
     e = EulerFormulation(case)
-    I, I_s = case.bodies[0].inertia[0], case.bodies[0].inertia[2]
+    I, I_s = case.model.bodies[0].inertia[0], case.model.bodies[0].inertia[2]
     w_t, w_s = 0.7, 5.0
     p = np.array([1.0, 0.0, 0.0, 0.0])
     pd = 0.5 * euler_L(p).T @ np.array([0.0, w_t, w_s])

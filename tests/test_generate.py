@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 import mskqp
+from chain_oracle import ChainKinematics
 from mskqp.cli import main
 from mskqp.errors import ModelError
 from mskqp.kinematics.topology import spanned_joints
 from mskqp.model import load_case_file
-from mskqp.generate.chains import ChainKinematics, chain_case, chain_document, parse_spec
+from mskqp.generate.chains import chain_case, chain_document, parse_spec
 from mskqp.io.toml import toml_text
 from mskqp.muscles import path_kinematics
 from mskqp.muscles.moment_arms import moment_arms
@@ -41,17 +42,17 @@ def test_structure_follows_the_options(spec):
     opts = parse_spec(spec)
     case = mskqp.load_case(spec)
     N, k = opts.bodies, opts.mtus
-    assert len(case.bodies) == len(case.joints) == N and len(case.mtus) == N * k
-    universal = [j.name for j in case.joints if j.type == "universal"]
+    assert len(case.model.bodies) == len(case.model.joints) == N and len(case.model.mtus) == N * k
+    universal = [j.name for j in case.model.joints if j.type == "universal"]
     assert universal == ([f"J{i}" for i in range(opts.universal, N + 1, opts.universal)]
                          if opts.universal else [])
-    assert len(case.drivers) == N + len(universal)
-    assert case.analysis.times.size == opts.frames
-    for m in case.mtus:  # names say what each MTU spans: J3_u0 spans J3, J3_J4_b1 spans both
-        assert spanned_joints(case, m.name) == m.name.split("_")[:-1]
-    bi = [m for m in case.mtus if m.name.count("_") == 2]
+    assert len(case.model.drivers) == N + len(universal)
+    assert case.motion.analysis.times.size == opts.frames
+    for m in case.model.mtus:  # names say what each MTU spans: J3_u0 spans J3, J3_J4_b1 spans both
+        assert spanned_joints(case.model, m.name) == m.name.split("_")[:-1]
+    bi = [m for m in case.model.mtus if m.name.count("_") == 2]
     expected_bi = sum(min(round(opts.biarticular * k), k - (4 if j.type == "universal" else 2))
-                      for j in case.joints[:-1])
+                      for j in case.model.joints[:-1])
     assert len(bi) == expected_bi
 
 
@@ -62,7 +63,8 @@ def test_written_case_file_reads_back_to_the_same_case(tmp_path):
     path = tmp_path / "chain.toml"
     assert main(["cases", "--write", spec, str(path)]) == 0
     assert "mskqp cases --write" in path.read_text()
-    assert replace(load_case_file(path), source=None) == replace(mskqp.load_case(spec), source=None)
+    written, generated = load_case_file(path).model, mskqp.load_case(spec).model
+    assert replace(written, source=None) == replace(generated, source=None)
 
 
 @pytest.mark.parametrize("spec, key", [
@@ -83,7 +85,7 @@ def test_every_frame_certifies_and_fibres_stay_near_optimal_length(spec):
     assert r.ok, r.failures[:3]
     assert np.max(r.kinematic_violation) <= 1e-10
     s = r.muscles
-    assert np.all(s.l_mt - np.array([m.l_s for m in r.case.mtus]) > 0)
+    assert np.all(s.l_mt - np.array([m.l_s for m in r.case.model.mtus]) > 0)
     assert 0.8 <= s.l_tilde.min() and s.l_tilde.max() <= 1.25  # the benchmark's l_M/l0 ≈ 1
     assert np.nanmax(r.a) < 0.9  # strength 3: nowhere near the activation bound
 

@@ -207,9 +207,9 @@ def test_a_flipped_initial_pose_is_refused_where_newton_assembles(tmp_path, form
     f = formulation_for(case, form)
     with pytest.raises(KinematicsError, match="assembled driver 'theta_J1' 180° away from its "
                                               "prescribed angle: the initial pose is flipped"):
-        analyse(f, case.analysis.times, closed_form=False)
+        analyse(f, case.motion.analysis.times, closed_form=False)
     # The closed-form tree motion starts from the drivers, not from the file's guess.
-    motion = analyse(f, case.analysis.times)
+    motion = analyse(f, case.motion.analysis.times)
     assert np.allclose(f.driver_cosines(motion.q, motion.t), 1.0, rtol=0, atol=1e-12)
 
 

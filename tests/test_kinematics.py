@@ -12,7 +12,7 @@ import pytest
 from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.constraints import VectorTable
-from mskqp.kinematics.rotations import euler_parameters_from_rotation
+from mskqp.geometry.rotations import euler_parameters_from_rotation
 from mskqp.muscles import path_kinematics
 from mskqp.pipeline.solve import formulation_for
 
@@ -27,7 +27,7 @@ both = pytest.mark.parametrize("form", FORMULATIONS)
 def _motion(name: str, form: str, closed_form: bool = True):
     """The motion of a shipped case, analysed once for the tests that read it."""
     case = load_case(name)
-    return analyse(formulation_for(case, form), case.analysis.times, closed_form=closed_form)
+    return analyse(formulation_for(case, form), case.motion.analysis.times, closed_form=closed_form)
 
 
 def _random_state(f):
@@ -78,9 +78,9 @@ def test_point_jacobians_and_velocity_terms_match_finite_differences(name, form)
     # Every MTU path point and external force point of the case, and body directions.
     case = load_case(name)
     f = formulation_for(case, form)
-    pts = [(p.body, p.local) for m in case.mtus for p in m.points]
-    pts += [(x.body, x.point) for x in case.forces]
-    bodies = np.array([case.body_index(b) for b, _ in pts])
+    pts = [(p.body, p.local) for m in case.model.mtus for p in m.points]
+    pts += [(x.body, x.point) for x in case.model.forces]
+    bodies = np.array([case.model.body_index(b) for b, _ in pts])
     local = np.array([x for _, x in pts], dtype=float)
     q, qd, _ = _random_state(f)
     points = f.point_map(bodies, local)
@@ -173,14 +173,14 @@ TABLES = [(c, TABLE_3) for c in CASES[:4]] + [("case5", TABLE_4)]
 def test_initial_conditions_reproduce_tables_3_and_4(name, table, form):
     case = load_case(name)
     f = formulation_for(case, form)
-    m = analyse(f, case.analysis.times[:1])
+    m = analyse(f, case.motion.analysis.times[:1])
     r, v = f.com(m.q, m.qd)
     A, omega = f.frames(m.q, m.qd)
     tol = 3e-4
     assert np.allclose(r[0], table["com"], atol=tol)
     assert np.allclose(v[0], table["v_com"], atol=tol)
     assert np.allclose(omega[0], table["omega"], atol=tol)
-    for b in range(len(case.bodies)):
+    for b in range(len(case.model.bodies)):
         assert np.allclose(euler_parameters_from_rotation(A[0, b]), table["euler"][b], atol=tol)
         if form == "fcc":
             uvw = m.q[0, 12 * b + 3:12 * b + 12].reshape(3, 3)  # rows u, v, w
@@ -225,7 +225,7 @@ def test_driver_jacobian_solves_the_constraint_jacobian(name, form):
 
 
 def test_rotation_of_euler_parameters_is_G_Lt_and_a_rotation():
-    from mskqp.kinematics.rotations import euler_G, euler_L, rotation_from_euler_parameters
+    from mskqp.geometry.rotations import euler_G, euler_L, rotation_from_euler_parameters
 
     p = rng.standard_normal((50, 4))
     A = rotation_from_euler_parameters(p)

@@ -15,7 +15,7 @@ CASE1 = case_text("case1")
 
 def test_shipped_cases_are_the_five_benchmark_cases():
     assert shipped_cases() == ["case1", "case2", "case3", "case4", "case5"]
-    names = {c: [m.name for m in load_case(c).mtus] for c in shipped_cases()}
+    names = {c: [m.name for m in load_case(c).model.mtus] for c in shipped_cases()}
     assert names["case1"] == names["case2"] == ["F", "E"]
     assert names["case3"] == names["case4"] == ["F_Med", "E_Med", "F_Lat", "E_Lat"]
     assert names["case5"] == ["F1", "E1", "F2", "E2", "E12"]
@@ -23,7 +23,7 @@ def test_shipped_cases_are_the_five_benchmark_cases():
 
 def test_mtu_parameters_follow_the_benchmark_rules():
     for name in shipped_cases():
-        for m in load_case(name).mtus:
+        for m in load_case(name).model.mtus:
             l_ref = m.l0 + m.l_s
             assert m.l0 == pytest.approx(l_ref / 4, abs=1e-15)
             assert m.l_s == pytest.approx(3 * l_ref / 4, abs=1e-15)
@@ -34,7 +34,7 @@ def test_mtu_parameters_follow_the_benchmark_rules():
 def test_case_from_a_path_is_the_same_as_by_name(tmp_path):
     copy = tmp_path / "mine.toml"
     copy.write_text(CASE1)
-    assert load_case(copy).mtus == load_case("case1").mtus
+    assert load_case(copy).model.mtus == load_case("case1").model.mtus
 
 
 def _error(tmp_path, text: str) -> str:

@@ -46,10 +46,10 @@ def test_curves_are_continuous_where_their_pieces_meet():
 def test_fibre_kinematics_of_a_rigid_tendon():
     case = load_case("case2")
     f = FCCFormulation(case)
-    motion = analyse(f, case.analysis.times)
+    motion = analyse(f, case.motion.analysis.times)
     paths = path_kinematics(case, f, motion.q, motion.qd)
     s = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
-    for i, mtu in enumerate(case.mtus):
+    for i, mtu in enumerate(case.model.mtus):
         h = mtu.l0 * math.sin(mtu.alpha0)
         # fibre, tendon and thickness form a right triangle with angle α at the tendon
         assert np.allclose(s.l_m[:, i] * np.sin(s.alpha[:, i]), h, rtol=0, atol=1e-15)
@@ -75,7 +75,7 @@ def test_lengthening_velocity_is_the_time_derivative_of_length():
 def test_mtu_force_is_linear_in_activation():
     case = load_case("case3")
     f = FCCFormulation(case)
-    m = analyse(f, case.analysis.times[:5])
+    m = analyse(f, case.motion.analysis.times[:5])
     paths = path_kinematics(case, f, m.q, m.qd)
     s = muscle_state(case, paths.l_mt, paths.v_mt, m.t)
     a1, a2 = np.full((5, 4), 0.2), np.full((5, 4), 0.7)
@@ -89,14 +89,13 @@ def test_length_rates_of_the_tree_are_the_path_jacobian_times_D(name):
     # R = ∂l_MT/∂θ from axes, centres and segment directions must equal L·∂q/∂θ
     case = load_case(name)
     f = FCCFormulation(case)
-    motion = analyse(f, case.analysis.times[::10])
+    motion = analyse(f, case.motion.analysis.times[::10])
     paths = path_kinematics(case, f, motion.q, motion.qd)
-    drivers = list(range(len(case.drivers)))
+    drivers = list(range(len(case.model.drivers)))
     closed = paths.length_rates(motion.driver_jacobian, motion.bodies, drivers)
     general = paths.length_rates(motion.driver_jacobian, None, drivers)
     assert np.allclose(closed, general, rtol=0, atol=1e-13)
     # and the lengthening velocity is R θ̇
-    from mskqp.motion.laws import driver_angle
 
-    rates = np.column_stack([driver_angle(d, motion.t)[1] for d in case.drivers])
+    rates = np.column_stack([law.angles(motion.t)[1] for law in case.motion.laws])
     assert np.allclose(paths.v_mt, np.einsum("fid,fd->fi", closed, rates), rtol=0, atol=1e-13)

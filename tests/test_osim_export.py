@@ -16,11 +16,10 @@ from mskqp.errors import ModelError
 from mskqp.export.osim import body_fixed_xyz, export_osim, osim_document
 from mskqp.report.storage import motion_storage
 from mskqp.io.storage import read_storage, write_storage
-from mskqp.motion.laws import driver_angle
-from mskqp.kinematics.rotations import rotation_from_euler_parameters
+from mskqp.geometry.rotations import rotation_from_euler_parameters
 from mskqp.muscles.moment_arms import moment_arms
 from mskqp.pipeline.solve import prepare
-from support import CASES, opensim_or_skip, solved
+from support import with_model, CASES, opensim_or_skip, solved
 
 AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issue 5)
 
@@ -63,13 +62,14 @@ def test_case5_document_content():
 
 def test_joints_that_are_no_tree_are_refused():
     case = load_case("case5")
-    j1 = case.joints[1]
+    j1 = case.model.joints[1]
     swapped = replace(j1, body1=j1.body2, body2=j1.body1)
-    with pytest.raises(ModelError, match="body1 on the ground side"):
-        osim_document(replace(case, joints=(case.joints[0], swapped, case.joints[2])))
-    loop = replace(case.joints[2], name="J3", body1="body1")
+    with pytest.raises(ModelError, match="body1 must be on the ground side"):
+        joints = (case.model.joints[0], swapped, case.model.joints[2])
+        osim_document(with_model(case, joints=joints))
+    loop = replace(case.model.joints[2], name="J3", body1="body1")
     with pytest.raises(ModelError, match="closes a loop"):
-        osim_document(replace(case, joints=case.joints + (loop,)))
+        osim_document(with_model(case, joints=case.model.joints + (loop,)))
 
 
 def test_cli_export(tmp_path, capsys):
@@ -90,8 +90,8 @@ def _opensim_kinematics(osim, path, case, t):
     motion = read_storage(write_storage(path.with_suffix(".mot"), motion_storage(case, t)))
     coords = model.getCoordinateSet()
     muscles = [osim.Millard2012EquilibriumMuscle.safeDownCast(model.getMuscles().get(m.name))
-               for m in case.mtus]
-    F, nm, nc = len(t), len(case.mtus), len(motion.labels)
+               for m in case.model.mtus]
+    F, nm, nc = len(t), len(case.model.mtus), len(motion.labels)
     l_mt, l_m, alpha = np.zeros((F, nm)), np.zeros((F, nm)), np.zeros((F, nm))
     arms = np.zeros((F, nm, nc))
     for k in range(F):
@@ -133,7 +133,7 @@ def test_moment_arms_give_the_path_velocity_in_both_formulations():
             so = solved(name, formulation=formulation).problem
             paths = so.paths
             _, r = moment_arms(so.formulation, so.motion, paths.L)
-            rate = np.stack([driver_angle(d, so.motion.t)[1] for d in so.case.drivers], axis=1)
+            rate = np.stack([law.angles(so.motion.t)[1] for law in so.case.motion.laws], axis=1)
             assert np.allclose(-np.einsum("fid,fd->fi", r, rate), paths.v_mt, rtol=0, atol=1e-12)
             arms.append(r)
         assert np.max(np.abs(arms[0] - arms[1])) < 1e-12
@@ -143,8 +143,8 @@ def test_fixed_joint_rotation_is_kept():
     # A weld with a turned child: the child frame's angles rebuild Rᵀ of the joint rotation.
     case = load_case("case5")
     e = np.array([np.cos(0.4), 0.0, np.sin(0.4), 0.0])  # 0.8 rad about x
-    weld = replace(case.joints[0], rotation=tuple(e))
-    root = ET.fromstring(osim_document(replace(case, joints=(weld,) + case.joints[1:])))
+    weld = replace(case.model.joints[0], rotation=tuple(e))
+    root = ET.fromstring(osim_document(with_model(case, joints=(weld,) + case.model.joints[1:])))
     frames = root.find("Model/JointSet/objects/WeldJoint/frames")
     angles = [float(v) for v in frames[1].findtext("orientation").split()]
     R = _rot(0, angles[0]) @ _rot(1, angles[1]) @ _rot(2, angles[2])
@@ -168,7 +168,7 @@ def test_opensim_inverse_dynamics_needs_the_moments_of_mskqps_muscle_forces(name
     coords = model.getCoordinateSet()
     labels = [coords.get(j).getName() for j in range(coords.getSize())]
     assert labels == drivers  # pin and universal joints: mobilities in coordinate order
-    motion = {d.name: driver_angle(d, r.t) for d in r.case.drivers}
+    motion = {d.name: r.case.law(k).angles(r.t) for k, d in enumerate(r.case.model.drivers)}
     solver = osim.InverseDynamicsSolver(model)
     worst = 0.0
     for k in range(r.t.size):
@@ -230,7 +230,7 @@ def _turned(case, body: str, R: np.ndarray):
 
     R must map the principal axes onto each other with equal moments (here: about ζ of
     the benchmark's cylinders, whose I_ξξ = I_ηη)."""
-    from mskqp.kinematics.rotations import euler_parameters_from_rotation
+    from mskqp.geometry.rotations import euler_parameters_from_rotation
 
     def local(v):
         return None if v is None else tuple(R.T @ np.asarray(v))
@@ -239,9 +239,9 @@ def _turned(case, body: str, R: np.ndarray):
         return tuple(euler_parameters_from_rotation(A))
 
     bodies = tuple(replace(b, orientation=quat(rotation_from_euler_parameters(b.orientation) @ R))
-                   if b.name == body else b for b in case.bodies)
+                   if b.name == body else b for b in case.model.bodies)
     joints = []
-    for j in case.joints:
+    for j in case.model.joints:
         old = {k: getattr(j, k) for k in ("axis1", "axis2", "ref1", "ref2")}
         new = {}
         if j.body1 == body:
@@ -254,9 +254,10 @@ def _turned(case, body: str, R: np.ndarray):
             new["rotation"] = quat(rot)
         joints.append(replace(j, **new))
     mtus = tuple(replace(m, points=tuple(replace(p, local=local(p.local)) if p.body == body else p
-                                         for p in m.points)) for m in case.mtus)
-    forces = tuple(replace(f, point=local(f.point)) if f.body == body else f for f in case.forces)
-    return replace(case, bodies=bodies, joints=tuple(joints), mtus=mtus, forces=forces)
+                                         for p in m.points)) for m in case.model.mtus)
+    forces = tuple(replace(f, point=local(f.point)) if f.body == body else f
+                   for f in case.model.forces)
+    return with_model(case, bodies=bodies, joints=tuple(joints), mtus=mtus, forces=forces)
 
 
 def test_turned_body_frames_export_the_same_model(tmp_path):
@@ -264,8 +265,8 @@ def test_turned_body_frames_export_the_same_model(tmp_path):
     # references in each body. mskqp must find the same lengths, and OpenSim must agree.
     case = load_case("case5")
     turned = _turned(_turned(case, "body1", _rot(2, np.pi / 2)), "body2", _rot(2, -np.pi / 2))
-    assert turned.joints[0].rotation != case.joints[0].rotation
-    assert turned.joints[1].axis1 != turned.joints[1].axis2
+    assert turned.model.joints[0].rotation != case.model.joints[0].rotation
+    assert turned.model.joints[1].axis1 != turned.model.joints[1].axis2
     so, so_t = prepare(case), prepare(turned)
     assert np.allclose(so_t.muscles.l_mt, so.muscles.l_mt, rtol=0, atol=1e-12)
     osim = opensim_or_skip()

@@ -75,13 +75,13 @@ def required_moment(case, name: str, t: float, joint: int) -> float:
     r, _, a, R, alpha = chain(name, t)
     p = r[joint - 1] + R[joint - 1] @ np.array([0, 0, -0.5])  # joint centre on the parent
     total = 0.0
-    for b in range(joint, len(case.bodies)):
-        body = case.bodies[b]
+    for b in range(joint, len(case.model.bodies)):
+        body = case.model.bodies[b]
         inertial = body.inertia[1] * alpha[b] + np.cross(r[b] - p, body.mass * a[b])[1]
         gravity = np.cross(r[b] - p, body.mass * G)[1]
         total += inertial - gravity
-    for force in case.forces:
-        b = [x.name for x in case.bodies].index(force.body)
+    for force in case.model.forces:
+        b = [x.name for x in case.model.bodies].index(force.body)
         point = r[b] + R[b] @ np.asarray(force.point)
         total -= np.cross(point - p, np.asarray(force.vector))[1]
     return total
@@ -91,9 +91,9 @@ def muscle_moment(case, name: str, t: float, forces: np.ndarray, joint: int) -> 
     """Moment (3-vector) of the MTU tensions on the bodies distal to ``joint``."""
     r, _, _, R, _ = chain(name, t)
     p = r[joint - 1] + R[joint - 1] @ np.array([0, 0, -0.5])
-    index = {b.name: i for i, b in enumerate(case.bodies)}
+    index = {b.name: i for i, b in enumerate(case.model.bodies)}
     total = np.zeros(3)
-    for F, mtu in zip(forces, case.mtus):
+    for F, mtu in zip(forces, case.model.mtus):
         pts = [(index[q.body], r[index[q.body]] + R[index[q.body]] @ np.asarray(q.local))
                for q in mtu.points]
         for (b1, p1), (b2, p2) in zip(pts, pts[1:]):

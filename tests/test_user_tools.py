@@ -157,7 +157,7 @@ def test_cases_lists_every_shipped_case(capsys):
     assert main(["cases"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [ln.split()[0] for ln in lines[:len(CASES)]] == list(CASES)
-    assert load_case("case5").description in lines[4]
+    assert load_case("case5").model.description in lines[4]
     assert lines[len(CASES):] == ["", "generated chains: chain:bodies=N,mtus=K[,seed=S,…] "
                                   "(N bodies, K MTUs per joint; docs/model-format.md)"]
 

@@ -69,7 +69,7 @@ class NLPFrame:
 
 def nlp_frames(so: StaticOptimization) -> list[NLPFrame]:
     """Every frame of a prepared case as a nonlinear program."""
-    sigma = so.case.specific_tension
+    sigma = so.case.model.specific_tension
     out = []
     for k in range(so.frames):
         t = so.terms(k)

@@ -47,7 +47,7 @@ def export(case: Case, folder: Path) -> OpenSimFiles:
     """The case's ``.osim`` model and ``.mot`` motion in ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     model = export_osim(case, folder / f"{case.name}.osim")
-    motion = write_storage(folder / f"{case.name}.mot", motion_storage(case, case.analysis.times))
+    motion = write_storage(folder / f"{case.name}.mot", motion_storage(case, case.motion.times))
     return OpenSimFiles(model, motion)
 
 
@@ -66,7 +66,7 @@ class OpenSimRun:
 def static_optimization(osim: ModuleType, case: Case, files: OpenSimFiles,
                         results: Path) -> OpenSimRun:
     """Run OpenSim's StaticOptimization on the exported case, writing into ``results``."""
-    t = case.analysis.times
+    t = case.motion.analysis.times
     results.mkdir(parents=True, exist_ok=True)  # OpenSim makes one missing level only
     sink, error = osim.StringLogSink(), ""
     osim.Logger.addSink(sink)
@@ -109,7 +109,7 @@ def path_lengths(osim: ModuleType, case: Case, files: OpenSimFiles) -> np.ndarra
     state = model.initSystem()
     motion = read_storage(files.motion)
     coords = [model.getCoordinateSet().get(name) for name in motion.labels]
-    muscles = [model.getMuscles().get(m.name) for m in case.mtus]
+    muscles = [model.getMuscles().get(m.name) for m in case.model.mtus]
     out = np.zeros((motion.data.shape[0], len(muscles)))
     for k, row in enumerate(motion.data):
         for coord, value in zip(coords, row):

@@ -57,10 +57,11 @@ class PeerFailure(MskqpError):
 
 def truncated(case: Case, frames: int | None) -> Case:
     """The case over its first ``frames`` frames only (None: unchanged)."""
-    if frames is None or frames >= case.analysis.times.size:
+    if frames is None or frames >= case.motion.analysis.times.size:
         return case
-    a = case.analysis
-    return replace(case, analysis=Analysis(a.t_start, a.t_start + (frames - 1) / a.rate, a.rate))
+    a = case.motion.analysis
+    grid = Analysis(a.t_start, a.t_start + (frames - 1) / a.rate, a.rate)
+    return replace(case, motion=replace(case.motion, analysis=grid))
 
 
 @dataclass
@@ -146,7 +147,7 @@ def _prepare(name: str, frames: int | None, peers: tuple[str, ...], osim, tmp: P
     case = truncated(load_case(name), frames)
     result = solve(case)
     _certified(result, name)
-    st = _CaseState(name, case, case.analysis.times.size, result.a, result.problem)
+    st = _CaseState(name, case, case.motion.analysis.times.size, result.a, result.problem)
     if "slsqp" in peers:
         st.nlp_frames = nlp.nlp_frames(st.problem)
     if osim is not None:

@@ -115,7 +115,7 @@ def measure(point: Point, repeat: int,
     median = float(np.median(seconds))
     frames = result.t.size
     row = {"series": point.series, "spec": point.spec, "bodies": opts.bodies,
-           "per_joint": opts.mtus, "mtus": len(case.mtus), "frames": frames,
+           "per_joint": opts.mtus, "mtus": len(case.model.mtus), "frames": frames,
            "coordinates": result.problem.formulation.n, "status": "measured",
            "repeats": len(seconds), "median_s": median, "min_s": float(min(seconds)),
            "us_per_frame": median / frames * 1e6,

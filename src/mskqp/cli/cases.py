@@ -27,11 +27,11 @@ def run(args: argparse.Namespace) -> int:
         from ..generate.chains import write_spec
 
         spec, path = args.write
-        print(f"wrote {write_spec(spec, Path(path))} ({len(load_case(spec).mtus)} MTUs)")
+        print(f"wrote {write_spec(spec, Path(path))} ({len(load_case(spec).model.mtus)} MTUs)")
         return 0
     names = shipped_cases()
     width = max(map(len, names))
     for name in names:
-        print(f"{name:<{width}}  {load_case(name).description}")
+        print(f"{name:<{width}}  {load_case(name).model.description}")
     print(f"\ngenerated chains: {GENERATED} (N bodies, K MTUs per joint; docs/model-format.md)")
     return 0

@@ -35,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
                 raise MskqpError(f"{path}: cannot create its folder ({exc.strerror})") from None
     print(f"wrote {export_osim(case, args.out)}")
     if args.motion is not None:
-        print(f"wrote {write_storage(args.motion, motion_storage(case, case.analysis.times))}")
+        print(f"wrote {write_storage(args.motion, motion_storage(case, case.motion.times))}")
     return 0

@@ -8,22 +8,12 @@ import math
 from ..kinematics.fcc import FCCFormulation
 from ..kinematics.topology import muscle_driven, spanned_joints
 from ..pipeline.cases import load_case
-from ..model.schema import Case, Driver
+from ..model.joint_types import JOINT_TYPES
+from ..model.schema import Case
 
 
 def _vec(v) -> str:
     return "(" + ", ".join(f"{x:.4g}" for x in v) + ")"
-
-
-def _law(d: Driver) -> str:
-    deg = math.degrees
-    if d.law == "constant":
-        return f"constant {deg(d.offset):.4g}°"
-    span = " for 0 ≤ t ≤ T/2, else the offset" if d.law == "half_sine" else ""
-    sign = "-" if d.amplitude < 0 else "+"
-    return (f"{d.law}: {deg(d.offset):.4g}° {sign} "
-            f"{abs(deg(d.amplitude)):.4g}°·sin(2πt/{d.period:g} s"
-            + (f" + {deg(d.phase):.4g}°" if d.phase else "") + f"){span}")
 
 
 def degrees_of_freedom(case: Case) -> int:
@@ -35,38 +25,35 @@ def degrees_of_freedom(case: Case) -> int:
 
 def describe(case: Case) -> str:
     """Bodies, joints, drivers, degrees of freedom and MTUs of ``case``, as text."""
-    out = [f"{case.name}: {case.description}"]
-    if case.source:
-        out.append(f"model file: {case.source}")
-    a = case.analysis
+    out = [f"{case.name}: {case.model.description}"]
+    if case.model.source:
+        out.append(f"model file: {case.model.source}")
+    a = case.motion.analysis
     out.append(f"analysis: t = {a.t_start:g} … {a.t_end:g} s at {a.rate:g} Hz "
-               f"({len(a.times)} frames); gravity {_vec(case.gravity)} m/s²; "
-               f"specific tension {case.specific_tension:g} Pa")
-    out.append(f"\nbodies ({len(case.bodies)}):")
-    for b in case.bodies:
+               f"({len(a.times)} frames); gravity {_vec(case.model.gravity)} m/s²; "
+               f"specific tension {case.model.specific_tension:g} Pa")
+    out.append(f"\nbodies ({len(case.model.bodies)}):")
+    for b in case.model.bodies:
         size = "".join(f", {k} {v:g} m" for k, v in (("length", b.length), ("radius", b.radius))
                        if v is not None)
         out.append(f"  {b.name}: mass {b.mass:g} kg, principal inertia {_vec(b.inertia)} kg·m²"
                    f"{size}")
-    out.append(f"\njoints ({len(case.joints)}):")
-    for j in case.joints:
-        axes = "".join(f", {k} {_vec(getattr(j, k))}" for k in ("axis1", "axis2")
-                       if getattr(j, k) is not None)
-        out.append(f"  {j.name}: {j.type} {j.body1} {_vec(j.point1)} m – {j.body2} "
-                   f"{_vec(j.point2)} m{axes}")
+    out.append(f"\njoints ({len(case.model.joints)}):")
+    for j in case.model.joints:
+        out.append(f"  {JOINT_TYPES[j.type].text(j)}")
     dof = degrees_of_freedom(case)
-    out.append(f"\ndegrees of freedom: {dof}; drivers ({len(case.drivers)}):")
-    for d in case.drivers:
-        role = "muscle-driven (λ* = 0)" if muscle_driven(case, d) else "may supply a moment"
-        out.append(f"  {d.name}: {d.joint}.{d.coordinate}, {_law(d)}; {role}")
-    out.append(f"\nforces ({len(case.forces)}):" if case.forces else "\nforces: none")
-    for f in case.forces:
+    out.append(f"\ndegrees of freedom: {dof}; drivers ({len(case.model.drivers)}):")
+    for k, d in enumerate(case.model.drivers):
+        role = "muscle-driven (λ* = 0)" if muscle_driven(case.model, d) else "may supply a moment"
+        out.append(f"  {d.name}: {d.joint}.{d.coordinate}, {case.law(k).text()}; {role}")
+    out.append(f"\nforces ({len(case.model.forces)}):" if case.model.forces else "\nforces: none")
+    for f in case.model.forces:
         out.append(f"  {f.name}: {_vec(f.vector)} N (global) at {f.body} {_vec(f.point)} m")
-    out.append(f"\nMTUs ({len(case.mtus)}):")
-    for m in case.mtus:
+    out.append(f"\nMTUs ({len(case.model.mtus)}):")
+    for m in case.model.mtus:
         out.append(f"  {m.name}: F0 {m.F0:g} N, l0 {m.l0:.6g} m, l_s {m.l_s:.6g} m, "
                    f"α0 {math.degrees(m.alpha0):.4g}°, v0 {m.v0:.6g} m/s, curves {m.curves}; "
-                   f"spans {', '.join(spanned_joints(case, m.name)) or 'no joint'}")
+                   f"spans {', '.join(spanned_joints(case.model, m.name)) or 'no joint'}")
         for k, p in enumerate(m.points):
             role = "origin" if k == 0 else "insertion" if k == len(m.points) - 1 else "via point"
             out.append(f"      {role:<9} {p.body} {_vec(p.local)} m")

@@ -27,19 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.version import __version__
 from ..errors import ModelError
-from ..motion.laws import driver_angle
-from ..kinematics.rotations import rotation_from_euler_parameters
-from ..model.schema import GROUND, Case, Driver, Joint
 from ..io.files import atomic_write
 from ..io.storage import number_text
+from ..io.version import __version__
+from ..model.joint_types import JOINT_TYPES
+from ..model.schema import GROUND, Case, Joint
+from ..model.tree import tree_order
+from ..motion.laws import Law
 
 OSIM_DOCUMENT_VERSION = "40600"  # OpenSim 4.6
-_JOINT_CLASS = {"fixed": "WeldJoint", "revolute": "PinJoint", "universal": "UniversalJoint",
-                "spherical": "BallJoint"}
-_COORDINATE_AXES = {"fixed": (), "revolute": ("axis1",), "universal": ("axis1", "axis2"),
-               "spherical": ("rx", "ry", "rz")}
 
 DIFFERENCES = (
     "Differences from the mskqp model that OpenSim cannot express:",
@@ -66,17 +63,18 @@ class Coordinate:
     name: str
     joint: str
     axis: str
-    driver: Driver | None
+    law: Law | None  # the motion law of its driver; None when no driver prescribes it
 
 
 def coordinates(case: Case) -> list[Coordinate]:
     """The exported model's coordinates in joint order, named after their drivers."""
-    drivers = {(d.joint, d.coordinate): d for d in case.drivers}
+    drivers = {(d.joint, d.coordinate): k for k, d in enumerate(case.model.drivers)}
     out = []
-    for joint in case.joints:
-        for axis in _COORDINATE_AXES[joint.type]:
-            d = drivers.get((joint.name, axis))
-            out.append(Coordinate(d.name if d else f"{joint.name}_{axis}", joint.name, axis, d))
+    for joint in case.model.joints:
+        for axis in JOINT_TYPES[joint.type].opensim_coordinates:
+            k = drivers.get((joint.name, axis))
+            name = case.model.drivers[k].name if k is not None else f"{joint.name}_{axis}"
+            out.append(Coordinate(name, joint.name, axis, None if k is None else case.law(k)))
     return out
 
 
@@ -86,54 +84,19 @@ def coordinate_values(case: Case, t: np.ndarray) -> tuple[list[str], np.ndarray]
     coords = coordinates(case)
     values = np.zeros((np.size(t), len(coords)))
     for k, c in enumerate(coords):
-        if c.driver is not None:
-            values[:, k] = driver_angle(c.driver, np.asarray(t, dtype=float))[0]
+        if c.law is not None:
+            values[:, k] = c.law.angles(np.asarray(t, dtype=float))[0]
     return [c.name for c in coords], values
 
 
-def _tree_order(case: Case) -> list[Joint]:
+def _tree_order(case: Case) -> tuple[Joint, ...]:
     """Joints in parent-before-child order; ModelError when they are no such tree."""
-    where = case.source or case.name
-    placed, order, pending = {GROUND}, [], list(case.joints)
-    while pending:
-        ready = [j for j in pending if j.body1 in placed]
-        if not ready:
-            j = pending[0]
-            if j.body2 in placed:
-                raise ModelError(where, f"joints.{j.name}", "OpenSim export needs body1 on the "
-                                 "ground side of every joint; swap body1 and body2 (and their "
-                                 "points and axes)")
-            raise ModelError(where, f"joints.{j.name}", f"body '{j.body1}' is not connected to "
-                             "the ground: OpenSim needs every body in one tree from the ground")
-        for j in ready:
-            if j.body2 in placed:
-                raise ModelError(where, f"joints.{j.name}", "this joint closes a loop; OpenSim "
-                                 "export handles only tree-shaped models")
-            placed.add(j.body2)
-            order.append(j)
-            pending.remove(j)
-    missing = [b.name for b in case.bodies if b.name not in placed]
-    if missing:
-        raise ModelError(where, f"bodies.{missing[0]}", "has no joint: OpenSim needs every body "
-                         "connected to the ground")
-    return order
-
-
-def _frames(joint: Joint) -> tuple[np.ndarray, np.ndarray]:
-    """Orientations (columns: frame axes in body coordinates) of the parent and child
-    joint frames, chosen so that they coincide when every joint angle is zero."""
-    def basis(x, y):
-        x, y = np.asarray(x, float), np.asarray(y, float)
-        return np.column_stack([x, y, np.cross(x, y)])
-
-    if joint.type == "revolute":  # x = ref, z = axis: y = axis × ref
-        return (basis(joint.ref1, np.cross(joint.axis1, joint.ref1)),
-                basis(joint.ref2, np.cross(joint.axis2, joint.ref2)))
-    if joint.type == "universal":
-        return basis(joint.axis1, joint.ref1), basis(joint.ref2, joint.axis2)
-    if joint.type == "fixed":
-        return np.eye(3), rotation_from_euler_parameters(np.asarray(joint.rotation)).T
-    return np.eye(3), np.eye(3)
+    order = tree_order(case.model)
+    if order.problem is not None:
+        key, why = order.problem
+        raise ModelError(case.model.source or case.name, key,
+                         f"{why}: OpenSim models are trees of parent-child joints from the ground")
+    return order.joints
 
 
 def body_fixed_xyz(R: np.ndarray) -> tuple[float, float, float]:
@@ -168,7 +131,7 @@ def _offset_frame(frames: ET.Element, name: str, body: str, point, R: np.ndarray
 
 def _joint(parent: ET.Element, joint: Joint, coords: list[Coordinate],
            ranges: dict[str, tuple[float, float]], defaults: dict[str, float]) -> None:
-    e = _sub(parent, _JOINT_CLASS[joint.type], name=joint.name)
+    e = _sub(parent, JOINT_TYPES[joint.type].opensim_class, name=joint.name)
     p_name, c_name = f"{joint.name}_{joint.body1}_frame", f"{joint.name}_{joint.body2}_frame"
     _sub(e, "socket_parent_frame", p_name)
     _sub(e, "socket_child_frame", c_name)
@@ -183,7 +146,7 @@ def _joint(parent: ET.Element, joint: Joint, coords: list[Coordinate],
             _sub(ce, "clamped", "false")
             _sub(ce, "locked", "false")
     frames = _sub(e, "frames")
-    R1, R2 = _frames(joint)
+    R1, R2 = JOINT_TYPES[joint.type].opensim_frames(joint)
     _offset_frame(frames, p_name, joint.body1, joint.point1, R1)
     _offset_frame(frames, c_name, joint.body2, joint.point2, R2)
 
@@ -239,32 +202,32 @@ def osim_document(case: Case) -> str:
     """The OpenSim model of ``case`` as XML text (see the module docstring)."""
     joints = _tree_order(case)
     coords = coordinates(case)
-    names, values = coordinate_values(case, case.analysis.times)
+    names, values = coordinate_values(case, case.motion.analysis.times)
     ranges = {n: (min(-math.pi, float(values[:, k].min())), max(math.pi, float(values[:, k].max())))
               for k, n in enumerate(names)}
     defaults = {n: float(values[0, k]) for k, n in enumerate(names)}
 
     root = ET.Element("OpenSimDocument", Version=OSIM_DOCUMENT_VERSION)
     root.append(ET.Comment(f" Written by mskqp {__version__} from case '{case.name}'"
-                           + (f" ({case.source})" if case.source else "") + ". "))
+                           + (f" ({case.model.source})" if case.model.source else "") + ". "))
     for line in DIFFERENCES:
         root.append(ET.Comment(f" {line} "))
     model = _sub(root, "Model", name=case.name)
     _sub(model, "credits", f"mskqp {__version__}")
-    _sub(model, "publications", case.description or "-")
+    _sub(model, "publications", case.model.description or "-")
     _sub(model, "length_units", "meters")
     _sub(model, "force_units", "N")
-    _sub(model, "gravity", _vec(case.gravity))
+    _sub(model, "gravity", _vec(case.model.gravity))
     bodies = _sub(_sub(model, "BodySet", name="bodyset"), "objects")
-    for body in case.bodies:
+    for body in case.model.bodies:
         _body(bodies, body)
     joint_set = _sub(_sub(model, "JointSet", name="jointset"), "objects")
     for joint in joints:
         _joint(joint_set, joint, coords, ranges, defaults)
     forces = _sub(_sub(model, "ForceSet", name="forceset"), "objects")
-    for mtu in case.mtus:
+    for mtu in case.model.mtus:
         _muscle(forces, mtu)
-    for force in case.forces:
+    for force in case.model.forces:
         _force(forces, force)
     ET.indent(root, space="\t")
     header = '<?xml version="1.0" encoding="UTF-8" ?>\n'

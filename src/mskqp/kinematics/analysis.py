@@ -26,7 +26,7 @@ MAX_NEWTON = 30
 
 
 @dataclass
-class Motion:
+class Kinematics:
     """The kinematics of every frame.
 
     ``t`` (F,) s; ``q``, ``qd``, ``qdd`` (F, n); ``violation`` (F, 3): max |Φ|,
@@ -205,7 +205,7 @@ def _check_branch(f: Formulation, q: np.ndarray, times: np.ndarray) -> None:
             "to the pose the drivers prescribe at t_start")
 
 
-def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Motion:
+def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Kinematics:
     """Positions, velocities and accelerations of formulation ``f`` at ``times``.
 
     ``closed_form=False`` solves every frame, even of a fully driven tree.
@@ -240,7 +240,7 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Moti
         _check_branch(f, q, times)  # the closed form is on the prescribed angles by construction
         violation = _violation(f, q, qd, qdd, times)
         bodies = None  # some frames were corrected: the closed form no longer describes them
-    return Motion(f, times, q, qd, qdd, violation, iterations, bodies)
+    return Kinematics(f, times, q, qd, qdd, violation, iterations, bodies)
 
 
 def _violation(f: Formulation, q, qd, qdd, times) -> np.ndarray:

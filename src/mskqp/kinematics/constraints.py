@@ -23,9 +23,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ..model.schema import Driver
+from ..motion.laws import Law
 from .base import ConstraintInfo
-from ..motion.laws import driver_angle
 
 
 @dataclass(frozen=True)
@@ -122,9 +121,9 @@ class ConstraintBlock(Protocol):
 class VectorConstraints:
     """:class:`ConstraintTerms` evaluated on batches of frames through a :class:`VectorMap`."""
 
-    def __init__(self, terms: ConstraintTerms, drivers: tuple[Driver, ...], vectors: VectorMap):
+    def __init__(self, terms: ConstraintTerms, laws: tuple[Law, ...], vectors: VectorMap):
         self.info = tuple(terms.info)
-        self.drivers, self.map = drivers, vectors
+        self.laws, self.map = laws, vectors
         self.const = np.array(terms.const)
         m, nv = len(terms.info), len(terms.vectors)
         d = np.array(terms.dot_terms, dtype=float).reshape(-1, 6)
@@ -137,7 +136,7 @@ class VectorConstraints:
             self.K[c, 3 * a + k] += s
         # the dot terms carrying cos θ_d and sin θ_d of each driver d
         self._cos, self._sin = ([np.flatnonzero((self.t_drv == d) & (self.t_kind == kind))
-                                 for d in range(len(drivers))] for kind in (1, 2))
+                                 for d in range(len(laws))] for kind in (1, 2))
         G = vectors.constant_jacobians
         if G is not None:  # linear vectors: gathered terms and linear rows are matrix products
             n = G.shape[-1]
@@ -151,8 +150,8 @@ class VectorConstraints:
         """s·c, s·c', s·c'' of every dot term at times t, (F, nt) each."""
         F, nt = len(t), len(self.t_s)
         c, c1, c2 = np.ones((F, nt)), np.zeros((F, nt)), np.zeros((F, nt))
-        for d, driver in enumerate(self.drivers):
-            th, th1, th2 = (x[:, None] for x in driver_angle(driver, t))
+        for d, law in enumerate(self.laws):
+            th, th1, th2 = (x[:, None] for x in law.angles(t))
             cos_t, sin_t = np.cos(th), np.sin(th)
             i, j = self._cos[d], self._sin[d]
             c[:, i], c1[:, i], c2[:, i] = cos_t, -sin_t * th1, -cos_t * th1**2 - sin_t * th2

@@ -25,7 +25,7 @@ import numpy as np
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms, VectorTable
 from .rigid import RigidBodyFormulation
-from .rotations import (
+from ..geometry.rotations import (
     euler_L, euler_parameters_from_rotation, rotated_vector_jacobian,
     rotation_from_euler_parameters,
 )
@@ -135,14 +135,14 @@ class EulerFormulation(RigidBodyFormulation):
 
     def __init__(self, case):
         super().__init__(case)
-        self._mass = np.array([b.mass for b in case.bodies])  # kg
-        self._inertia = np.array([b.inertia for b in case.bodies], dtype=float)  # J', kg·m²
+        self._mass = np.array([b.mass for b in case.model.bodies])  # kg
+        self._inertia = np.array([b.inertia for b in case.model.bodies], dtype=float)  # J', kg·m²
 
     def vector_map(self, table: VectorTable) -> EulerVectors:
         return EulerVectors(table, self.n)
 
     def _body_constraints(self, terms: ConstraintTerms) -> tuple[Normalisation]:
-        return (Normalisation(self.case.bodies, self.n),)
+        return (Normalisation(self.case.model.bodies, self.n),)
 
     def _split(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x = q.reshape(q.shape[0], self.nb, COORDS_PER_BODY)
@@ -178,7 +178,7 @@ class EulerFormulation(RigidBodyFormulation):
 
     def initial_guess(self) -> np.ndarray:
         return np.concatenate([np.concatenate([b.position, b.orientation])
-                               for b in self.case.bodies])
+                               for b in self.case.model.bodies])
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         x = np.array(q, dtype=float).reshape(q.shape[:-1] + (self.nb, COORDS_PER_BODY))

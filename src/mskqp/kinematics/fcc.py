@@ -17,7 +17,7 @@ import numpy as np
 from .base import ConstraintInfo
 from .constraints import ConstraintTerms, VectorTable
 from .rigid import RigidBodyFormulation
-from .rotations import cross, rotation_from_euler_parameters
+from ..geometry.rotations import cross, rotation_from_euler_parameters
 
 COORDS_PER_BODY = 12
 
@@ -80,7 +80,7 @@ class FCCFormulation(RigidBodyFormulation):
 
     def _body_constraints(self, terms: ConstraintTerms) -> tuple:
         """u·u = v·v = w·w = 1 and u·v = u·w = v·w = 0, as terms over each body's u, v, w."""
-        for i, body in enumerate(self.case.bodies):
+        for i, body in enumerate(self.case.model.bodies):
             e = [terms.vector(i, np.eye(3)[k]) for k in range(3)]
             for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
                 name = f"{body.name}.{'uvw'[a]}.{'uvw'[b]}"
@@ -91,7 +91,7 @@ class FCCFormulation(RigidBodyFormulation):
 
     def _mass_matrix(self) -> np.ndarray:
         M = np.zeros((self.n, self.n))
-        for i, body in enumerate(self.case.bodies):
+        for i, body in enumerate(self.case.model.bodies):
             I = np.asarray(body.inertia)
             J = 0.5 * (I.sum() - 2 * I)  # J_ξ = (-I_ξξ + I_ηη + I_ζζ)/2, cyclic
             diag = np.repeat([body.mass, *J], 3)
@@ -102,7 +102,7 @@ class FCCFormulation(RigidBodyFormulation):
     # -- Formulation interface ---------------------------------------------------
     def initial_guess(self) -> np.ndarray:
         q = np.zeros(self.n)
-        for i, body in enumerate(self.case.bodies):
+        for i, body in enumerate(self.case.model.bodies):
             A = rotation_from_euler_parameters(np.asarray(body.orientation))
             q[12 * i:12 * i + 12] = np.concatenate([body.position, A.T.reshape(-1)])
         return q

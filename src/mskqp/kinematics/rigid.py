@@ -33,17 +33,17 @@ class RigidBodyFormulation(ABC):
 
     def __init__(self, case: Case):
         self.case = case
-        self.nb = len(case.bodies)
+        self.nb = len(case.model.bodies)
         self.per_body = len(self.coordinate_labels)
         self.n = self.per_body * self.nb
-        self.coordinate_names = tuple(f"{b.name}.{c}" for b in case.bodies
+        self.coordinate_names = tuple(f"{b.name}.{c}" for b in case.model.bodies
                                       for c in self.coordinate_labels)
         terms = ConstraintTerms()
         own = self._body_constraints(terms)
         self._driver_terms = add_joints_and_drivers(case, terms)
         self._vectors = self.vector_map(terms.table())
         self._blocks: tuple[ConstraintBlock, ...] = (
-            *own, VectorConstraints(terms, case.drivers, self._vectors))
+            *own, VectorConstraints(terms, case.motion.laws, self._vectors))
         self.constraints: tuple[ConstraintInfo, ...] = tuple(
             info for block in self._blocks for info in block.info)
         self.driver_rows = tuple(i for i, c in enumerate(self.constraints) if c.kind == "driver")
@@ -88,7 +88,7 @@ class RigidBodyFormulation(ABC):
         return tuple(np.concatenate(level, axis=1) for level in zip(*parts))
 
     def driver_cosines(self, q, t):
-        return driver_cosines(self.case.drivers, self._vectors.values(q), self._driver_terms, t)
+        return driver_cosines(self.case, self._vectors.values(q), self._driver_terms, t)
 
     # -- points and forces ------------------------------------------------------------
     def point_map(self, bodies, local) -> VectorMap:
@@ -102,11 +102,12 @@ class RigidBodyFormulation(ABC):
     def _applied_loads(self) -> tuple[VectorTable, np.ndarray]:
         """Points where loads act (every CoM, then the external force points) and the
         loads (N, global): m g, then the forces' vectors."""
-        case = self.case
-        bodies = [*range(self.nb), *(case.body_index(f.body) for f in case.forces)]
-        local = [*([0.0, 0.0, 0.0] for _ in case.bodies), *(f.point for f in case.forces)]
-        g = np.asarray(case.gravity)
-        loads = [*(b.mass * g for b in case.bodies), *(np.asarray(f.vector) for f in case.forces)]
+        model = self.case.model
+        bodies = [*range(self.nb), *(model.body_index(f.body) for f in model.forces)]
+        local = [*([0.0, 0.0, 0.0] for _ in model.bodies), *(f.point for f in model.forces)]
+        g = np.asarray(model.gravity)
+        loads = [*(b.mass * g for b in model.bodies),
+                 *(np.asarray(f.vector) for f in model.forces)]
         return VectorTable.points(bodies, local), np.array(loads, dtype=float).reshape(-1, 3)
 
     def applied_forces(self, q: np.ndarray) -> np.ndarray:

@@ -5,23 +5,23 @@ from __future__ import annotations
 from collections import defaultdict
 from functools import lru_cache
 
-from ..model.schema import Case, Driver, Joint
+from ..model.schema import Driver, Joint, Model
 
 _Sides = tuple[tuple[Joint, frozenset[str], bool], ...]
 
 
 @lru_cache(maxsize=64)
-def _sides(case: Case) -> _Sides:
+def joint_sides(model: Model) -> _Sides:
     """Per joint: the bodies connected to its ``body2`` once it is removed, and whether
     the joint closes a loop (its ``body1`` is then among them). One graph walk per joint
     over an adjacency list: linear in the model size per joint; once per case, as every
-    driver and MTU of the case asks."""
+    driver and MTU of the model asks."""
     around: dict[str, list[tuple[int, str]]] = defaultdict(list)
-    for k, j in enumerate(case.joints):
+    for k, j in enumerate(model.joints):
         around[j.body1].append((k, j.body2))
         around[j.body2].append((k, j.body1))
     out = []
-    for cut, joint in enumerate(case.joints):
+    for cut, joint in enumerate(model.joints):
         seen, stack = {joint.body2}, [joint.body2]
         while stack:
             for k, other in around[stack.pop()]:
@@ -37,22 +37,22 @@ def _spanned(bodies: set[str], sides: _Sides) -> list[str]:
             if (loop and len(bodies) > 1) or (not loop and bodies & side and bodies - side)]
 
 
-def spanned_joints(case: Case, mtu_name: str) -> list[str]:
+def spanned_joints(model: Model, mtu_name: str) -> list[str]:
     """Joints an MTU crosses: its path has points on both sides of the joint.
 
     A joint inside a closed loop has no sides; it counts as spanned when the
     MTU's points are not all on one body.
     """
-    mtu = next(m for m in case.mtus if m.name == mtu_name)
-    return _spanned({p.body for p in mtu.points}, _sides(case))
+    mtu = next(m for m in model.mtus if m.name == mtu_name)
+    return _spanned({p.body for p in mtu.points}, joint_sides(model))
 
 
-def muscle_driven(case: Case, driver: Driver) -> bool:
+def muscle_driven(model: Model, driver: Driver) -> bool:
     """Whether a driver's multiplier is a λ* (explicit in the file, else from spanning)."""
     if driver.muscle_driven is not None:
         return driver.muscle_driven
-    sides = tuple(s for s in _sides(case) if s[0].name == driver.joint)
-    return any(_spanned({p.body for p in m.points}, sides) for m in case.mtus)
+    sides = tuple(s for s in joint_sides(model) if s[0].name == driver.joint)
+    return any(_spanned({p.body for p in m.points}, sides) for m in model.mtus)
 
 
-__all__ = ["spanned_joints", "muscle_driven"]
+__all__ = ["joint_sides", "spanned_joints", "muscle_driven"]

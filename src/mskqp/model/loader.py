@@ -18,19 +18,21 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
+from ..motion.laws import Constant, HalfSine, Law, Sine
+from .joint_types import JOINT_TYPES
 from .schema import (
-    DRIVER_LAWS,
     GROUND,
-    JOINT_TYPES,
     MTU,
+    RESERVED_MTU_NAMES,
     Analysis,
     Body,
     Case,
     Driver,
     Joint,
+    Model,
+    Motion,
     PathPoint,
     PointForce,
-    RESERVED_MTU_NAMES,
 )
 
 _MISSING = object()
@@ -205,8 +207,8 @@ _MTU = {
 }
 _POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=True)}
 
-_JOINT_AXES = {"fixed": 0, "spherical": 0, "revolute": 1, "universal": 2}
-_COORDINATES = {"revolute": ("axis1",), "universal": ("axis1", "axis2")}
+# the motion laws of model files, by the name of their ``law`` key
+LAWS = {"sine": Sine, "half_sine": HalfSine, "constant": Constant}
 
 
 def load_case_file(path: str | Path) -> Case:
@@ -251,13 +253,12 @@ def parse_case(
         top.fail("bodies", "at least one body is needed")
     names = _unique(source, "bodies", [b.name for b in bodies], reserved={GROUND})
 
-    joints = tuple(_joint(source, i, t, names) for i, t in enumerate(top.get("joints")))
+    joints = tuple(parse_joint(source, i, t, names) for i, t in enumerate(top.get("joints")))
     joint_by_name = {j.name: j for j in joints}
     _unique(source, "joints", [j.name for j in joints])
 
-    drivers = tuple(
-        _driver(source, i, t, joint_by_name) for i, t in enumerate(top.get("drivers"))
-    )
+    prescribed = [_driver(source, i, t, joint_by_name) for i, t in enumerate(top.get("drivers"))]
+    drivers = tuple(d for d, _ in prescribed)
     _unique(source, "drivers", [d.name for d in drivers])
     driven = [(d.joint, d.coordinate) for d in drivers]
     for i, key in enumerate(driven):
@@ -276,7 +277,7 @@ def parse_case(
     name = top.get("name") or default_name
     _file_names(source, "name", [name], ())
 
-    return Case(
+    model = Model(
         name=name,
         description=top.get("description"),
         bodies=bodies,
@@ -284,11 +285,11 @@ def parse_case(
         drivers=drivers,
         forces=forces,
         mtus=mtus,
-        analysis=analysis,
         gravity=top.get("gravity"),
         specific_tension=sigma,
         source=path,
     )
+    return Case(model, Motion(tuple(law for _, law in prescribed), analysis))
 
 
 def _where(section: str, index: int, table: Any) -> str:
@@ -371,90 +372,51 @@ def _body(source: str, index: int, table: Any) -> Body:
                 r.get("length"), r.get("radius"))
 
 
-def _joint(source: str, index: int, table: Any, bodies: set[str]) -> Joint:
+def parse_joint(source: str, index: int, table: Any, bodies: set[str]) -> Joint:
+    """Joint ``index`` of a model file's ``joints``, checked against the body names."""
     r = _Reader(source, _where("joints", index, table), table, _JOINT)
     kind = r.get("type")
     if kind not in JOINT_TYPES:
         r.fail("type", f"unknown joint type '{kind}'; choose one of {', '.join(JOINT_TYPES)}")
+    joint_type = JOINT_TYPES[kind]
     body1, body2 = _body_ref(r, "body1", bodies), _body_ref(r, "body2", bodies)
     if body1 == body2:
         r.fail("body2", f"a joint needs two different bodies, both are '{body1}'")
     axes = {k: _unit(r, k, r.get(k)) for k in ("axis1", "axis2", "ref1", "ref2")}
-    needed = _JOINT_AXES[kind]
-    if needed and axes["axis1"] is None:
-        r.fail("axis1", f"a {kind} joint needs axis1")
-    if needed == 0:
-        for key, value in axes.items():
-            if value is not None:
-                r.fail(key, f"a {kind} joint takes no axes")
-    if kind == "universal" and axes["axis2"] is None:
-        r.fail("axis2", "a universal joint needs axis2 (the cross arm fixed in body2)")
+    joint_type.resolve_axes(axes, r.fail)
     rotation = _unit(r, "rotation", r.get("rotation"))
-    if kind != "fixed" and "rotation" in r.table:
+    if not joint_type.takes_rotation and "rotation" in r.table:
         r.fail("rotation", "only fixed joints take a rotation")
-    if needed:
-        _resolve_axes(r, kind, axes)
     return Joint(r.get("name"), kind, body1, body2, r.get("point1"), r.get("point2"),
                  axes["axis1"], axes["axis2"], axes["ref1"], axes["ref2"], rotation)
 
 
-def _perpendicular(axis: tuple[float, ...]) -> tuple[float, ...]:
-    """The local base vector least aligned with ``axis``, made perpendicular to it."""
-    a = np.asarray(axis)
-    e = np.eye(3)[int(np.argmin(np.abs(a)))]
-    p = e - a * (a @ e)
-    return tuple(float(v) for v in p / np.linalg.norm(p))
-
-
-def _resolve_axes(r: _Reader, kind: str, axes: dict[str, tuple[float, ...] | None]) -> None:
-    """Fill the defaults of axis2, ref1 and ref2 and check their geometry.
-
-    Defaults assume the two bodies' frames are parallel at zero joint angle.
-    """
-    if kind == "revolute":
-        if axes["axis2"] is None:
-            axes["axis2"] = axes["axis1"]
-        if axes["ref1"] is None:
-            axes["ref1"] = _perpendicular(axes["axis1"])
-        if axes["ref2"] is None:
-            if not np.allclose(axes["axis1"], axes["axis2"], atol=1e-12):
-                r.fail("ref2", "give ref2 (the body-2 vector that matches ref1 at zero "
-                       "angle) when axis2 differs from axis1")
-            axes["ref2"] = axes["ref1"]
-    else:  # universal: refs are the other arm's direction at zero angle
-        if axes["ref1"] is None:
-            axes["ref1"] = axes["axis2"]
-        if axes["ref2"] is None:
-            axes["ref2"] = axes["axis1"]
-    for ref, axis in (("ref1", "axis1"), ("ref2", "axis2")):
-        if abs(float(np.dot(axes[ref], axes[axis]))) > 1e-9:
-            r.fail(ref, f"must be perpendicular to {axis}")
-
-
-def _driver(source: str, index: int, table: Any, joints: dict[str, Joint]) -> Driver:
+def _driver(source: str, index: int, table: Any,
+            joints: dict[str, Joint]) -> tuple[Driver, Law]:
     r = _Reader(source, _where("drivers", index, table), table, _DRIVER)
     joint_name = r.get("joint")
     if joint_name not in joints:
         r.fail("joint", f"no joint named '{joint_name}'{_suggestion(joint_name, joints)}")
     joint = joints[joint_name]
     coordinate = r.get("coordinate")
-    allowed = _COORDINATES.get(joint.type, ())
+    allowed = JOINT_TYPES[joint.type].coordinates
     if not allowed:
         r.fail("joint", f"joint '{joint_name}' is {joint.type}: it has no angle to drive")
     if coordinate not in allowed:
         r.fail("coordinate", f"a {joint.type} joint has coordinates {', '.join(allowed)}")
     law = r.get("law")
-    if law not in DRIVER_LAWS:
-        r.fail("law", f"unknown law '{law}'; choose one of {', '.join(DRIVER_LAWS)}")
+    if law not in LAWS:
+        r.fail("law", f"unknown law '{law}'; choose one of {', '.join(LAWS)}")
     period = r.get("period")
     if period <= 0:
         r.fail("period", "must be positive (s)")
-    return Driver(
-        name=r.get("name"), joint=joint_name, law=law, coordinate=coordinate,
-        amplitude=math.radians(r.get("amplitude_deg")), period=period,
-        offset=math.radians(r.get("offset_deg")), phase=math.radians(r.get("phase_deg")),
-        muscle_driven=r.get("muscle_driven"),
-    )
+    offset = math.radians(r.get("offset_deg"))
+    driver = Driver(name=r.get("name"), joint=joint_name, coordinate=coordinate,
+                    muscle_driven=r.get("muscle_driven"))
+    if LAWS[law] is Constant:
+        return driver, Constant(offset)
+    return driver, LAWS[law](amplitude=math.radians(r.get("amplitude_deg")), period=period,
+                             offset=offset, phase=math.radians(r.get("phase_deg")))
 
 
 def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:

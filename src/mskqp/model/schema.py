@@ -8,17 +8,17 @@ of mass along its principal axes. ``GROUND`` names the fixed global frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
+
+from ..motion.laws import Law
 
 GROUND = "ground"
 
 Vec3 = tuple[float, float, float]
 
-JOINT_TYPES = ("fixed", "revolute", "universal", "spherical")
-DRIVER_LAWS = ("sine", "half_sine", "constant")
 # MTU names become <name>.txt in the data report: these stems are the report's own files.
 RESERVED_MTU_NAMES = ("optimization", "reserves")
 
@@ -70,25 +70,17 @@ class Joint:
 
 @dataclass(frozen=True)
 class Driver:
-    """A prescribed joint angle θ(t) in rad.
+    """A prescribed joint coordinate; its motion law θ(t) is the case's :class:`Motion`'s.
 
     ``coordinate``: ``"axis1"`` (rotation about the joint's axis 1, the only choice
     for a revolute joint) or ``"axis2"`` (universal joints: about the arm in body 2).
-    Laws, with A = ``amplitude``, T = ``period``, θ0 = ``offset``, φ = ``phase``:
-    ``sine``: θ0 + A·sin(2πt/T + φ); ``half_sine``: the same for
-    0 ≤ t ≤ T/2 and θ0 outside it; ``constant``: θ0.
     ``muscle_driven``: the driver imposes motion but may supply no moment (its
     multiplier is a λ*); ``None`` means decided from whether an MTU spans the joint.
     """
 
     name: str
     joint: str
-    law: str
     coordinate: str = "axis1"
-    amplitude: float = 0.0
-    period: float = 1.0
-    offset: float = 0.0
-    phase: float = 0.0
     muscle_driven: bool | None = None
 
 
@@ -130,7 +122,7 @@ class MTU:
 
 @dataclass(frozen=True)
 class Analysis:
-    """Time window [``t_start``, ``t_end``] (s) sampled at ``rate`` (Hz)."""
+    """The report grid: [``t_start``, ``t_end``] (s) sampled at ``rate`` (Hz)."""
 
     t_start: float = 0.0
     t_end: float = 2.0
@@ -142,11 +134,27 @@ class Analysis:
         return self.t_start + np.arange(n) / self.rate
 
 
-@dataclass(frozen=True)
-class Case:
-    """A complete model and motion: what one case file holds.
+class _HashedOnce:
+    """A frozen dataclass whose hash is computed once: a model or motion keys the caches of
+    what it fixes (formulation, tree, parameter arrays), and hashing every nested field on
+    each lookup costs more than those lookups save. A frozen value cannot change, so
+    neither can its hash."""
+
+    def __hash__(self) -> int:
+        cached = self.__dict__.get("_hash")
+        if cached is None:
+            cached = hash(tuple(getattr(self, f.name) for f in fields(self)))
+            object.__setattr__(self, "_hash", cached)
+        return cached
+
+
+@dataclass(frozen=True, eq=True)
+class Model(_HashedOnce):
+    """The mechanical model of a case file: bodies, joints, the coordinates drivers
+    prescribe, external forces and MTUs.
 
     ``specific_tension``: σ in Pa; PCSA = F0/σ (m²) in the stress objective.
+    ``source``: the model file, None for a model built in code.
     """
 
     name: str
@@ -156,23 +164,49 @@ class Case:
     drivers: tuple[Driver, ...]
     forces: tuple[PointForce, ...]
     mtus: tuple[MTU, ...]
-    analysis: Analysis = field(default_factory=Analysis)
     gravity: Vec3 = (0.0, 0.0, -9.81)
     specific_tension: float = 0.6e6
     source: Path | None = None
 
-    def __hash__(self) -> int:
-        # Computed once: a case keys the caches of what its structure fixes (formulation,
-        # tree, parameter arrays), and hashing every nested field on each lookup costs more
-        # than those lookups save. A frozen case cannot change, so neither can its hash.
-        cached = self.__dict__.get("_hash")
-        if cached is None:
-            cached = hash(tuple(getattr(self, f.name) for f in fields(self)))
-            object.__setattr__(self, "_hash", cached)
-        return cached
+    __hash__ = _HashedOnce.__hash__
 
     def body_index(self, name: str) -> int:
         """Index of a body in ``bodies``; -1 for the ground."""
         if name == GROUND:
             return -1
         return [b.name for b in self.bodies].index(name)
+
+
+@dataclass(frozen=True, eq=True)
+class Motion(_HashedOnce):
+    """How the model moves: one law per driver (in the model's driver order) and the
+    grid of the report, ``analysis``."""
+
+    laws: tuple[Law, ...]
+    analysis: Analysis = Analysis()
+
+    __hash__ = _HashedOnce.__hash__
+
+    @property
+    def times(self) -> np.ndarray:
+        """The report's time stamps, s."""
+        return self.analysis.times
+
+
+@dataclass(frozen=True, eq=True)
+class Case(_HashedOnce):
+    """What one analysis solves: a model and the motion it is driven through."""
+
+    model: Model
+    motion: Motion
+
+    __hash__ = _HashedOnce.__hash__
+
+    @property
+    def name(self) -> str:
+        """The case's name: its model's (the report folder's name)."""
+        return self.model.name
+
+    def law(self, driver: int) -> Law:
+        """The motion law of the model's driver number ``driver``."""
+        return self.motion.laws[driver]

@@ -21,7 +21,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from ..errors import ModelError
-from ..model.schema import Case
+from ..model.schema import Case, Model
 from .curves import CURVE_SETS, CurveSet
 
 
@@ -54,20 +54,20 @@ class MuscleState:
 
 
 @lru_cache(maxsize=64)
-def mtu_parameters(case: Case) -> dict[str, np.ndarray]:
-    """F0, l0, l_s, alpha0 and v0 of every MTU as read-only arrays (nm,), once per case."""
+def mtu_parameters(model: Model) -> dict[str, np.ndarray]:
+    """F0, l0, l_s, alpha0 and v0 of every MTU as read-only arrays (nm,), once per model."""
     out = {}
     for key in ("F0", "l0", "l_s", "alpha0", "v0"):
-        out[key] = np.array([getattr(m, key) for m in case.mtus], dtype=float)
+        out[key] = np.array([getattr(m, key) for m in model.mtus], dtype=float)
         out[key].flags.writeable = False
     return out
 
 
 @lru_cache(maxsize=64)
-def curve_groups(case: Case) -> tuple[tuple[CurveSet, slice | list[int]], ...]:
-    """Each curve set of the case once, with the MTU columns it applies to (all of them,
+def curve_groups(model: Model) -> tuple[tuple[CurveSet, slice | list[int]], ...]:
+    """Each curve set of the model once, with the MTU columns it applies to (all of them,
     as a slice, in the usual case of one set)."""
-    names = [m.curves for m in case.mtus]
+    names = [m.curves for m in model.mtus]
     if len(set(names)) == 1:
         return ((CURVE_SETS[names[0]], slice(None)),)
     return tuple((CURVE_SETS[name], [i for i, n in enumerate(names) if n == name])
@@ -80,13 +80,13 @@ def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) 
     Raises :class:`ModelError` when an MTU is at or below its tendon slack length,
     where a rigid tendon leaves the fibre length undefined.
     """
-    p = mtu_parameters(case)
+    p = mtu_parameters(case.model)
     slack = l_mt - p["l_s"]
     bad = np.argwhere(slack <= 0)
     if bad.size:
         k, i = bad[0]
-        m = case.mtus[i]
-        raise ModelError(case.source or case.name, f"mtus.{m.name}",
+        m = case.model.mtus[i]
+        raise ModelError(case.model.source or case.name, f"mtus.{m.name}",
                          f"l_MT = {l_mt[k, i]:.6g} m falls to or below the tendon slack length "
                          f"l_s = {m.l_s:.6g} m at t = {t[k]:.6g} s: the rigid-tendon fibre "
                          "length is undefined; lengthen l_ref/l_s or move the path points")
@@ -96,7 +96,7 @@ def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) 
     v_m = v_mt * np.cos(alpha)
     l_tilde, v_tilde = l_m / p["l0"], v_m / p["v0"]
     f_l, f_v, f_pe = (np.empty_like(l_mt) for _ in range(3))
-    for curves, cols in curve_groups(case):
+    for curves, cols in curve_groups(case.model):
         f_l[:, cols] = curves.f_l(l_tilde[:, cols])
         f_v[:, cols] = curves.f_v(v_tilde[:, cols])
         f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])

@@ -17,9 +17,9 @@ import numpy as np
 
 from ..kinematics.base import Formulation
 from ..kinematics.constraints import VectorMap
-from ..kinematics.rotations import cross
+from ..geometry.rotations import cross
 from ..kinematics.tree import BodyMotion
-from ..model.schema import Case
+from ..model.schema import Case, Model
 
 
 @dataclass
@@ -68,7 +68,7 @@ class PathKinematics:
         if bodies is None:
             return np.einsum("fin,fnd->fid", self.L, D[:, :, drivers])
         axes, centres = bodies.axes[:, drivers], bodies.centres[:, drivers]  # (F, nd, 3)
-        body_of_point = _point_table(self.case)[0]
+        body_of_point = _point_table(self.case.model)[0]
         moved = np.where(body_of_point[:, None] >= 0,
                          bodies.distal[drivers][:, body_of_point].T, 0.0)  # (np, nd)
         s, e = self.start, self.directions
@@ -83,11 +83,11 @@ class PathKinematics:
 
 
 @lru_cache(maxsize=64)
-def _point_table(case: Case) -> tuple[np.ndarray, np.ndarray]:
+def _point_table(model: Model) -> tuple[np.ndarray, np.ndarray]:
     """Body index (-1: ground) and local coordinates of every path point, MTUs in order;
-    read-only, once per case."""
-    points = [p for mtu in case.mtus for p in mtu.points]
-    bodies = np.array([case.body_index(p.body) for p in points], dtype=int)
+    read-only, once per model."""
+    points = [p for mtu in model.mtus for p in mtu.points]
+    bodies = np.array([model.body_index(p.body) for p in points], dtype=int)
     local = np.array([p.local for p in points], dtype=float).reshape(-1, 3)
     bodies.flags.writeable = local.flags.writeable = False
     return bodies, local
@@ -98,8 +98,8 @@ def path_kinematics(case: Case, f: Formulation, q: np.ndarray, qd: np.ndarray) -
 
     All path points of all MTUs are placed in one call; their velocities are X q̇.
     """
-    bodies, local = _point_table(case)
-    counts = [len(mtu.points) for mtu in case.mtus]
+    bodies, local = _point_table(case.model)
+    counts = [len(mtu.points) for mtu in case.model.mtus]
     first = np.cumsum([0, *counts[:-1]])
     start = np.concatenate([o + np.arange(c - 1) for o, c in zip(first, counts)]).astype(int)
     first_segment = np.cumsum([0, *(c - 1 for c in counts[:-1])])

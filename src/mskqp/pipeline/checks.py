@@ -15,9 +15,8 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..errors import KinematicsError, ModelError
-from ..kinematics.analysis import Motion
+from ..kinematics.analysis import Kinematics
 from ..kinematics.base import Formulation
-from ..motion.laws import driver_angle
 from ..model.schema import Case
 from ..muscles.path import PathKinematics
 
@@ -26,7 +25,7 @@ MIN_SEGMENT = 1e-9
 
 
 def source(case: Case) -> str:
-    return str(case.source) if case.source else case.name
+    return str(case.model.source) if case.model.source else case.name
 
 
 @contextmanager
@@ -40,9 +39,9 @@ def located(case: Case) -> Iterator[None]:
 
 def check_drivers(case: Case) -> None:
     """Every driver's angle, rate and acceleration are finite over the time window."""
-    t = case.analysis.times
-    for d in case.drivers:
-        levels = driver_angle(d, t)
+    t = case.motion.analysis.times
+    for k, d in enumerate(case.model.drivers):
+        levels = case.law(k).angles(t)
         if np.isfinite(levels).all():  # the usual case, in one test
             continue
         for label, values in zip(("angle", "rate", "acceleration"), levels):
@@ -53,7 +52,7 @@ def check_drivers(case: Case) -> None:
                                  f"(t = {t[bad[0]]:.6g} s); check amplitude_deg and period")
 
 
-def check_motion(case: Case, motion: Motion) -> None:
+def check_motion(case: Case, motion: Kinematics) -> None:
     """Positions, velocities and accelerations of every frame are finite."""
     for label, values in (("positions", motion.q), ("velocities", motion.qd),
                           ("accelerations", motion.qdd)):
@@ -66,13 +65,13 @@ def check_motion(case: Case, motion: Motion) -> None:
                          "and period and the model's lengths")
 
 
-def check_paths(case: Case, motion: Motion, paths: PathKinematics) -> None:
+def check_paths(case: Case, motion: Kinematics, paths: PathKinematics) -> None:
     """Every MTU path has segments of positive length and a finite length and velocity."""
     if ((paths.segments >= MIN_SEGMENT).all() and np.isfinite(paths.l_mt).all()
             and np.isfinite(paths.v_mt).all()):
         return  # the usual case; otherwise find the first MTU at fault
     first = 0
-    for i, mtu in enumerate(case.mtus):
+    for i, mtu in enumerate(case.model.mtus):
         seg = paths.segments[:, first:first + len(mtu.points) - 1]
         first += len(mtu.points) - 1
         short = np.argwhere(~(seg >= MIN_SEGMENT))
@@ -92,7 +91,7 @@ def check_paths(case: Case, motion: Motion, paths: PathKinematics) -> None:
                 "poses (SI units, m)")
 
 
-def check_equations(case: Case, f: Formulation, motion: Motion, Q_known: np.ndarray,
+def check_equations(case: Case, f: Formulation, motion: Kinematics, Q_known: np.ndarray,
                     R: np.ndarray) -> None:
     """The equations of motion of every frame have finite terms: the known forces
     Q_known (F, n) by coordinate, the MTU length rates R (F, nm, nd) by MTU."""
@@ -111,6 +110,6 @@ def check_equations(case: Case, f: Formulation, motion: Motion, Q_known: np.ndar
     if bad.size:
         k, i = bad[0]
         raise ModelError(
-            source(case), f"mtus.{case.mtus[i].name}",
+            source(case), f"mtus.{case.model.mtus[i].name}",
             f"its moment arms are not finite at frame {k} (t = {motion.t[k]:.6g} s); check "
             "the magnitudes of its points and of the body poses (SI units, m)")

@@ -82,7 +82,7 @@ def diagnose_frame(so: StaticOptimization, k: int, tol: float = 1e-8) -> Infeasi
     if not np.max(np.abs(missing)) > tol:
         return None
     constraints = so.formulation.constraints
-    drivers = {d.name: d for d in so.case.drivers}
+    drivers = {d.name: d for d in so.case.model.drivers}
     shortfalls = tuple(
         Shortfall(constraints[row].name, drivers[constraints[row].owner].joint, float(T[d]),
                   float(np.minimum(mu[d], 0).sum()), float(np.maximum(mu[d], 0).sum()),

@@ -94,11 +94,11 @@ class Result:
 
     @property
     def mtu_names(self) -> list[str]:
-        return [m.name for m in self.case.mtus]
+        return [m.name for m in self.case.model.mtus]
 
     @property
     def body_names(self) -> list[str]:
-        return [b.name for b in self.case.bodies]
+        return [b.name for b in self.case.model.bodies]
 
     @property
     def constraint_names(self) -> list[str]:

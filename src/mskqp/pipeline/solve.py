@@ -62,7 +62,7 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
     with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
         check_drivers(case)
         f = formulation_for(case, formulation)
-        motion = analyse(f, case.analysis.times)
+        motion = analyse(f, case.motion.analysis.times)
         check_motion(case, motion)
         paths = path_kinematics(case, f, motion.q, motion.qd)
         check_paths(case, motion, paths)
@@ -151,7 +151,7 @@ def _solve(case, solver, form, formulation, lambda_star, tolerances, reserves, f
         if diagnosis is not None:
             outcome_of(k).check.failures.insert(0, str(diagnosis))  # the list metrics report
             infeasible.append(diagnosis)
-    objective = so.case.specific_tension**2 * so.stress_objective(a_solver)
+    objective = so.case.model.specific_tension**2 * so.stress_objective(a_solver)
     times = so.motion.t
 
     def metrics() -> list[FrameMetrics]:

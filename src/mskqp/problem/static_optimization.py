@@ -17,7 +17,7 @@ other λ free. Reduced form: x = a; with Φ_q square, λ(a) = Φ_q⁻ᵀ (c - B 
 the equalities are λ*(a) = 0: one moment balance (N·m) per muscle-driven
 coordinate. Its rows are D*ᵀ(B a - c) with D* = ∂q/∂θ* the coordinate rates per
 unit rate of each muscle-driven angle (Φ_q D* = the λ* columns of the identity,
-:attr:`Motion.driver_jacobian`), so that X* = Rᵀ diag(f̂_CE cos α) and
+:attr:`Kinematics.driver_jacobian`), so that X* = Rᵀ diag(f̂_CE cos α) and
 y* = D*ᵀ c with R = L D* = ∂l_MT/∂θ* (m/rad, minus the moment arms): built for
 all frames at once without Φ_q, which, with B, is only formed when a full-form
 QP or the multipliers ask for it.
@@ -41,7 +41,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from ..kinematics.analysis import Motion
+from ..kinematics.analysis import Kinematics
 from ..kinematics.base import Formulation
 from ..model.schema import Case
 from ..muscles.hill import MuscleState
@@ -79,7 +79,7 @@ class FrameTerms:
 class StaticOptimization:
     """Builds each frame's QP of one case; ``form`` is ``"full"`` or ``"reduced"``."""
 
-    def __init__(self, case: Case, formulation: Formulation, motion: Motion,
+    def __init__(self, case: Case, formulation: Formulation, motion: Kinematics,
                  paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
                  form: str = "full", lambda_star: str = "bound",
                  reserves: float | None = None):
@@ -91,7 +91,7 @@ class StaticOptimization:
         self.formulation = formulation
         self.motion, self.muscles = motion, muscles
         self.star = np.asarray(lambda_star_rows, dtype=int)
-        self.nm, self.m = len(case.mtus), len(formulation.constraints)
+        self.nm, self.m = len(case.model.mtus), len(formulation.constraints)
         is_star = np.zeros(self.m, dtype=bool)
         is_star[self.star] = True
         self.free = np.flatnonzero(~is_star)
@@ -248,8 +248,9 @@ def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:
     Fixed by the case's structure, so found once per case and formulation (read-only)."""
     from ..kinematics.topology import muscle_driven
 
-    drivers = {d.name: d for d in case.drivers}
+    drivers = {d.name: d for d in case.model.drivers}
     rows = np.array([i for i, c in enumerate(formulation.constraints)
-                     if c.kind == "driver" and muscle_driven(case, drivers[c.owner])], dtype=int)
+                     if c.kind == "driver" and muscle_driven(case.model, drivers[c.owner])],
+                    dtype=int)
     rows.flags.writeable = False
     return rows

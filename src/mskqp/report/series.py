@@ -40,5 +40,5 @@ class CaseSeries:
 def series_of(result: "Result") -> CaseSeries:
     """The time series of a solved case."""
     values = dict(zip(QUANTITIES, mtu_quantities(result)))
-    return CaseSeries(result.case.name, result.case.description, result.t, result.mtu_names,
+    return CaseSeries(result.case.name, result.case.model.description, result.t, result.mtu_names,
                       values)

@@ -61,8 +61,8 @@ def provenance(result: "Result") -> list[str]:
     case = result.case
     ok = int(result.certified.sum())
     return [
-        f"mskqp {__version__} data report, case {case.name}: {case.description}",
-        f"model file: {case.source}" if case.source else f"model: {case.name}",
+        f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
+        f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
         f"solver: {result.spec} ({result.solver_version()}); options: "
         + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
         f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
@@ -162,8 +162,8 @@ def summary(result: "Result") -> dict[str, Any]:
     return {
         "mskqp_version": __version__,
         "case": result.case.name,
-        "description": result.case.description,
-        "model_file": str(result.case.source) if result.case.source else None,
+        "description": result.case.model.description,
+        "model_file": str(result.case.model.source) if result.case.model.source else None,
         "frames": len(result.t),
         "certified_frames": int(result.certified.sum()),
         "ok": result.ok,

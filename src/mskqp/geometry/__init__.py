@@ -1,0 +1,1 @@
+"""Bottom-layer geometry: rotation matrices, Euler parameters, cross products."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mskqp.backends.base import solve_one
 from mskqp.backends import base, known_backends, load_all, make_solver, parse_spec
 from mskqp.backends.base import Profile, check_profile
 from mskqp.errors import ProfileError, SolverUnavailable
@@ -140,7 +141,7 @@ def test_residuals_of_a_known_solution_and_of_a_perturbed_one():
 
 @pytest.mark.parametrize("backend, path", SPECS)
 def test_every_backend_returns_duals_in_mskqps_convention(backend, path):
-    sol = make_solver(f"{backend}/{path}:high").solve(analytic_qp())
+    sol = solve_one(make_solver(f"{backend}/{path}:high"), analytic_qp())
     assert sol.found, sol.status
     assert np.allclose(sol.x, X_STAR, atol=1e-6)
     assert np.allclose(sol.y, Y_STAR, atol=1e-5)
@@ -152,6 +153,6 @@ def test_every_backend_returns_duals_in_mskqps_convention(backend, path):
 def test_an_infeasible_frame_fails_on_every_backend(backend, path):
     qp = analytic_qp()
     qp.b = np.array([20.0])  # x1 + x2 = 20 with x1, x2 ≤ 5: no feasible point
-    sol = make_solver(f"{backend}/{path}:high").solve(qp)
+    sol = solve_one(make_solver(f"{backend}/{path}:high"), qp)
     # qpsolvers does not raise on infeasibility: found is False, or x is garbage
     assert not sol.found or residuals(qp, sol)["primal"] > 1.0

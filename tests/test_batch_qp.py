@@ -6,29 +6,15 @@ import numpy as np
 import pytest
 
 import mskqp
-from mskqp.qp.batch import FrameQPs, solve_frames
+from mskqp.qp.dual_newton import solve_frames
 from mskqp.qp.exact import exact_solve
-from mskqp.qp.problem import QPSolution, residuals
+from mskqp.qp.problem import QPBatch, QPSolution, residuals
 from support import CASES
-
-
-def test_the_builder_gives_the_same_problems_all_at_once():
-    so = mskqp.prepare("case5", form="reduced", reserves=0.5)
-    Q, ref = so.reduced_frames(), _frames_of(so)
-    for name in ("p", "q", "X", "y", "lb", "ub"):
-        assert np.array_equal(getattr(Q, name), getattr(ref, name)), name
-
-
-def _frames_of(so) -> FrameQPs:
-    qps = [so.reduced(k) for k in range(so.frames)]
-    return FrameQPs(np.array([np.diag(qp.P) for qp in qps]), np.array([qp.q for qp in qps]),
-                    np.array([qp.A for qp in qps]), np.array([qp.b for qp in qps]),
-                    np.array([qp.lb for qp in qps]), np.array([qp.ub for qp in qps]))
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_every_frame_is_the_enumerated_optimum(name):
-    Q = _frames_of(mskqp.prepare(name, form="reduced"))
+    Q = mskqp.prepare(name, form="reduced").batch("reduced")
     sol = solve_frames(Q)
     assert sol.converged.all()
     for k in range(Q.frames):
@@ -50,7 +36,7 @@ def test_random_problems_with_bounds_active_and_inactive():
     lb, ub = np.zeros(n), np.ones(n)
     ub[-1] = np.inf  # an unbounded variable, like a reserve moment
     lb[-1] = -np.inf
-    Q = FrameQPs(p, q, X, y, np.broadcast_to(lb, (F, n)), np.broadcast_to(ub, (F, n)))
+    Q = QPBatch(p, q, X, y, np.broadcast_to(lb, (F, n)), np.broadcast_to(ub, (F, n)))
     sol = solve_frames(Q)
     assert sol.converged.mean() > 0.95  # the rest are left to the caller, never wrong
     for k in np.flatnonzero(sol.converged):
@@ -66,7 +52,7 @@ def test_random_problems_with_bounds_active_and_inactive():
 
 def test_singular_guesses_are_reported_not_solved():
     # one equality, but its only variable is pushed against a bound it cannot leave
-    Q = FrameQPs(np.ones((1, 1)), np.array([[5.0]]), np.ones((1, 1, 1)), np.array([[2.0]]),
+    Q = QPBatch(np.ones((1, 1)), np.array([[5.0]]), np.ones((1, 1, 1)), np.array([[2.0]]),
                  np.zeros((1, 1)), np.ones((1, 1)))
     sol = solve_frames(Q)
     assert not sol.converged[0]

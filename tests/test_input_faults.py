@@ -14,7 +14,7 @@ from mskqp import KinematicsError, load_case
 from mskqp.backends import available_backends
 from mskqp.cli import main
 from mskqp.kinematics.analysis import analyse, dependent_constraints
-from mskqp.pipeline.solve import formulation_for
+from mskqp.kinematics.formulations import formulation_for
 from mskqp.kinematics.fcc import FCCFormulation
 from support import case_text, edited
 

@@ -14,7 +14,7 @@ from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.constraints import VectorTable
 from mskqp.geometry.rotations import euler_parameters_from_rotation
 from mskqp.muscles import path_kinematics
-from mskqp.pipeline.solve import formulation_for
+from mskqp.kinematics.formulations import formulation_for
 
 from support import CASES, FORMULATIONS
 

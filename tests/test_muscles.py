@@ -11,7 +11,7 @@ from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.muscles import SILVA_2003, muscle_state, path_kinematics
-from mskqp.pipeline.solve import formulation_for
+from mskqp.kinematics.formulations import formulation_for
 
 
 @pytest.mark.parametrize("form", ["fcc", "euler"])

@@ -18,7 +18,7 @@ from mskqp.report.storage import motion_storage
 from mskqp.io.storage import read_storage, write_storage
 from mskqp.geometry.rotations import rotation_from_euler_parameters
 from mskqp.muscles.moment_arms import moment_arms
-from mskqp.pipeline.solve import prepare
+from mskqp import prepare
 from support import with_model, CASES, opensim_or_skip, solved
 
 AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issue 5)

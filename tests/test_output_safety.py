@@ -36,7 +36,7 @@ def complete(folder: Path) -> bool:
 
 def test_interrupted_write_leaves_the_earlier_report_untouched(tmp_path, monkeypatch):
     r = solved("case1")
-    folder = r.write(tmp_path)
+    folder = mskqp.write_report(r, tmp_path)
     before = snapshot(folder)
 
     def interrupted(result):
@@ -44,7 +44,7 @@ def test_interrupted_write_leaves_the_earlier_report_untouched(tmp_path, monkeyp
 
     monkeypatch.setattr(writer, "summary", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        r.write(tmp_path)
+        mskqp.write_report(r, tmp_path)
     assert snapshot(folder) == before
     assert [p.name for p in tmp_path.iterdir()] == ["case1"]  # no staging folder left
 
@@ -52,7 +52,7 @@ def test_interrupted_write_leaves_the_earlier_report_untouched(tmp_path, monkeyp
 def test_interrupted_first_write_leaves_nothing(tmp_path, monkeypatch):
     monkeypatch.setattr(writer, "summary", lambda result: 1 / 0)
     with pytest.raises(ZeroDivisionError):
-        solved("case1").write(tmp_path)
+        mskqp.write_report(solved("case1"), tmp_path)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -73,7 +73,7 @@ def test_leftovers_of_a_killed_run_are_removed(tmp_path):
     stale = tmp_path / ".case1.partial-x1y2"
     stale.mkdir()
     (stale / "F.txt").write_text("half a file")
-    solved("case1").write(tmp_path)
+    mskqp.write_report(solved("case1"), tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["case1"]
 
 
@@ -93,17 +93,17 @@ def test_a_folder_mskqp_did_not_write_is_refused(tmp_path, capsys, setup, messag
 
 
 def test_a_user_file_inside_a_report_is_never_deleted(tmp_path):
-    folder = solved("case1").write(tmp_path)
+    folder = mskqp.write_report(solved("case1"), tmp_path)
     (folder / "plot.png").write_bytes(b"\x89PNG")
     with pytest.raises(OutputError, match=r"holds files mskqp did not write \(plot.png\)"):
-        solved("case1").write(tmp_path)
+        mskqp.write_report(solved("case1"), tmp_path)
     assert (folder / "plot.png").read_bytes() == b"\x89PNG" and complete_but(folder, "plot.png")
 
 
 def test_figures_mskqp_plot_drew_go_with_the_data_they_show(tmp_path):
-    folder = solved("case1").write(tmp_path)
+    folder = mskqp.write_report(solved("case1"), tmp_path)
     (folder / "case1-forces.png").write_bytes(b"\x89PNG")  # as mskqp plot names it
-    solved("case1").write(tmp_path)
+    mskqp.write_report(solved("case1"), tmp_path)
     assert not (folder / "case1-forces.png").exists() and complete(folder)
 
 

@@ -6,33 +6,33 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mskqp.backends.base import solve_one
 from mskqp.backends import make_solver
-from mskqp.qp.exact import error_bound, exact_solve
-from mskqp.qp.problem import QPSolution, residuals
+from mskqp.qp.bound import error_bound
+from mskqp.qp.exact import exact_solve
+from mskqp.qp.problem import residuals
 from support import CASES, solved
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_every_frame_of_the_reference_is_certified_to_1e_13(name):
-    so = solved(name).problem
-    for k in range(so.frames):
-        qp = so.reduced(k)
-        ref = exact_solve(qp)
-        assert ref.found
-        kkt = residuals(qp, ref)
-        assert max(kkt.values()) <= 1e-13
-        assert error_bound(qp, ref) <= 1e-13
+    Q = solved(name).problem.batch("reduced")
+    refs = [exact_solve(Q.frame(k)) for k in range(Q.frames)]
+    assert all(ref.found for ref in refs)
+    for k, ref in enumerate(refs):
+        assert max(residuals(Q.frame(k), ref).values()) <= 1e-13
+    x, mu, z = (np.array([getattr(r, name) for r in refs]) for name in ("x", "y", "z_box"))
+    assert np.max(error_bound(Q, x, mu, z)) <= 1e-13
 
 
 def test_the_error_bound_is_not_smaller_than_a_known_error():
-    so = solved("case3").problem
-    qp = so.reduced(40)
-    ref = exact_solve(qp)
+    Q = solved("case3").problem.batch("reduced").take(np.array([40]))
+    ref = exact_solve(Q.frame(0))
     free = np.flatnonzero(ref.z_box == 0)
     assert free.size
     moved = ref.x.copy()
     moved[free[0]] += 1e-7  # an answer 1e-7 away from the optimum
-    bound = error_bound(qp, QPSolution(moved, ref.y, ref.z_box, True, "moved"))
+    bound = error_bound(Q, moved[None], ref.y[None], ref.z_box[None])[0]
     assert bound >= 1e-7 * (1 - 1e-6)
 
 
@@ -42,11 +42,11 @@ def test_independent_solvers_agree_with_the_reference(name):
     daqp = make_solver("daqp/native:tight")  # another active-set method
     cvx = make_solver("cvxpy:tight")  # the problem restated in cvxpy, Clarabel named
     for k in range(0, so.frames, 25):
-        qp = so.reduced(k)
+        qp = so.batch('reduced').frame(k)
         ref = exact_solve(qp).x
-        assert np.max(np.abs(daqp.solve(qp).x - ref)) <= 1e-12
+        assert np.max(np.abs(solve_one(daqp, qp).x - ref)) <= 1e-12
         # an interior point is only ~sqrt(tol) close near weakly active bounds
-        assert np.max(np.abs(cvx.solve(qp).x - ref)) <= 1e-8
+        assert np.max(np.abs(solve_one(cvx, qp).x - ref)) <= 1e-8
 
 
 def test_the_active_sets_are_enumerated_only_when_the_guess_fails(monkeypatch):
@@ -55,7 +55,7 @@ def test_the_active_sets_are_enumerated_only_when_the_guess_fails(monkeypatch):
     import mskqp.qp.exact as exact
 
     so = solved("case3").problem
-    qp = so.reduced(40)
+    qp = so.batch('reduced').frame(40)
     optimum = exact_solve(qp)
 
     def refused(*args, **kwargs):

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import mskqp
-from mskqp.backends import make_solver
+from mskqp.backends import FrameLoop, make_solver
 from mskqp.cli import main
 from mskqp.qp.problem import QP, QPSolution
 from support import solved
@@ -28,7 +28,7 @@ def fault_of(k: int) -> str:
     return "slow" if k in SLOW else FAULTS[k % len(FAULTS)]
 
 
-class FaultySolver:
+class FaultySolver(FrameLoop):
     """A FrameSolver that simulates a faulty backend on a schedule of frames."""
 
     backend, path, profile, tolerance = "faulty", "simulated", "tight", 1e-12
@@ -100,7 +100,7 @@ def test_a_frame_no_backend_solves_is_failed_with_every_reason(tmp_path):
     assert [a.solver for a in m.rejected] == ["faulty/simulated:tight"] * 2
     assert REASONS["raise"] in m.rejected[0].reason and REASONS["nan"] in m.rejected[1].reason
     assert any(f.startswith("activation: ") for f in m.check.failures)
-    folder = r.write(tmp_path)
+    folder = mskqp.write_report(r, tmp_path)
     rows = [ln.split("\t") for ln in (folder / "optimization.txt").read_text().splitlines()
             if not ln.startswith("#")]
     assert all(row[-2] == "FAILED" and "simulated crash" in row[-3] for row in rows)

@@ -8,6 +8,7 @@ from functools import cache
 import numpy as np
 import pytest
 
+from mskqp.backends.base import solve_one
 from mskqp.backends import base, known_backends, make_solver
 from mskqp.backends.base import check_profile
 from mskqp.bench.runner import CaseData, Config, run_config
@@ -46,7 +47,7 @@ def test_sparse_native_paths_rebuild_when_a_new_nonzero_appears(backend):
     solver = make_solver(f"{backend}/native:tight")
     for a13, setups in ((0.0, 1), (0.5, 2), (0.25, 2)):
         qp = _box_qp(a13)
-        sol = solver.solve(qp)
+        sol = solve_one(solver, qp)
         assert sol.found and solver.setups == setups
         assert np.max(np.abs(sol.x - exact_solve(qp).x)) < 1e-7
 
@@ -57,7 +58,7 @@ def test_osqp_native_solve_emits_no_warning():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for a13 in (0.0, 0.0):
-            solver.solve(_box_qp(a13))
+            solve_one(solver, _box_qp(a13))
     assert not caught
 
 
@@ -70,7 +71,7 @@ def test_proxqp_native_gives_no_stale_answers():
     assert row["success_rate"] == 1.0
     assert max(f["activation_error"] for f in frames) <= 1e-9
     solver = make_solver("proxqp/native:high")
-    solver.solve(_data("case5", "full").qps[0])
+    solve_one(solver, _data("case5", "full").batch.frame(0))
     assert solver._qp.settings.initial_guess == proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
 
 
@@ -86,8 +87,8 @@ def test_clarabel_refuses_updates_with_infinite_rows_so_none_are_emitted():
     assert not with_inf.is_data_update_allowed()  # the pitfall, in this clarabel version
     # mskqp's native path on the full form (free multipliers) keeps updating
     solver = make_solver("clarabel/native:mid")
-    for qp in _data("case1", "full").qps[:40]:
-        assert solver.solve(qp).found
+    for qp in map(_data("case1", "full").batch.frame, range(40)):
+        assert solve_one(solver, qp).found
     assert solver._updatable and solver.setups <= 3
 
 
@@ -105,7 +106,7 @@ def test_clarabel_high_passes_residual_checks_yet_misses_the_activations():
 
 def test_quadprog_refuses_the_singular_full_form_and_solves_the_reduced_one():
     full = make_solver("quadprog:high")
-    sol = full.solve(_data("case1", "full").qps[0])
+    sol = solve_one(full, _data("case1", "full").batch.frame(0))
     assert not sol.found and "positive definite" in sol.status
     row, _ = _run("case1", "quadprog", "qpsolvers", "high", "reduced")
     assert row["success_rate"] == 1.0

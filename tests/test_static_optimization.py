@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import mskqp
+from mskqp.backends.base import Answers
 from mskqp.pipeline.certify import Tolerances, certify
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QPSolution
@@ -35,7 +36,7 @@ def test_default_solver_matches_an_exhaustive_active_set_solution(name):
     r = solved(name)
     so = r.problem
     for k in range(0, so.frames, 4):
-        ref = exact_solve(so.reduced(k))
+        ref = exact_solve(so.batch('reduced').frame(k))
         assert ref.found
         assert np.max(np.abs(r.a[k] - ref.x)) <= 1e-9
 
@@ -45,7 +46,7 @@ def test_activations_are_within_bounds_and_stress_is_minimal():
     assert np.all(r.a >= -1e-9) and np.all(r.a <= 1 + 1e-9)
     so = r.problem
     k = 40
-    qp = so.reduced(k)
+    qp = so.batch('reduced').frame(k)
     a = r.a[k]
     cost = lambda x: 0.5 * x @ qp.P @ x + qp.q @ x  # noqa: E731
     # any feasible move along the equality null space raises the objective
@@ -57,24 +58,26 @@ def test_activations_are_within_bounds_and_stress_is_minimal():
                 assert cost(x) > cost(a)
 
 
-def _frame(name="case1", k=50):
-    so = mskqp.prepare(name)
-    qp = so.build(k)
-    ref = exact_solve(so.reduced(k))
-    return so, qp, ref
+def _answer(so, k: int, sol) -> Answers:
+    """Frame k's answer ``sol`` to the problem's own form, as a backend hands it over."""
+    batch = so.batch()
+    answers = Answers.empty(batch, [k])
+    answers.record(k, batch.frame(k), sol, 0.0)
+    return answers
 
 
 def test_certification_rejects_a_wrong_answer_that_claims_success():
-    so, qp, ref = _frame()
+    so, k = mskqp.prepare("case1", form="full"), 50
+    qp = so.batch().frame(k)
+    ref = exact_solve(so.batch("reduced").frame(k))
     sol = mskqp.backends.make_solver("proxqp:tight").solve(qp)
-    a, lam = so.unpack(50, sol.x)
-    ok = certify(qp, sol, so.terms(50), so.reduced(50), a, lam, so.star, Tolerances())
+    ok = certify(so, "full", _answer(so, k, sol), Tolerances()).frame(k)
     assert ok.ok and ok.activation_error < 1e-9
+    assert np.max(np.abs(ok.optimum - ref.x)) <= 1e-14  # the verified optimum is reported
     x = sol.x.copy()
     x[0] += 1e-6  # a small error in one activation, status still "solved"
-    bad_sol = QPSolution(x, sol.y, sol.z_box, True, "solved")
-    a, lam = so.unpack(50, x)
-    bad = certify(qp, bad_sol, so.terms(50), so.reduced(50), a, lam, so.star, Tolerances())
+    bad = certify(so, "full", _answer(so, k, QPSolution(x, sol.y, sol.z_box, True, "solved")),
+                  Tolerances()).frame(k)
     assert not bad.ok
     failed = {f.split(":")[0] for f in bad.failures}
     assert {"eom", "activation"} <= failed

@@ -3,6 +3,8 @@ reader and (where the ``[opensim]`` extra is installed) by OpenSim's TimeSeriesT
 
 from __future__ import annotations
 
+import mskqp
+
 import math
 
 import numpy as np
@@ -16,7 +18,7 @@ from support import opensim_or_skip, solved
 
 @pytest.fixture(scope="module")
 def case5_folder(tmp_path_factory):
-    return solved("case5").write(tmp_path_factory.mktemp("report"))
+    return mskqp.write_report(solved("case5"), tmp_path_factory.mktemp("report"))
 
 
 def test_round_trip_is_exact(tmp_path):

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import mskqp
+
 import csv
 import json
 import sys
@@ -25,7 +27,7 @@ def reports(tmp_path_factory):
     """case1 and case5 as 'mskqp run' writes them."""
     out = tmp_path_factory.mktemp("results")
     for name in ("case1", "case5"):
-        solved(name).write(out)
+        mskqp.write_report(solved(name), out)
     return out
 
 
@@ -106,7 +108,7 @@ def test_tidy_table_and_to_frame(tmp_path):
     assert np.array_equal(cols["value"][sel], r.F_mt[:, 1])
     assert set(cols["unit"][cols["quantity"] == "alpha"]) == {"rad"}
     pd = pytest.importorskip("pandas", reason="to_frame needs the [pandas] extra")
-    df = r.to_frame()
+    df = mskqp.to_frame(r)
     assert list(df.columns) == list(TIDY_COLUMNS) and len(df) == n
     peak = df[df.quantity == "a"].groupby("mtu")["value"].max()
     assert peak["F"] == pytest.approx(np.max(r.a[:, 0]), abs=0)

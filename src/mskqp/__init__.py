@@ -6,7 +6,7 @@ Library entry points::
     case = mskqp.load_case("case5")          # a shipped case, or a path to a .toml file
     result = mskqp.solve(case)               # every frame solved and certified
     result.a                                 # activations (frames × MTUs)
-    result.write("results")                  # the data report, results/case5/…
+    mskqp.write_report(result, "results")    # the data report, results/case5/…
 """
 
 from __future__ import annotations
@@ -16,11 +16,14 @@ from .io.version import __version__
 from .model import Case
 from .pipeline.cases import load_case, shipped_cases
 from .pipeline.certify import Tolerances
+from .pipeline.prepare import DEFAULT_FORM, prepare
 from .pipeline.result import Result
-from .pipeline.solve import DEFAULT_FORM, DEFAULT_SOLVER, prepare, solve
+from .pipeline.solve import DEFAULT_SOLVER, solve
+from .report.tidy import to_frame
+from .report.writer import write_case as write_report
 
 __all__ = [
     "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",
     "Result", "SolverUnavailable", "Tolerances", "__version__", "load_case", "prepare",
-    "shipped_cases", "solve",
+    "shipped_cases", "solve", "to_frame", "write_report",
 ]

@@ -6,8 +6,8 @@ import importlib
 from functools import cache
 
 from .base import (
-    BackendInfo, FrameSolver, Profile, SolverSpec, available_backends, backend_paths,
-    known_backends, make_solver, parse_spec,
+    Answers, BackendInfo, FrameLoop, FrameSolver, Profile, SolverSpec, available_backends,
+    backend_paths, known_backends, make_solver, parse_spec,
 )
 
 _MODULES = ("qpsolvers_path", "exact", "osqp", "proxqp", "clarabel", "daqp", "piqp", "quadprog",
@@ -21,5 +21,5 @@ def load_all() -> None:
         importlib.import_module(f"{__name__}.{name}")
 
 
-__all__ = ["BackendInfo", "FrameSolver", "Profile", "SolverSpec", "available_backends",
+__all__ = ["Answers", "BackendInfo", "FrameLoop", "FrameSolver", "Profile", "SolverSpec", "available_backends",
            "backend_paths", "known_backends", "load_all", "make_solver", "parse_spec"]

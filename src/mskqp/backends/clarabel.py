@@ -2,9 +2,9 @@
 
 Clarabel has no warm start; its native path saves the setup: the solver is built
 once and later frames are data updates (``update`` of P, q, A, b). Constraints are
-A x + s = h with s in cones: the equalities (zero cone), then x ≤ ub and -x ≤ -lb
-(nonnegative cone) for finite bounds only. Clarabel refuses data updates once its
-presolve has removed rows, which it does for any infinite bound row, so free
+A x + s = h with s in cones: the equalities (zero cone), then the QP's rows G x ≤ h,
+x ≤ ub and -x ≤ -lb (nonnegative cone), for finite bounds only. Clarabel refuses
+data updates once its presolve has removed rows, which it does for any infinite bound row, so free
 multipliers get no row at all. Duals: P x + q + Mᵀ z = 0 with z ≥ 0 on the cone,
 so y = z_eq and z_box = z_ub - z_lb.
 """
@@ -51,7 +51,7 @@ class ClarabelNative(NativeSolver):
         P = np.triu(qp.P)
         self._P, self._M = Pattern(P, self._P), Pattern(M, self._M)
         sizes = ((clarabel.ZeroConeT, qp.A.shape[0]),
-                 (clarabel.NonnegativeConeT, len(self._up) + len(self._low)))
+                 (clarabel.NonnegativeConeT, qp.inequalities + len(self._up) + len(self._low)))
         self._solver = clarabel.DefaultSolver(self._P.matrix(P), qp.q, self._M.matrix(M), h,
                                               [cone(k) for cone, k in sizes if k],
                                               settings(self.options))
@@ -71,11 +71,13 @@ class ClarabelNative(NativeSolver):
 
         sol = self._solver.solve()
         z = np.asarray(sol.z)
-        me, nu = qp.A.shape[0], len(self._up)
-        z_box = qp.box_duals(self._up, self._low, z[me:me + nu], z[me + nu:])
+        me, mi, nu = qp.A.shape[0], qp.inequalities, len(self._up)
+        bounds = z[me + mi:]
+        z_box = qp.box_duals(self._up, self._low, bounds[:nu], bounds[nu:])
         return QPSolution(np.asarray(sol.x), z[:me].copy(), z_box,
                           sol.status == clarabel.SolverStatus.Solved,
-                          str(sol.status).rsplit(".", 1)[-1], int(sol.iterations))
+                          str(sol.status).rsplit(".", 1)[-1], int(sol.iterations),
+                          z=z[me:me + mi].copy() if mi else None)
 
 
 CHECKS[NAME] = check

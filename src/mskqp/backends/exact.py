@@ -1,10 +1,11 @@
-"""mskqp's exact active-set solve (:mod:`mskqp.qp.batch`) as a backend.
+"""mskqp's exact active-set solve (:mod:`mskqp.qp.dual_newton`) as a backend.
 
-It solves QPs with a diagonal, positive Hessian and bounds and equalities only:
-the reduced form of every frame. :meth:`ExactSolver.solve_frames` takes all frames
-at once (how :func:`mskqp.solve` runs it); :meth:`ExactSolver.solve` takes one
-frame, so that the bench and the fallback chain can use it like any backend.
-Its one option is ``max_iter``, the Newton steps allowed per frame.
+It solves QPs with a diagonal, positive Hessian and bounds and equalities only: the
+reduced form of every frame, all frames of a batch in one call (the batched warm
+start: a frame first tries its solved neighbour's multipliers). Its answers are the
+exact optimum of their active set, verified by the KKT conditions, which
+certification then bounds a posteriori. Its one option is ``max_iter``, the Newton
+steps allowed per frame.
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from ..qp.batch import FrameQPs, FrameSolutions, solve_frames
-from ..qp.problem import QP, QPSolution
-from .base import CHECKS, NATIVE, ProfiledSolver, check_names
+from ..qp.dual_newton import solve_frames
+from ..qp.problem import QPBatch
+from .base import CHECKS, NATIVE, Answers, ProfiledSolver, check_names
 
 NAME = "exact"
 
@@ -31,23 +32,28 @@ def check(path: str, options: dict[str, Any]) -> None:
 class ExactSolver(ProfiledSolver):
     path = "native"
 
-    def solve_frames(self, Q: FrameQPs) -> FrameSolutions:
-        return solve_frames(Q, **self.options)
-
-    def solve(self, qp: QP, x0: np.ndarray | None = None) -> QPSolution:
+    def solve_batch(self, batch: QPBatch, frames: np.ndarray,
+                    warm: np.ndarray | None = None) -> Answers:
+        """The frames ``frames`` of ``batch`` at once; ``warm`` is not needed (each frame
+        starts from its solved neighbours). The call's time is shared evenly."""
+        answers = Answers.empty(batch, frames, verified=True)
+        idx = answers.frames
+        if batch.G is not None:
+            for k in idx:
+                answers.fail(int(k), "not a reduced-form QP: the exact backend takes no "
+                             "inequality rows", 0.0)
+            return answers
+        sub = batch if len(idx) == batch.frames else batch.take(idx)
         start = time.perf_counter()
-        p = np.diag(qp.P)
-        if not (np.array_equal(qp.P, np.diag(p)) and np.all(p > 0)):
-            return QPSolution(None, None, None, False, "not a reduced-form QP: the exact "
-                              "backend needs a diagonal, positive Hessian", 0,
-                              time.perf_counter() - start)
-        sol = self.solve_frames(FrameQPs(p[None], qp.q[None], qp.A[None], qp.b[None],
-                                         qp.lb[None], qp.ub[None]))
-        found = bool(sol.converged[0])
-        return QPSolution(sol.x[0] if found else None, sol.mu[0] if found else None,
-                          sol.z[0] if found else None, found,
-                          "optimal (KKT verified)" if found else "active set not found",
-                          int(sol.iterations[0]), time.perf_counter() - start)
+        sol = solve_frames(sub, **self.options)
+        seconds = (time.perf_counter() - start) / max(len(idx), 1)
+        answers.x[idx], answers.y[idx], answers.z_box[idx] = sol.x, sol.mu, sol.z
+        answers.found[idx] = sol.converged
+        answers.iterations[idx] = sol.iterations
+        answers.seconds[idx] = seconds
+        for k, converged in zip(idx, sol.converged):
+            answers.status[k] = "optimal (KKT verified)" if converged else "active set not found"
+        return answers
 
 
 CHECKS[NAME] = check

@@ -1,9 +1,10 @@
 """The qpsolvers path: every call hands the whole problem to ``qpsolvers.solve_problem``.
 
-Finite bounds become inequality rows G x ≤ h, so no backend ever sees an infinite
-bound (Clarabel's presolve and quadprog both dislike them); their duals are
-mapped back to ``z_box``. ``solve_time`` covers the whole call, these rows and
-qpsolvers' own conversions included; a backend that raises fails that frame.
+Finite bounds become inequality rows after the QP's own rows G x ≤ h, so no backend
+ever sees an infinite bound (Clarabel's presolve and quadprog both dislike them);
+their duals are mapped back to ``z_box`` (and ``z``). ``solve_time`` covers the whole
+call, these rows and qpsolvers' own conversions included; a backend that raises fails
+that frame.
 """
 
 from __future__ import annotations
@@ -44,15 +45,17 @@ class QpsolversSolver(ProfiledSolver):
             # e.g. quadprog's singular Hessian: this frame fails, the next ones go on
             return failed(exc, time.perf_counter() - start)
         elapsed = time.perf_counter() - start
-        z_box = None
-        if sol.z is not None and len(sol.z) == len(up) + len(low):
-            z_box = qp.box_duals(up, low, sol.z[:len(up)], sol.z[len(up):])
+        z_box = z = None
+        mi = qp.inequalities
+        if sol.z is not None and len(sol.z) == mi + len(up) + len(low):
+            z = np.asarray(sol.z[:mi], dtype=float) if mi else None
+            z_box = qp.box_duals(up, low, sol.z[mi:mi + len(up)], sol.z[mi + len(up):])
         x = None if sol.x is None else np.asarray(sol.x, dtype=float)
         y = None if sol.y is None else np.asarray(sol.y, dtype=float)
         info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
         return QPSolution(
             x=x, y=y, z_box=z_box, found=bool(sol.found),
-            status=_status(sol), iterations=_iterations(sol, info), solve_time=elapsed,
+            status=_status(sol), iterations=_iterations(sol, info), solve_time=elapsed, z=z,
         )
 
 

@@ -1,18 +1,17 @@
 """Solve and judge: one run is a case's 201 frames through one solver, path, profile, form.
 
 Kinematics, muscle states and every frame's QP are computed once per case and
-form, before any timing; the time of a frame is that of the backend call
-(``FrameSolver.solve``, the solver's data handling included), the median over
-``repeat`` passes through the whole sequence, each pass with a fresh solver so
-warm starts run as they would in one analysis. Every frame of the first pass is
-judged by :func:`~mskqp.qp.certify.certify` with every check at the profile's
-tolerance; a frame succeeds only if the solver claims success *and* every check
-passes, so a solver that claims success wrongly is counted as such.
+form, before any timing. Each pass hands the whole batch to a fresh solver, as
+:func:`mskqp.solve` does (so warm starts run as they would in one analysis); the time
+of a frame is that of its backend call, the solver's data handling included (a
+batched call's time shared evenly), the median over ``repeat`` passes. Every frame of
+the first pass is judged by :func:`~mskqp.pipeline.certify.certify` with every check at
+the profile's tolerance; a frame succeeds only if the solver claims success *and* every
+check passes, so a solver that claims success wrongly is counted as such.
 """
 
 from __future__ import annotations
 
-import time
 
 from dataclasses import dataclass
 from functools import cached_property
@@ -25,10 +24,11 @@ from ..backends import available_backends, backend_paths, known_backends, make_s
 from ..errors import MskqpError
 from ..pipeline.cases import shipped_cases
 from ..problem.static_optimization import FORMS
-from ..pipeline.certify import Tolerances, certify_frame
-from ..qp.exact import error_bound, exact_solve
-from ..qp.problem import QP, QPSolution
-from ..pipeline.solve import prepare
+from ..backends.base import Answers
+from ..pipeline.certify import Tolerances, certify
+from ..qp.bound import error_bound
+from ..qp.exact import exact_solve
+from ..pipeline.prepare import prepare
 from . import machine
 from .store import Store, row_key
 
@@ -95,47 +95,36 @@ def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = N
 
 
 class CaseData:
-    """A case's frames in one form, built once: every QP, as the backends get them."""
+    """A case's frames in one form, built once: the batch of QPs the backends get."""
 
     def __init__(self, case: str, form: str):
+        self.form = form
         self.so = prepare(case, form=form)
-        self.qps: list[QP] = [self.so.build(k) for k in range(self.so.frames)]
+        self.batch = self.so.batch(form)
 
     @cached_property
     def reference(self) -> dict[str, Any]:
-        """The accuracy of the reference optimum (exact active set) over every frame."""
-        so = self.so
-        bounds = []
-        for k in range(so.frames):
-            reduced = so.reduced(k)
-            ref = exact_solve(reduced)
-            bounds.append(error_bound(reduced, ref) if ref.found else np.inf)
-        return {"frames": so.frames, "max_error_bound": max(bounds),
+        """The accuracy of the reference optimum (exact active set, enumerated) over every
+        frame: the a-posteriori bound of its distance to the true optimum."""
+        reduced = self.so.batch("reduced")
+        F, n, me = reduced.frames, reduced.n, reduced.A.shape[1]
+        x, mu, z = np.full((F, n), np.nan), np.full((F, me), np.nan), np.full((F, n), np.nan)
+        for k in range(F):
+            ref = exact_solve(reduced.frame(k))
+            if ref.found:
+                x[k], mu[k], z[k] = ref.x, ref.y, ref.z_box
+        bounds = error_bound(reduced, x, mu, z)
+        return {"frames": F, "max_error_bound": float(bounds.max()),
                 "median_error_bound": float(np.median(bounds))}
 
 
-def _sequence(config: Config, data: CaseData) -> tuple[list[QPSolution], np.ndarray, int]:
-    """One pass through every frame with a fresh solver: answers, times (s), setups.
-
-    A backend that takes every frame at once (``solve_frames``) gets them so, as
-    :func:`mskqp.solve` runs it, and its time is shared evenly between the frames."""
+def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
+    """One pass through every frame with a fresh solver, as :func:`mskqp.solve` runs it: the
+    answers (with each frame's time) and the number of solver setups."""
     solver = make_solver(config.spec)
-    if hasattr(solver, "solve_frames"):
-        start = time.perf_counter()
-        batch = solver.solve_frames(data.so.reduced_frames())
-        per_frame = (time.perf_counter() - start) / len(data.qps)
-        sols = [QPSolution(batch.x[k], batch.mu[k], batch.z[k], bool(batch.converged[k]),
-                           "optimal (KKT verified)" if batch.converged[k] else "not found",
-                           int(batch.iterations[k]), per_frame) for k in range(len(data.qps))]
-        return sols, np.full(len(data.qps), per_frame), 1
-    x0, sols, times = None, [], np.empty(len(data.qps))
-    for k, qp in enumerate(data.qps):
-        sol = solver.solve(qp, x0)
-        times[k] = sol.solve_time
-        if sol.x is not None and sol.x.shape == (qp.n,) and np.all(np.isfinite(sol.x)):
-            x0 = sol.x
-        sols.append(sol)
-    return sols, times, getattr(solver, "setups", len(data.qps))
+    answers = solver.solve_batch(data.batch, np.arange(data.batch.frames))
+    setups = getattr(solver, "setups", 1 if solver.info.batch else data.batch.frames)
+    return answers, setups
 
 
 def run_config(config: Config, data: CaseData,
@@ -143,16 +132,18 @@ def run_config(config: Config, data: CaseData,
     """Solve and judge one run: its results row and its frame rows."""
     tolerance = known_backends()[config.solver].profiles[config.profile].tolerance
     tol = Tolerances.uniform(tolerance)
-    sols, first, setups = _sequence(config, data)
-    times = [first] + [_sequence(config, data)[1] for _ in range(repeat - 1)]
+    answers, setups = _sequence(config, data)
+    times = [answers.seconds] + [_sequence(config, data)[0].seconds for _ in range(repeat - 1)]
     solve_us = np.median(np.array(times), axis=0) * 1e6
     so = data.so
+    checks = certify(so, config.form, answers, tol)
     frames = []
-    for k, (qp, sol) in enumerate(zip(data.qps, sols)):
-        c = certify_frame(so, k, qp, sol, tol)[2]
+    for k in range(data.batch.frames):
+        c = checks.frame(k)
         frames.append({
-            "frame": k, "t": float(so.motion.t[k]), "status": sol.status, "found": sol.found,
-            "iterations": sol.iterations, "solve_us": float(solve_us[k]),
+            "frame": k, "t": float(so.motion.t[k]), "status": answers.status[k],
+            "found": bool(answers.found[k]), "iterations": int(answers.iterations[k]),
+            "solve_us": float(solve_us[k]),
             "eom_residual": c.eom_residual, "primal_residual": c.primal_residual,
             "dual_residual": c.dual_residual, "duality_gap": c.duality_gap,
             "bound_violation": c.bound_violation, "lambda_star_max": c.lambda_star_max,

@@ -7,10 +7,13 @@ import sys
 import time
 from pathlib import Path
 
+from ..kinematics.formulations import FORMULATIONS
 from ..pipeline.cases import load_case, shipped_cases
+from ..pipeline.prepare import DEFAULT_FORM
+from ..pipeline.solve import DEFAULT_SOLVER, solve
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
-from ..pipeline.solve import DEFAULT_FORM, DEFAULT_SOLVER, FORMULATIONS, solve
+from ..report.writer import write_case
 from . import progress, robustness, summary
 
 OUTPUT_FORMATS = ("report", "tidy")
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(case.name)
             result = solve(case, solver=args.solver, form=args.form,
                            formulation=args.formulation, **options)
-            done.append((result, result.write(args.out)))
+            done.append((result, write_case(result, args.out)))
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)
     # -- reporting (issue 5): tidy table, summary tables or JSON, failed frames --

@@ -1,19 +1,28 @@
-"""Every frame's solution checked from the returned vectors, never from the solver's word.
+"""Every frame's answer checked from the returned vectors, never from the solver's word.
 
-Checks, each against a tolerance of :class:`Tolerances`:
+One certification for every backend, on a batch of answers (:func:`certify`), with a
+per-frame view (:meth:`Checks.frame`). Checks, each against a tolerance of
+:class:`Tolerances`:
   status       the solver claims success
-  finite       the solution has no NaN or inf
-  eom          |B a + Φ_qᵀ λ + R τ - c|∞, the equations-of-motion residual (N; N·m
-               rows), R τ the reserve moments' generalized force when there are reserves
-  primal       the QP's own primal residual: max(|A x - b|∞, bound violation)
+  finite       the answer has no NaN or inf (and vectors of the right sizes)
+  eom          the equations of motion: full form |B a + Φ_qᵀ λ + R τ - c|∞ (N; N·m
+               rows); reduced form the moment balance of every muscle-driven coordinate,
+               |X* a - τ_opt u - y*|∞ (N·m), the equations of motion along the driven
+               angles (the reduced form holds λ* at 0)
+  primal       the QP's own primal residual: max(|A x - b|∞, G x - h, bound violation)
   bounds       how far a leaves [0, 1] (-)
   lambda_star  max |λ*|, the moment drivers supply where only muscles may (N·m)
-  dual, gap    KKT stationarity residual and duality gap of the QP, recomputed
-               from the returned duals (skipped, and said so, when a backend gives none)
-  activation   max |a - a_opt|, with a_opt the optimum of the reduced QP solved
-               exactly on the active set the returned a suggests and verified by
-               its KKT conditions (:mod:`.exact`). Residuals alone cannot bound the
-               activation error near a bound whose multiplier is small; this can.
+  dual, gap    KKT stationarity residual and duality gap of the QP, recomputed from the
+               returned duals (skipped, and said so, when a backend gives none)
+  activation   the distance to the exact optimum of the frame's reduced QP: for answers
+               that come verified (the exact backend), a rigorous a-posteriori bound
+               (:mod:`mskqp.qp.bound`); for every other answer max |a - a_opt|, with a_opt
+               the optimum solved exactly on the active set the answer suggests and
+               verified by its KKT conditions (:mod:`mskqp.qp.exact`). Residuals alone
+               cannot bound the activation error near a bound whose multiplier is small;
+               this can.
+The verified optimum of each frame ([a; u] of the reduced QP) is kept: it is what
+mskqp reports for a certified frame.
 """
 
 from __future__ import annotations
@@ -22,10 +31,18 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..qp.batch import FrameQPs, FrameSolutions, regular_psd, spd_solve
-from ..problem.static_optimization import FrameTerms, StaticOptimization
+from ..backends.base import Answers
+from ..problem.static_optimization import StaticOptimization
+from ..qp.bound import error_bound
 from ..qp.exact import exact_solve
-from ..qp.problem import QP, QPSolution, residuals
+from ..qp.problem import QPBatch
+
+# the measured quantities of a frame, in column order
+MEASURES = ("eom_residual", "bound_violation", "lambda_star_max", "primal_residual",
+            "dual_residual", "duality_gap", "activation_error")
+# the checks in the order their failures are listed, with the column each one reads
+CHECKS = (("eom", 0), ("primal", 3), ("bounds", 1), ("lambda_star", 2), ("dual", 4),
+          ("gap", 5), ("activation", 6))
 
 
 @dataclass(frozen=True)
@@ -57,63 +74,19 @@ class FrameCheck:
     activation_error: float
     found: bool
     failures: list[str] = field(default_factory=list)
-    optimum: np.ndarray | None = None  # the verified optimum of the reduced QP, [a; τ]
-
-    @classmethod
-    def failed(cls, found: bool, failures: list[str]) -> "FrameCheck":
-        """A frame with no answer to measure: every quantity infinite."""
-        return cls(*[np.inf] * 7, found=found, failures=failures)
+    optimum: np.ndarray | None = None  # the verified optimum of the reduced QP, [a; u]
 
     @property
     def ok(self) -> bool:
         return not self.failures
 
 
-def certify(qp: QP, sol: QPSolution, terms: FrameTerms, reduced: QP, a: np.ndarray | None,
-            lam: np.ndarray | None, star: np.ndarray, tol: Tolerances,
-            tau: np.ndarray | None = None) -> FrameCheck:
-    """Check one frame.
-
-    ``qp``/``sol``: the problem solved and the backend's answer; ``reduced``: the
-    frame's reduced QP; ``a``/``lam``: the unpacked activations and multipliers;
-    ``tau``: the reserve moments (N·m) when the problem has reserves.
-    """
-    tau = np.zeros(0) if tau is None else tau
-    if a is None or lam is None or not (np.all(np.isfinite(a)) and np.all(np.isfinite(lam))
-                                        and np.all(np.isfinite(tau))):
-        return FrameCheck.failed(sol.found, ["finite: the solver returned no finite solution"]
-                                 + ([] if sol.found else [f"status: {sol.status}"]))
-    eom = terms.eom_residual(a, lam, tau)
-    bounds = float(max(np.max(-a, initial=0.0), np.max(a - 1.0, initial=0.0), 0.0))
-    lstar = float(np.max(np.abs(lam[star]), initial=0.0))
-    res = residuals(qp, sol)
-    optimum = exact_solve(reduced, guess=np.concatenate([a, np.zeros(reduced.n - len(a))]))
-    error = float(np.max(np.abs(a - optimum.x[:len(a)]), initial=0.0)) if optimum.found else np.inf
-    check = FrameCheck(eom, bounds, lstar, res["primal"], res["dual"], res["gap"], error,
-                       sol.found, optimum=optimum.x if optimum.found else None)
-    if not sol.found:
-        check.failures.append(f"status: solver reports '{sol.status}'")
-    for label, value, limit, unit in (
-        ("eom", eom, tol.eom, "N"),
-        ("primal", res["primal"], tol.primal, ""),
-        ("bounds", bounds, tol.bounds, ""),
-        ("lambda_star", lstar, tol.lambda_star, "N·m"),
-        ("dual", res["dual"], tol.dual, ""),
-        ("gap", res["gap"], tol.gap, ""),
-        ("activation", error, tol.activation, ""),
-    ):
-        if not value <= limit and not (np.isnan(value) and label in ("dual", "gap")):
-            check.failures.append(f"{label}: {value:.3g}{' ' + unit if unit else ''} > {limit:.1g}")
-    if not optimum.found:
-        check.failures[-1] = f"activation: optimum not verified ({optimum.status})"
-    return check
-
-
 @dataclass
-class FrameChecks:
-    """The checks of many frames as columns: ``values`` (F, 7) in :class:`FrameCheck`'s
-    field order, ``found`` (F,), ``failures`` {frame: reasons} of failed frames only,
-    ``optimum`` (F, n) the answers; :meth:`frame` gives one frame's :class:`FrameCheck`."""
+class Checks:
+    """The checks of the frames of a batch as columns: ``values`` (F, 7) in
+    :data:`MEASURES` order (inf where a frame has no answer to measure), ``found`` (F,),
+    ``failures`` {frame: reasons} of failed frames only, ``optimum`` (F, n) the verified
+    optimum of each frame's reduced QP (NaN where there is none)."""
 
     values: np.ndarray
     found: np.ndarray
@@ -127,98 +100,125 @@ class FrameChecks:
         return ok
 
     def frame(self, k: int) -> FrameCheck:
-        failures = self.failures.get(k, [])
+        optimum = self.optimum[k] if np.isfinite(self.optimum[k]).all() else None
         return FrameCheck(*self.values[k].tolist(), found=bool(self.found[k]),
-                          failures=failures, optimum=None if failures and not
-                          np.all(np.isfinite(self.optimum[k])) else self.optimum[k])
+                          failures=self.failures.get(k, []), optimum=optimum)
+
+    def take(self, frames: np.ndarray, other: "Checks") -> None:
+        """Replace the checks of ``frames`` by those of ``other`` (of the same batch)."""
+        self.values[frames], self.found[frames] = other.values[frames], other.found[frames]
+        self.optimum[frames] = other.optimum[frames]
+        for k in map(int, frames):
+            self.failures.pop(k, None)
+            if k in other.failures:
+                self.failures[k] = other.failures[k]
 
 
-def certify_frames(Q: FrameQPs, sol: FrameSolutions, nm: int, tol: Tolerances) -> FrameChecks:
-    """Check the answers to every frame's reduced QP at once (the exact backend's answers).
+def _residuals(Q: QPBatch, ans: Answers, idx: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Primal residual, dual residual and duality gap (as :func:`~mskqp.qp.problem.residuals`)
+    of the answers to frames ``idx``; NaN dual and gap where duals are missing."""
+    x, y, z_box = ans.x[idx], ans.y[idx], ans.z_box[idx]
+    p, q, A, b, lb, ub = Q.p[idx], Q.q[idx], Q.A[idx], Q.b[idx], Q.lb[idx], Q.ub[idx]
+    with np.errstate(invalid="ignore", over="ignore"):
+        primal = np.abs(np.einsum("fen,fn->fe", A, x) - b).max(axis=1, initial=0.0)
+        stationarity = p * x + q + np.einsum("fen,fe->fn", A, y) + z_box
+        gap = (p * x * x + q * x).sum(axis=1) + (b * y).sum(axis=1)
+        has_duals = np.isfinite(y).all(axis=1) & np.isfinite(z_box).all(axis=1)
+        if Q.G is not None:
+            G, h, z = Q.G[idx], Q.h[idx], ans.z[idx]
+            primal = np.maximum(primal, (np.einsum("fin,fn->fi", G, x) - h).max(axis=1,
+                                                                                initial=0.0))
+            stationarity = stationarity + np.einsum("fin,fi->fn", G, z)
+            gap = gap + (h * z).sum(axis=1)
+            has_duals &= np.isfinite(z).all(axis=1)
+        outside = np.maximum((lb - x).max(axis=1, initial=0.0), (x - ub).max(axis=1, initial=0.0))
+        primal = np.maximum(primal, np.maximum(outside, 0.0))
+        dual = np.abs(stationarity).max(axis=1, initial=0.0)
+        z_up, z_low = np.maximum(z_box, 0.0), np.minimum(z_box, 0.0)
+        support = (np.where(np.isfinite(ub), ub, 0.0) * z_up
+                   + np.where(np.isfinite(lb), lb, 0.0) * z_low).sum(axis=1)
+        # an infinite bound with a nonzero dual has no finite support: the gap is infinite
+        unbounded = ((~np.isfinite(ub)) & (z_up > 0)).any(axis=1) | \
+            ((~np.isfinite(lb)) & (z_low < 0)).any(axis=1)
+        gap = np.where(unbounded, np.inf, np.abs(gap + support))
+    return primal, np.where(has_duals, dual, np.nan), np.where(has_duals, gap, np.nan)
 
-    The checks are those of :func:`certify` for the reduced form, from the returned
-    x, μ and z: ``eom`` is the moment balance of every muscle-driven coordinate,
-    |X x - y|∞ (N·m), the equations of motion along the driven angles (the reduced
-    form holds λ* at 0, so ``lambda_star`` is 0); ``dual`` and ``gap`` as
-    :func:`~.problem.residuals`. ``activation`` bounds the distance to the true
-    optimum a posteriori, as :func:`~.exact.error_bound` does: moving the free
-    variables by the least-norm Δ that makes X x = y exact leaves the exact optimum of
-    the QP with q shifted by r = P(x + Δ) + q + Xᵀμ + z, which the true one differs
-    from by at most ‖r‖₂/min p; so |x - x*| ≤ |Δ|∞ + ‖r‖₂/min p (inf when the
-    premises fail: a bound multiplier off its bound or of the wrong sign).
+
+def certify(problem: StaticOptimization, form: str, answers: Answers,
+            tol: Tolerances) -> Checks:
+    """Check the answers to the frames ``answers.frames`` of ``problem.batch(form)``.
+
+    Frames not in ``answers.frames`` keep inf values and no failures: merge the checks of
+    several backends with :meth:`Checks.take`.
     """
-    # (array methods rather than numpy's functions: this runs once per case, on every frame)
-    x, mu, z = sol.x, sol.mu, sol.z
-    finite = np.isfinite(x).all(axis=1) & np.isfinite(mu).all(axis=1)
-    F = len(x)
-    with np.errstate(invalid="ignore"):
-        balance = np.einsum("fen,fn->fe", Q.X, x) - Q.y
-        eom = np.abs(balance).max(axis=1, initial=0.0)
-        a = x[:, :nm]
-        bounds = np.maximum((-a).max(axis=1, initial=0.0), (a - 1.0).max(axis=1, initial=0.0))
-        outside = np.maximum((Q.lb - x).max(axis=1, initial=0.0),
-                             (x - Q.ub).max(axis=1, initial=0.0))
-        primal = np.maximum(eom, outside)
-        grad = Q.p * x + Q.q + np.einsum("fen,fe->fn", Q.X, mu)
-        dual = np.abs(grad + z).max(axis=1, initial=0.0)
-        support = (np.where(np.isfinite(Q.ub), Q.ub, 0.0) * np.maximum(z, 0.0)
-                   + np.where(np.isfinite(Q.lb), Q.lb, 0.0) * np.minimum(z, 0.0)).sum(axis=1)
-        gap = np.abs((Q.p * x * x + Q.q * x).sum(axis=1) + (Q.y * mu).sum(axis=1) + support)
-        free = (z == 0) & ~Q.pinned  # pinned variables (lb = ub) cannot move
-        premises = ((~(z < 0) | (x == Q.lb)) & (~(z > 0) | (x == Q.ub))).all(axis=1)
-        Xf = Q.X * free[:, None, :]
-        S = Xf @ Xf.swapaxes(1, 2)
-        m = Q.X.shape[1]
-        regular = regular_psd(S)  # the bound's premise: X full row rank on the free variables
-        delta = (np.einsum("fen,fe->fn", Xf, spd_solve(S, -balance)[0]) if m
-                 else np.zeros_like(x))
-        moved = x + delta
-        inside = (~free | ((moved >= Q.lb) & (moved <= Q.ub))).all(axis=1)
-        r = Q.p * moved + Q.q + np.einsum("fen,fe->fn", Q.X, mu) + z
-        # strong convexity over the variables that can move (pinned ones, lb = ub, cannot)
-        curvature = np.where(Q.pinned, np.inf, Q.p).min(axis=1, initial=np.inf)
-        bound = np.abs(delta).max(axis=1, initial=0.0) + np.sqrt((r * r).sum(axis=1)) / curvature
-        activation = np.where(premises & regular & inside & finite, bound, np.inf)
-    measured = {"eom": eom, "primal": primal, "bounds": bounds, "dual": dual, "gap": gap,
-                "activation": activation}
-    limits = {"eom": (tol.eom, " N·m"), "primal": (tol.primal, ""), "bounds": (tol.bounds, ""),
-              "dual": (tol.dual, ""), "gap": (tol.gap, ""), "activation": (tol.activation, "")}
-    failing = {name: ~(values <= limits[name][0]) for name, values in measured.items()}
-    values = np.stack([eom, bounds, np.zeros(F), primal, dual, gap, activation], axis=1)
-    values[~finite] = np.inf
+    Q, reduced = problem.batch(form), problem.batch("reduced")
+    F = Q.frames
+    values = np.full((F, len(MEASURES)), np.inf)
+    optimum = np.full((F, reduced.n), np.nan)
     failures: dict[int, list[str]] = {}
-    any_failing = ~finite
+    idx = answers.frames
+    usable = np.isfinite(answers.x[idx]).all(axis=1)
+    usable[np.isin(idx, list(answers.problems))] = False
+    for k in map(int, idx[~usable]):
+        reasons = answers.problems.get(k) or ["finite: the solver returned no finite solution"]
+        if k not in answers.problems and not answers.found[k]:
+            reasons = reasons + [f"status: {answers.status[k]}"]
+        failures[k] = list(reasons)
+    good = idx[usable]
+    unverified = _measure(problem, form, Q, reduced, answers, good, values, optimum) \
+        if len(good) else {}
+    units = {"eom": " N·m" if form == "reduced" else " N", "lambda_star": " N·m"}
+    limits = [(name, column, getattr(tol, name), units.get(name, ""))
+              for name, column in CHECKS]
+    measured = values[good]
+    failing = {name: ~(measured[:, column] <= limit)
+               & ~(np.isnan(measured[:, column]) & (name in ("dual", "gap")))
+               for name, column, limit, _ in limits}
+    bad = ~answers.found[good] | np.isin(good, list(unverified))
     for mask in failing.values():
-        any_failing |= mask
-    for k in np.flatnonzero(any_failing):
-        failures[int(k)] = (["status: the active set was not found"] if not finite[k] else [
-            f"{name}: {measured[name][k]:.3g}{limits[name][1]} > {limits[name][0]:.1g}"
-            for name in measured if failing[name][k]])
-    return FrameChecks(values, sol.converged.copy(), failures, x)
+        bad |= mask
+    for i in np.flatnonzero(bad):
+        k = int(good[i])
+        reasons = [] if answers.found[k] else [f"status: solver reports '{answers.status[k]}'"]
+        reasons += [f"{name}: {measured[i, column]:.3g}{unit} > {limit:.1g}"
+                    for name, column, limit, unit in limits if failing[name][i]]
+        if k in unverified:
+            reasons[-1:] = [f"activation: optimum not verified ({unverified[k]})"]
+        failures[k] = reasons
+    return Checks(values, answers.found.copy(), failures, optimum)
 
 
-def certify_frame(so: StaticOptimization, k: int, qp: QP, sol: QPSolution,
-                  tol: Tolerances) -> tuple[np.ndarray | None, np.ndarray | None, FrameCheck]:
-    """Unpack and check frame ``k``'s answer ``sol`` to ``qp`` (built by ``so``).
-
-    Returns the activations and multipliers (None when the solver returned no
-    usable x) and the frame's check; vectors of the wrong size fail it outright.
-    """
-    problems = shape_problems(qp, sol)
-    if problems:
-        return None, None, FrameCheck.failed(bool(sol.found), problems)
-    a = lam = tau = None
-    if sol.x is not None and np.all(np.isfinite(sol.x)):
-        a, lam = so.unpack(k, sol.x)
-        tau = so.reserve_moments(sol.x) if so.nr else None
-    return a, lam, certify(qp, sol, so.terms(k), so.reduced(k), a, lam, so.star, tol, tau)
-
-
-def shape_problems(qp: QP, sol: QPSolution) -> list[str]:
-    """What is wrong with the sizes of a backend's x, y and z_box."""
-    out = []
-    for name, vec, size in (("x", sol.x, qp.n), ("y", sol.y, qp.A.shape[0]),
-                            ("z_box", sol.z_box, qp.n)):
-        if vec is not None and np.shape(vec) != (size,):
-            out.append(f"shape: {name} has shape {np.shape(vec)}, expected ({size},)")
-    return out
+def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatch,
+             answers: Answers, idx: np.ndarray, values: np.ndarray,
+             optimum: np.ndarray) -> dict[int, str]:
+    """Fill ``values`` and ``optimum`` of the frames ``idx`` (whose answers are finite);
+    returns the frames whose optimum could not be verified, with the exact solve's status."""
+    nm = problem.nm
+    x = answers.x[idx]
+    a, lam, tau = problem.unpack(x, form)
+    if form == "reduced":
+        eom = np.abs(np.einsum("fen,fn->fe", Q.A[idx], x) - Q.b[idx]).max(axis=1, initial=0.0)
+        lstar = np.zeros(len(idx))
+    else:
+        eom = np.array([problem.terms(int(k)).eom_residual(a[i], lam[i], tau[i])
+                        for i, k in enumerate(idx)])
+        lstar = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
+    bounds = np.maximum(np.maximum((-a).max(axis=1, initial=0.0),
+                                   (a - 1.0).max(axis=1, initial=0.0)), 0.0)
+    primal, dual, gap = _residuals(Q, answers, idx)
+    unverified = {}
+    if answers.verified:  # the answer is the exact optimum of its active set: bound it
+        activation = error_bound(reduced.take(idx), x, answers.y[idx], answers.z_box[idx])
+        optimum[idx] = x
+    else:  # solve each frame exactly on the active set the answer suggests
+        activation = np.full(len(idx), np.inf)
+        for i, k in enumerate(map(int, idx)):
+            guess = np.concatenate([a[i], np.zeros(reduced.n - nm)])
+            best = exact_solve(reduced.frame(k), guess=guess)
+            if best.found:
+                optimum[k] = best.x
+                activation[i] = float(np.max(np.abs(a[i] - best.x[:nm]), initial=0.0))
+            else:
+                unverified[k] = best.status
+    values[idx] = np.column_stack([eom, bounds, lstar, primal, dual, gap, activation])
+    return unverified

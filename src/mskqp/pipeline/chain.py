@@ -1,42 +1,41 @@
-"""Frame after frame through a chain of backends; only certified answers are kept.
+"""The solver chain: a primary backend and its fallbacks, every one answering batches.
 
-Each frame goes to the first backend of the chain. Its answer is accepted only when
-certified (:mod:`mskqp.qp.certify`). Otherwise the next backend gets the same frame:
-when the backend raised, returned no finite vector (or vectors of the wrong size),
-failed a check (a wrong claim of success included), or took longer than the time
-limit. A frame that no backend solves is reported failed with every attempt's
-reason (the last backend's checks, and the earlier ones as rejected attempts), and
-its values are NaN. Only certified solutions warm-start the next frame.
+The primary backend answers every frame of the batch; certification
+(:mod:`.certify`) accepts or rejects each answer. The frames it fails — a call that
+raised, no finite vector (or vectors of the wrong size), a failed check (a wrong
+claim of success included), or longer than the time limit — go, as one batch, to the
+next backend, warm-started from the accepted answers around them; and so on down the
+chain. A frame that no backend solves is reported failed with every attempt's reason
+(the last backend's checks, and the earlier ones as rejected attempts), and its values
+are NaN.
 
-A backend that solves every frame at once (``solve_frames``, the exact backend on
-the reduced form) gets them all in one call (:meth:`SolverChain.solve_batch`); the
-frames it fails then go, one by one, to the rest of the chain, and its time is
-shared evenly between the frames.
-
-Time limit: each backend call is timed here (wall time) and an answer that took
-longer is rejected after the call returns; a call is never interrupted and nothing
-is killed. Backends with a wall-time option of their own (OSQP and Clarabel:
-``time_limit``, s) also get the limit, so they stop near it; ProxQP has none (its
-profiles' ``max_iter`` bounds it).
+Time limit: each frame's wall time is measured around its backend call (a batched
+call's time shared evenly between its frames), and an answer that took longer is
+rejected after the call returns; a call is never interrupted and nothing is killed.
+Backends with a wall-time option of their own (their record's ``time_limit_option``:
+OSQP and Clarabel) also get the limit, so they stop near it.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..backends import FrameSolver, SolverSpec, make_solver
+from ..backends import BackendInfo, FrameSolver, SolverSpec, known_backends, make_solver
+from ..backends.base import Answers
 from ..errors import MskqpError
 from ..problem.static_optimization import StaticOptimization
-from ..qp.batch import FrameSolutions
-from .certify import FrameCheck, FrameChecks, Tolerances, certify_frame, certify_frames
-from ..qp.problem import QP, QPSolution
+from .certify import Checks, Tolerances, certify
 
-OWN_TIME_LIMIT = {"osqp": "time_limit", "clarabel": "time_limit"}
+
+def _record(solver: FrameSolver) -> BackendInfo:
+    """The capabilities of a solver: its backend's record, or, for a solver of the caller's
+    own that no record describes, none of the restrictions a record can state."""
+    return known_backends().get(solver.backend) or BackendInfo(
+        solver.backend, package="", distribution="", extra=None, profiles={})
 
 
 def label(solver: FrameSolver) -> str:
@@ -57,48 +56,19 @@ class Attempt:
 
 
 @dataclass
-class FrameOutcome:
-    """One frame: the accepted answer, or the last one tried when every backend failed."""
+class ChainRun:
+    """What the chain did with every frame: the checks of the answer each frame kept (the
+    accepted one, or the last backend's), and per frame the backend that gave it
+    (``solver``), its primal answer ``x`` (F, n, NaN where none), ``status``,
+    ``iterations``, ``seconds`` and the earlier attempts ``rejected``."""
 
-    a: np.ndarray | None
-    lam: np.ndarray | None
-    tau: np.ndarray | None
-    x: np.ndarray | None
-    solution: QPSolution
-    check: FrameCheck
-    solver: str
-    seconds: float
-    rejected: tuple[Attempt, ...]
-
-
-@dataclass
-class BatchOutcome:
-    """Every frame from one batched call: the backend's answers and their checks as
-    columns, with the frames the rest of the chain re-solved in ``retried``."""
-
-    solver: str
-    solution: FrameSolutions
-    checks: FrameChecks
-    seconds: float  # per frame: the call's wall time shared evenly
-    retried: dict[int, FrameOutcome]
-    nm: int  # activations lead each x
-
-    def outcome(self, k: int) -> FrameOutcome:
-        """Frame k as a :class:`FrameOutcome` (a retried frame's own outcome)."""
-        if k in self.retried:
-            return self.retried[k]
-        sol, check = self.solution, self.checks.frame(k)
-        x = sol.x[k] if np.all(np.isfinite(sol.x[k])) else None
-        status = "optimal (KKT verified)" if sol.converged[k] else "active set not found"
-        return FrameOutcome(None if x is None else x[:self.nm], None, None, x,
-                            QPSolution(x, sol.mu[k], sol.z[k], bool(sol.converged[k]), status,
-                                       int(sol.iterations[k]), self.seconds),
-                            check, self.solver, self.seconds, ())
-
-
-def _one_line(exc: BaseException, limit: int = 200) -> str:
-    text = " ".join(f"{type(exc).__name__}: {exc}".split())
-    return text if len(text) <= limit else text[:limit - 1] + "…"
+    checks: Checks
+    x: np.ndarray
+    solver: list[str]
+    status: list[str]
+    iterations: np.ndarray
+    seconds: np.ndarray
+    rejected: dict[int, tuple[Attempt, ...]]
 
 
 class SolverChain:
@@ -115,7 +85,7 @@ class SolverChain:
         self.time_limit = None if time_limit is None else float(time_limit)
         if self.time_limit is not None:
             for s in self.solvers:
-                option = OWN_TIME_LIMIT.get(s.backend)
+                option = _record(s).time_limit_option
                 if option is not None:
                     s.options.setdefault(option, self.time_limit)
 
@@ -126,77 +96,53 @@ class SolverChain:
         return cls([make_solver(s) if isinstance(s, str) else s for s in (solver, *fallback)],
                    time_limit)
 
-    def batches(self, so: StaticOptimization) -> bool:
-        """Whether the primary backend takes every frame of ``so`` at once."""
-        return so.form == "reduced" and hasattr(self.solvers[0], "solve_frames")
+    def check_form(self, form: str) -> None:
+        """Refuse a form some backend of the chain does not solve (its record's ``forms``)."""
+        for name, s in zip(self.labels, self.solvers):
+            forms = _record(s).forms
+            if form not in forms:
+                raise MskqpError(f"solver '{name}' solves the {' and '.join(forms)} form only; "
+                                 f"use form '{forms[0]}' or a QP backend such as proxqp:tight "
+                                 f"for the {form} form")
 
-    def solve_all(self, so: StaticOptimization, tol: Tolerances) -> list[FrameOutcome]:
-        """Every frame of ``so`` in order, each warm-started from the last certified answer."""
-        outcomes, x0 = [], None
-        for k in range(so.frames):
-            outcomes.append(self.solve(so, k, x0, tol))
-            if outcomes[-1].check.ok:
-                x0 = outcomes[-1].x  # only certified answers warm-start the next frame
-        return outcomes
+    def solve(self, problem: StaticOptimization, form: str, tol: Tolerances) -> ChainRun:
+        """Every frame of ``problem`` in ``form`` down the chain (see the module docstring)."""
+        batch = problem.batch(form)
+        F = batch.frames
+        todo = np.arange(F)
+        warm = np.full((F, batch.n), np.nan)  # accepted answers, the warm starts of retries
+        run = None
+        for i, (name, solver) in enumerate(zip(self.labels, self.solvers)):
+            answers = solver.solve_batch(batch, todo, warm)
+            checks = certify(problem, form, answers, tol)
+            if self.time_limit is not None:
+                for k in map(int, todo[answers.seconds[todo] > self.time_limit]):
+                    checks.failures.setdefault(k, []).append(
+                        f"time limit: {answers.seconds[k]:.3g} s > {self.time_limit:g} s")
+            if run is None:
+                run = ChainRun(checks, answers.x, [name] * F, answers.status,
+                               answers.iterations, answers.seconds, {})
+            else:
+                self._take(run, todo, name, answers, checks)
+            failed = todo[~checks.ok[todo]]
+            accepted = np.setdiff1d(todo, failed)
+            warm[accepted] = answers.x[accepted]
+            if i + 1 == len(self.solvers) or not len(failed):
+                break
+            for k in map(int, failed):
+                run.rejected[k] = (*run.rejected.get(k, ()),
+                                   Attempt(name, "; ".join(checks.failures[k]),
+                                           float(answers.seconds[k])))
+            todo = failed
+        return run
 
-    def solve_batch(self, so: StaticOptimization, tol: Tolerances) -> "BatchOutcome":
-        """Every frame of ``so`` at once by the primary backend (see :meth:`batches`); the
-        frames it fails go one by one to the rest of the chain."""
-        Q = so.reduced_frames()
-        start = time.perf_counter()
-        sol = self.solvers[0].solve_frames(Q)
-        seconds = (time.perf_counter() - start) / so.frames
-        checks = certify_frames(Q, sol, so.nm, tol)
-        if self.time_limit is not None and seconds > self.time_limit:
-            for k in range(so.frames):
-                checks.failures.setdefault(k, []).append(
-                    f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
-        retried: dict[int, FrameOutcome] = {}
-        if len(self.solvers) > 1:
-            rest = SolverChain(self.solvers[1:], self.time_limit)
-            for k, reasons in checks.failures.items():
-                retry = rest.solve(so, k, None, tol)
-                retry.rejected = (Attempt(self.labels[0], "; ".join(reasons), seconds),
-                                  *retry.rejected)
-                retried[k] = retry
-        return BatchOutcome(self.labels[0], sol, checks, seconds, retried, so.nm)
-
-    def solve(self, so: StaticOptimization, k: int, x0: np.ndarray | None,
-              tol: Tolerances) -> FrameOutcome:
-        """Frame k of ``so``, warm-started from ``x0``."""
-        qp = so.build(k)
-        rejected: list[Attempt] = []
-        last: FrameOutcome | None = None
-        for name, solver in zip(self.labels, self.solvers):
-            start = time.perf_counter()
-            try:
-                sol = solver.solve(qp, x0)
-            except Exception as exc:  # noqa: BLE001 - any backend fault sends the frame on
-                rejected.append(Attempt(name, f"raised {_one_line(exc)}",
-                                        time.perf_counter() - start))
-                last = None
-                continue
-            seconds = time.perf_counter() - start
-            outcome = self._judge(so, k, qp, sol, tol, name, seconds)
-            if outcome.check.ok:
-                outcome.rejected = tuple(rejected)
-                return outcome
-            rejected.append(Attempt(name, "; ".join(outcome.check.failures), seconds))
-            last = outcome
-        if last is None:  # the last backend raised
-            reason = rejected[-1].reason
-            check = FrameCheck.failed(False, [reason])
-            last = FrameOutcome(None, None, None, None,
-                                QPSolution(None, None, None, False, reason.split(":")[0]),
-                                check, rejected[-1].solver, rejected[-1].seconds, ())
-        last.rejected = tuple(rejected[:-1])
-        return last
-
-    def _judge(self, so: StaticOptimization, k: int, qp: QP, sol: QPSolution, tol: Tolerances,
-               name: str, seconds: float) -> FrameOutcome:
-        a, lam, check = certify_frame(so, k, qp, sol, tol)
-        x = None if a is None else np.asarray(sol.x, dtype=float)
-        tau = so.reserve_moments(x) if so.nr and x is not None else None
-        if self.time_limit is not None and seconds > self.time_limit:
-            check.failures.append(f"time limit: {seconds:.3g} s > {self.time_limit:g} s")
-        return FrameOutcome(a, lam, tau, x, sol, check, name, seconds, ())
+    @staticmethod
+    def _take(run: ChainRun, frames: np.ndarray, name: str, answers: Answers,
+              checks: Checks) -> None:
+        """Record a later backend's answers to ``frames`` as the frames' current ones."""
+        run.checks.take(frames, checks)
+        run.x[frames] = answers.x[frames]
+        run.iterations[frames], run.seconds[frames] = answers.iterations[frames], \
+            answers.seconds[frames]
+        for k in map(int, frames):
+            run.solver[k], run.status[k] = name, answers.status[k]

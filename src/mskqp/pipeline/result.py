@@ -1,31 +1,29 @@
-"""The result of one case: every per-frame array, the metrics and the failures.
+"""The result of one case, as data: every per-frame array, the run record and the failures.
 
 Arrays are indexed (frame, MTU) or (frame, multiplier); every quantity of the data
 report is a property here, in SI units (see :mod:`mskqp.muscles.hill` for names).
 Activation-dependent values of frames that failed certification are NaN: a failed
-frame never carries numbers that look good.
+frame never carries numbers that look good. Writers, readers and reports take a
+Result (:mod:`mskqp.report`); a Result imports none of them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 
 from ..backends.base import SolverSpec, known_backends
-from .diagnose import Infeasibility, required_moments
-from .chain import Attempt
-from .certify import FrameCheck, Tolerances
 from ..problem.reserves import flags
+from ..problem.static_optimization import StaticOptimization
+from .certify import MEASURES, FrameCheck, Tolerances
+from .chain import Attempt, ChainRun
+from .diagnose import Infeasibility, required_moments
 
-if TYPE_CHECKING:
-    from ..problem.static_optimization import StaticOptimization
 
-
-@dataclass
+@dataclass(frozen=True)
 class FrameMetrics:
     """One frame's optimization record: solver, status, cost and checks."""
 
@@ -35,7 +33,7 @@ class FrameMetrics:
     status: str
     iterations: int
     solve_time: float  # s, wall time of the call that gave this answer, measured by mskqp
-    objective: float  # Pa², Σ (F_M/PCSA)² (the muscle term; reserve penalties excluded)
+    objective: float  # of the backend's answer, in the objective's unit (reserves excluded)
     check: FrameCheck
     rejected: tuple[Attempt, ...] = ()  # earlier backends of the chain that failed this frame
 
@@ -50,44 +48,40 @@ class Failure:
         return f"frame {self.frame} (t = {self.t:.2f} s): {'; '.join(self.checks)}"
 
 
+@dataclass(eq=False)
 class Result:
-    """Everything :func:`mskqp.solve` computed for one case."""
+    """Everything :func:`mskqp.solve` computed for one case.
 
-    def __init__(self, so: "StaticOptimization", activations: np.ndarray,
-                 multipliers: np.ndarray | None,
-                 metrics: list[FrameMetrics] | Callable[[], list[FrameMetrics]],
-                 spec: SolverSpec, options: dict[str, Any], formulation: str,
-                 tolerances: Tolerances, timings: dict[str, float],
-                 certified: np.ndarray | None = None, reserves: np.ndarray | None = None,
-                 infeasible: tuple[Infeasibility, ...] = (), fallback: tuple[str, ...] = (),
-                 time_limit: float | None = None, polished: bool = False):
-        self.problem = so
-        self.case = so.case
-        self.spec, self.options, self.formulation = spec, options, formulation
-        self.tolerances = tolerances
-        self.timings = timings  # s: "kinematics_s", "optimization_s"
-        self._metrics = metrics  # a list, or what builds it on first use
-        ok = (np.array([m.check.ok for m in self.metrics]) if certified is None
-              else np.asarray(certified, dtype=bool))
-        self.certified = ok
-        self._activations = np.where(ok[:, None], activations, np.nan)
-        tau = np.zeros((len(ok), so.nr)) if reserves is None else reserves
-        self._reserves = np.where(ok[:, None], tau, np.nan)
-        # None: derived from the reported activations and reserves on first use
-        self._multipliers = None if multipliers is None else np.where(ok[:, None], multipliers,
-                                                                      np.nan)
-        self.infeasible = infeasible  # frames whose muscles lack capacity (no reserves)
-        self.fallback, self.time_limit = fallback, time_limit  # solver chain after spec
-        self.polished = polished  # arrays hold the verified exact optimum, not the backend's x
+    ``certified`` (F,): the frames that passed certification; ``a`` (F, nm) activations
+    and ``reserves`` (F, nr) reserve moments (N·m along each driven angle), NaN on failed
+    frames; ``run``: what the solver chain did with every frame; ``objective`` (F,): the
+    objective of each backend's own answer, in ``problem.objective.unit``; ``polished``:
+    the arrays hold the verified exact optimum of each certified frame rather than the
+    backend's own answer.
+    """
 
-    @property
-    def metrics(self) -> list[FrameMetrics]:
-        """One :class:`FrameMetrics` per frame."""
-        if callable(self._metrics):
-            self._metrics = self._metrics()
-        return self._metrics
+    problem: StaticOptimization
+    formulation: str
+    spec: SolverSpec
+    options: dict[str, Any]
+    fallback: tuple[str, ...]  # the solver chain after ``spec``
+    time_limit: float | None
+    tolerances: Tolerances
+    timings: dict[str, float]  # s: "kinematics_s", "optimization_s"
+    certified: np.ndarray
+    a: np.ndarray
+    reserves: np.ndarray
+    given_multipliers: np.ndarray | None  # the backends' own λ (unpolished), else None
+    run: ChainRun
+    objective: np.ndarray
+    infeasible: tuple[Infeasibility, ...]  # frames whose muscles lack capacity (no reserves)
+    polished: bool
 
     # -- identification ----------------------------------------------------------
+    @property
+    def case(self):
+        return self.problem.case
+
     @property
     def form(self) -> str:
         return self.problem.form
@@ -111,9 +105,8 @@ class Result:
     def frames_by_solver(self) -> dict[str, int]:
         """How many certified frames each backend of the chain produced."""
         counts: dict[str, int] = {}
-        for m in self.metrics:
-            if m.check.ok:
-                counts[m.solver] = counts.get(m.solver, 0) + 1
+        for k in np.flatnonzero(self.certified):
+            counts[self.run.solver[k]] = counts.get(self.run.solver[k], 0) + 1
         return counts
 
     # -- per-frame arrays ------------------------------------------------------------
@@ -121,17 +114,12 @@ class Result:
     def t(self) -> np.ndarray:
         return self.problem.motion.t
 
-    @property
-    def a(self) -> np.ndarray:
-        """Activations (F, nm), NaN on failed frames."""
-        return self._activations
-
-    @property
+    @cached_property
     def multipliers(self) -> np.ndarray:
         """Lagrange multipliers λ (F, m) in constraint order; λ* included."""
-        if self._multipliers is None:
-            self._multipliers = self.problem.multipliers_of(self.a, self.reserves)
-        return self._multipliers
+        if self.given_multipliers is not None:
+            return self.given_multipliers
+        return self.problem.multipliers_of(self.a, self.reserves)
 
     @property
     def lambda_star(self) -> np.ndarray:
@@ -141,16 +129,10 @@ class Result:
     def eom_residual(self) -> np.ndarray:
         """(F,) |B a + Φ_qᵀ λ + R τ - c|∞ of the reported arrays (N; N·m rows), NaN on
         failed frames: the equations of motion checked on what the report holds."""
-        so, out = self.problem, np.full(len(self.metrics), np.nan)
+        so, out = self.problem, np.full(len(self.t), np.nan)
         for k in np.flatnonzero(self.certified):
             out[k] = so.terms(k).eom_residual(self.a[k], self.multipliers[k], self.reserves[k])
         return out
-
-    @property
-    def reserves(self) -> np.ndarray:
-        """Reserve moments τ (F, nr), N·m along each driven angle; NaN on failed frames,
-        no columns without reserves."""
-        return self._reserves
 
     @property
     def reserve_names(self) -> tuple[str, ...]:
@@ -191,34 +173,33 @@ class Result:
         return self.problem.motion.violation
 
     # -- certification -------------------------------------------------------------
+    @cached_property
+    def metrics(self) -> list[FrameMetrics]:
+        """One :class:`FrameMetrics` per frame."""
+        run, t = self.run, self.t
+        return [FrameMetrics(k, float(t[k]), run.solver[k], run.status[k],
+                             int(run.iterations[k]), float(run.seconds[k]),
+                             float(self.objective[k]), run.checks.frame(k),
+                             run.rejected.get(k, ()))
+                for k in range(len(t))]
+
     @property
     def failures(self) -> list[Failure]:
-        return [Failure(m.frame, m.t, tuple(m.check.failures)
-                        + tuple(f"earlier {a}" for a in m.rejected))
-                for m in self.metrics if not m.check.ok]
+        failures, t = self.run.checks.failures, self.t
+        return [Failure(k, float(t[k]), tuple(failures[k])
+                        + tuple(f"earlier {a}" for a in self.run.rejected.get(k, ())))
+                for k in sorted(failures)]
 
     @property
     def ok(self) -> bool:
         return bool(self.certified.all())
 
     def max_metric(self, name: str) -> float:
-        values = np.array([getattr(m.check, name) for m in self.metrics], dtype=float)
+        """The largest of a :class:`FrameCheck` quantity (a :data:`MEASURES` name) over
+        frames, of the backends' own answers; nan when none is finite."""
+        values = self.run.checks.values[:, MEASURES.index(name)]
         return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
 
     def peak_activation(self) -> dict[str, float]:
         return {n: float(np.nanmax(self.a[:, i])) if self.certified.any() else float("nan")
                 for i, n in enumerate(self.mtu_names)}
-
-    def to_frame(self):
-        """The results as one long pandas DataFrame: case, time, mtu, quantity, value, unit
-        (see :mod:`mskqp.report.tidy`; needs pandas, the ``[pandas]`` extra)."""
-        from ..report.series import series_of
-        from ..report.tidy import to_frame
-
-        return to_frame(series_of(self))
-
-    def write(self, directory: str | Path) -> Path:
-        """Write the data report of this case into ``directory/<case>/``; returns that folder."""
-        from ..report.writer import write_case
-
-        return write_case(self, Path(directory))

@@ -12,8 +12,9 @@ its full isometric force costs 1. WEIGHT = 1/τ_opt² matches an OpenSim reserve
 of optimal force τ_opt. In the QP a reserve is OpenSim's control u = τ/τ_opt,
 penalised u²: the same objective, with variables of the activations' scale (a
 reserve of hundreds of N·m would otherwise sit beside activations of order 1 and
-cost solvers their accuracy). A quadratic penalty always shares a little moment
-with the reserves; :func:`flags` says when that share stops being negligible.
+cost solvers their accuracy; the term itself is :class:`~.terms.Reserves`). A
+quadratic penalty always shares a little moment with the reserves; :func:`flags`
+says when that share stops being negligible.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import math
 import numpy as np
 
 from ..errors import MskqpError
-from ..qp.problem import QP
 
 # A reserve is non-negligible when it exceeds this share of the largest active moment
 # the motion needs about its coordinate (muscles and reserve together), and 1e-6 N·m.
@@ -40,18 +40,6 @@ def check_weight(weight: float | None) -> float | None:
         raise MskqpError(f"reserve weight must be a positive finite number (1/(N·m)²), "
                          f"got {weight!r}")
     return float(weight)
-
-
-def with_reserves(qp: QP, columns: np.ndarray) -> QP:
-    """``qp`` with one more variable u per column: A gains ``columns``, the variables are
-    free and add u² to the objective (½ xᵀP x: P gains 2)."""
-    nr, nx = columns.shape[1], qp.n
-    P = np.zeros((nx + nr, nx + nr))
-    P[:nx, :nx] = qp.P
-    P[nx:, nx:] = 2.0 * np.eye(nr)
-    return QP(P, np.concatenate([qp.q, np.zeros(nr)]), np.hstack([qp.A, columns]), qp.b,
-              np.concatenate([qp.lb, np.full(nr, -np.inf)]),
-              np.concatenate([qp.ub, np.full(nr, np.inf)]))
 
 
 def flags(tau: np.ndarray, required: np.ndarray, names: tuple[str, ...]) -> dict[str, dict]:

@@ -1,4 +1,4 @@
-"""Static optimization of one frame as a QP, in full or reduced form.
+"""Static optimization of every frame as a QP, in full or reduced form, built from terms.
 
 With the motion prescribed, the equations of motion are linear in the
 activations a and the Lagrange multipliers λ:
@@ -26,12 +26,18 @@ An MTU whose maximum active force vanishes in a frame (f̂_CE ≤ 1e-12·F0, e.g
 shortening faster than v0) has no say in the objective or the equations there:
 its activation would be arbitrary, so it is held at 0 (upper bound 0) in that frame.
 
-Reserves (``reserves=WEIGHT``, :mod:`.reserves`): one reserve moment τ (N·m) per
-muscle-driven coordinate, penalised by WEIGHT·Σ τ² in the objective, appended to x
+Reserves (``reserves=WEIGHT``, :class:`~.terms.Reserves`): one reserve moment τ (N·m)
+per muscle-driven coordinate, penalised by WEIGHT·Σ τ² in the objective, appended to x
 in both forms as u = τ/τ_opt (τ_opt = 1/√WEIGHT), scaled like the activations. The
 full form then holds λ* at 0 (as ``lambda_star="fixed"``): the reserve is the driven
 row's moment, and a ±1e-15 box on a column collinear with it only costs the solvers
 accuracy (ProxQP then reports feasible frames primal infeasible).
+
+The QP of every frame is assembled from terms (:mod:`.terms`): the activations with
+their bounds and the objective's curvature, the multipliers (full form) with the λ*
+rule, and the reserves; :meth:`StaticOptimization.batch` stacks them into one
+:class:`~mskqp.qp.problem.QPBatch` per form, and :meth:`~StaticOptimization.unpack`
+reads answers back.
 """
 
 from __future__ import annotations
@@ -43,12 +49,12 @@ import numpy as np
 
 from ..kinematics.analysis import Kinematics
 from ..kinematics.base import Formulation
+from ..kinematics.topology import muscle_driven
 from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
-from ..qp.batch import FrameQPs
-from ..qp.problem import QP
-from .reserves import check_weight, with_reserves
+from ..qp.problem import QPBatch
+from .terms import Block, Reserves, StressObjective
 
 LAMBDA_STAR_BOUND = 1e-15
 NO_FORCE = 1e-12  # f̂_CE/F0 at or below which an MTU is held inactive
@@ -77,7 +83,8 @@ class FrameTerms:
 
 
 class StaticOptimization:
-    """Builds each frame's QP of one case; ``form`` is ``"full"`` or ``"reduced"``."""
+    """The static-optimization problem of every frame of one case; ``form`` (``"full"`` or
+    ``"reduced"``) is the form it is solved in, and :meth:`batch` gives either."""
 
     def __init__(self, case: Case, formulation: Formulation, motion: Kinematics,
                  paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
@@ -89,18 +96,16 @@ class StaticOptimization:
             raise ValueError(f"lambda_star must be one of {LAMBDA_STAR_MODES}, got {lambda_star!r}")
         self.case, self.form, self.lambda_star = case, form, lambda_star
         self.formulation = formulation
-        self.motion, self.muscles = motion, muscles
+        self.motion, self.muscles, self.paths = motion, muscles, paths
         self.star = np.asarray(lambda_star_rows, dtype=int)
         self.nm, self.m = len(case.model.mtus), len(formulation.constraints)
         is_star = np.zeros(self.m, dtype=bool)
         is_star[self.star] = True
         self.free = np.flatnonzero(~is_star)
-        self.reserve_weight = check_weight(reserves)
-        self.nr = len(self.star) if reserves is not None else 0
-        self.tau_opt = 1.0 / np.sqrt(self.reserve_weight) if self.nr else 1.0  # N·m per u
-        self.bounded_star = lambda_star == "bound" and not self.nr  # λ* are variables
-        self.reserve_names = tuple(formulation.constraints[i].name for i in self.star[:self.nr])
-        self.paths = paths
+        self.objective = StressObjective(case.model.specific_tension)
+        self.reserves = None if reserves is None else Reserves(
+            reserves, tuple(formulation.constraints[i].name for i in self.star))
+        self.bounded_star = lambda_star == "bound" and self.reserves is None  # λ* are variables
         self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd)  # (F, n)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
         star_drivers = [formulation.driver_rows.index(i) for i in self.star]
@@ -110,6 +115,16 @@ class StaticOptimization:
         # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
         self.y_star = (np.einsum("fn,fnd->fd", self.Q_known, D[:, :, star_drivers])
                        - np.einsum("fid,fi->fd", self.R, muscles.F_pe * muscles.cos_alpha))
+        self._batches: dict[str, QPBatch] = {}
+
+    @property
+    def nr(self) -> int:
+        """The number of reserve variables."""
+        return 0 if self.reserves is None else self.reserves.size
+
+    @property
+    def reserve_names(self) -> tuple[str, ...]:
+        return () if self.reserves is None else self.reserves.names
 
     @cached_property
     def c(self) -> np.ndarray:
@@ -130,97 +145,84 @@ class StaticOptimization:
     def terms(self, k: int) -> FrameTerms:
         s = self.muscles
         return FrameTerms(self.B[k], self.c[k], self.motion.phi_q[k], s.f_hat_ce[k],
-                          s.F_pe[k], s.F0[k], self._reserve_columns(k) if self.nr else None)
+                          s.F_pe[k], s.F0[k], self._reserve_forces()[k] if self.nr else None)
 
-    def _reserve_columns(self, k: int) -> np.ndarray:
-        """-Φ_q*ᵀ: a reserve moment τ about a driven angle θ adds τ ∂θ/∂q = τ Φ_q*ᵀ
+    def _reserve_forces(self) -> np.ndarray:
+        """(F, n, nr) -Φ_q*ᵀ: a reserve moment τ about a driven angle θ adds τ ∂θ/∂q = τ Φ_q*ᵀ
         to the generalized forces (∂Φ*/∂θ = 1 on the assembled branch)."""
-        return -self.motion.phi_q[k][self.star].T
+        return -np.swapaxes(self.motion.phi_q[:, self.star], 1, 2)
 
-    def objective(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """P_a and q_a of Σ ((a f̂ + F_PE)/F0)² = ½aᵀP_a a + q_aᵀa + a constant."""
-        s = self.muscles
-        w = 1.0 / s.F0[k] ** 2
-        f_hat, F_pe = s.f_hat_ce[k], s.F_pe[k]
-        return np.diag(2.0 * w * f_hat**2), 2.0 * w * f_hat * F_pe
+    # -- the QP of every frame, from its terms -------------------------------------------
+    def _activations(self, columns: np.ndarray) -> Block:
+        p, q = self.objective.diagonal(self.muscles)
+        return Block("activations", p, q, np.zeros_like(self.a_max), self.a_max, columns)
 
-    def stress_objective(self, a: np.ndarray) -> np.ndarray:
-        """Σ ((a f̂ + F_PE)/F0)² of activations a (F, nm) in every frame (F,)."""
-        s = self.muscles
-        return np.sum(((a * s.f_hat_ce + s.F_pe) / s.F0) ** 2, axis=1)
-
-    def _lambda_columns(self) -> np.ndarray:
-        """The multipliers that are variables of the full form."""
-        return np.arange(self.m) if self.bounded_star else self.free
-
-    def reduced(self, k: int) -> QP:
-        """The reduced QP of frame k (activations, and reserves if any), whatever ``form`` is.
-
-        With reserves λ*(a, τ) = y* - X* a + τ, so the rows read X* a - τ_opt u = y*.
-        """
-        P_a, q_a = self.objective(k)
-        qp = QP(P_a, q_a, self.X_star[k], self.y_star[k], np.zeros(self.nm), self.a_max[k].copy())
-        return with_reserves(qp, -self.tau_opt * np.eye(self.nr)) if self.nr else qp
-
-    def reduced_frames(self) -> FrameQPs:
-        """The reduced QPs of all frames at once (the same problems as :meth:`reduced`)."""
-        s, F, nr = self.muscles, self.frames, self.nr
-        w = 1.0 / s.F0**2
-        p = np.concatenate([2.0 * w * s.f_hat_ce**2, np.full((F, nr), 2.0)], axis=1)
-        q = np.concatenate([2.0 * w * s.f_hat_ce * s.F_pe, np.zeros((F, nr))], axis=1)
-        reserve_columns = np.zeros((F, len(self.star), nr))
-        reserve_columns[:, np.arange(nr), np.arange(nr)] = -self.tau_opt  # as reduced(k)
-        X = np.concatenate([self.X_star, reserve_columns], axis=2)
-        lb = np.concatenate([np.zeros((F, self.nm)), np.full((F, nr), -np.inf)], axis=1)
-        ub = np.concatenate([self.a_max, np.full((F, nr), np.inf)], axis=1)
-        return FrameQPs(p, q, X, self.y_star, lb, ub)
-
-    def build(self, k: int) -> QP:
-        """The QP of frame k in this builder's form."""
-        if self.form == "reduced":
-            return self.reduced(k)
-        P_a, q_a = self.objective(k)
-        nm = self.nm
-        cols = self._lambda_columns()
-        nx = nm + len(cols)
-        P = np.zeros((nx, nx))
-        P[:nm, :nm] = P_a
-        q = np.concatenate([q_a, np.zeros(len(cols))])
-        A = np.hstack([self.B[k], self.motion.phi_q[k][cols].T])
-        lb = np.concatenate([np.zeros(nm), np.full(len(cols), -np.inf)])
-        ub = np.concatenate([self.a_max[k], np.full(len(cols), np.inf)])
+    def _multiplier_block(self) -> Block:
+        """The multipliers that are variables of the full form: all of them with
+        |λ*| ≤ ``LAMBDA_STAR_BOUND``, or the free ones with λ* fixed at 0."""
+        cols = np.arange(self.m) if self.bounded_star else self.free
+        F, k = self.frames, len(cols)
+        lb, ub = np.full((F, k), -np.inf), np.full((F, k), np.inf)
         if self.bounded_star:
-            lb[nm + self.star], ub[nm + self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
-        qp = QP(P, q, A, self.c[k].copy(), lb, ub)
-        return with_reserves(qp, self.tau_opt * self._reserve_columns(k)) if self.nr else qp
+            lb[:, self.star], ub[:, self.star] = -LAMBDA_STAR_BOUND, LAMBDA_STAR_BOUND
+        return Block("multipliers", np.zeros((F, k)), np.zeros((F, k)), lb, ub,
+                     np.swapaxes(self.motion.phi_q[:, cols], 1, 2))
 
-    def unpack(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Activations a and all multipliers λ (λ* included) from a solution x of frame k.
+    def blocks(self, form: str) -> list[Block]:
+        """The variable blocks of the QP in ``form``, in order.
 
-        In the reduced form and with fixed λ*, the multipliers follow from the
-        activations through the equations of motion with λ* = 0 wherever the
-        problem fixes them: λ_free by least squares, so any imbalance stays in the
-        residual that certification measures.
-        """
-        a = x[: self.nm]
-        lam = np.zeros(self.m)
-        multipliers = x[self.nm:len(x) - self.nr]
-        if self.form == "full" and self.bounded_star:
-            lam[:] = multipliers
-        elif self.form == "full":
-            lam[self.free] = multipliers
-        else:
-            lam = self._multipliers(k, a, self.reserve_moments(x))
-        return a, lam
+        Reduced form: the rows X* a - τ_opt u = y* (λ*(a, τ) = y* - X* a + τ = 0); full form:
+        B a + Φ_qᵀ λ + R τ_opt u = c."""
+        if form == "reduced":
+            blocks = [self._activations(self.X_star)]
+            if self.reserves is not None:
+                unit = np.zeros((self.frames, len(self.star), self.nr))
+                unit[:, np.arange(self.nr), np.arange(self.nr)] = -1.0
+                blocks.append(self.reserves.block(unit))
+            return blocks
+        blocks = [self._activations(self.B), self._multiplier_block()]
+        if self.reserves is not None:
+            blocks.append(self.reserves.block(self._reserve_forces()))
+        return blocks
 
-    def _multipliers(self, k: int, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """λ with λ* = 0 and λ_free from the equations of motion by least squares."""
-        lam = np.zeros(self.m)
-        rhs = self.c[k] - self.B[k] @ a
-        if self.nr:
-            rhs = rhs - self._reserve_columns(k) @ tau
-        lam[self.free] = np.linalg.lstsq(self.motion.phi_q[k][self.free].T, rhs, rcond=None)[0]
-        return lam
+    def batch(self, form: str | None = None) -> QPBatch:
+        """The QPs of every frame in ``form`` (default: this problem's own form), built once."""
+        form = form or self.form
+        if form not in FORMS:
+            raise ValueError(f"form must be one of {FORMS}, got {form!r}")
+        if form not in self._batches:
+            blocks = self.blocks(form)
+
+            def stack(name: str) -> np.ndarray:
+                return np.concatenate([getattr(b, name) for b in blocks], axis=-1)
+
+            self._batches[form] = QPBatch(stack("p"), stack("q"), stack("columns"),
+                                          self.y_star if form == "reduced" else self.c,
+                                          stack("lb"), stack("ub"))
+        return self._batches[form]
+
+    def unpack(self, x: np.ndarray, form: str | None = None
+               ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Activations a (F, nm), multipliers λ (F, m) (None in the reduced form: they
+        follow from a, :meth:`multipliers_of`) and reserve moments τ (F, nr, N·m) of the
+        answers x (F, n) to :meth:`batch` in ``form``."""
+        form = form or self.form
+        a = x[:, :self.nm]
+        tau = self.reserve_moments(x)
+        if form == "reduced":
+            return a, None, tau
+        multipliers = x[:, self.nm:x.shape[1] - self.nr]
+        if self.bounded_star:
+            return a, multipliers, tau
+        lam = np.zeros((x.shape[0], self.m))
+        lam[:, self.free] = multipliers
+        return a, lam, tau
+
+    def reserve_moments(self, x: np.ndarray) -> np.ndarray:
+        """τ (..., nr), N·m along each driven angle, of answers x (..., n) (reserves last)."""
+        if self.reserves is None:
+            return x[..., :0]
+        return self.reserves.moments(x[..., x.shape[-1] - self.nr:])
 
     def multipliers_of(self, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """λ (F, m) of every frame from activations (F, nm) and reserves (F, nr): the
@@ -237,17 +239,12 @@ class StaticOptimization:
         lam[:, self.star] = np.where(good[:, None], 0.0, np.nan)
         return lam
 
-    def reserve_moments(self, x: np.ndarray) -> np.ndarray:
-        """Reserve moments τ = τ_opt u (N·m, positive along each driven angle) of a solution x."""
-        return self.tau_opt * x[len(x) - self.nr:]
 
 @lru_cache(maxsize=64)
 def lambda_star_rows(case: Case, formulation: Formulation) -> np.ndarray:
     """Constraint rows whose multipliers are λ*: drivers of joints that MTUs span.
 
     Fixed by the case's structure, so found once per case and formulation (read-only)."""
-    from ..kinematics.topology import muscle_driven
-
     drivers = {d.name: d for d in case.model.drivers}
     rows = np.array([i for i, c in enumerate(formulation.constraints)
                      if c.kind == "driver" and muscle_driven(case.model, drivers[c.owner])],

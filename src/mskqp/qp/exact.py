@@ -66,7 +66,9 @@ def _assignments(choices: list[tuple[int, ...]]):
 
 def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
     """The optimum of ``qp``, certified by KKT (every variable with some finite bound may be
-    enumerated; at most :data:`MAX_ENUMERATED` of them)."""
+    enumerated; at most :data:`MAX_ENUMERATED` of them); equality rows and bounds only."""
+    if qp.G is not None:
+        raise ValueError("exact_solve takes equality rows and bounds only, no rows G x ≤ h")
     n = qp.n
     low, up = np.isfinite(qp.lb), np.isfinite(qp.ub)
     candidates = []
@@ -89,34 +91,3 @@ def exact_solve(qp: QP, guess: np.ndarray | None = None) -> QPSolution:
     return QPSolution(None, None, None, False,
                       f"no active set of {tried} satisfies the KKT conditions "
                       "(infeasible problem, or too many variables to enumerate)", tried)
-
-
-def error_bound(qp: QP, sol: QPSolution) -> float:
-    """A bound on max |x - x*| for an answer of :func:`exact_solve` to a strictly convex QP.
-
-    Its active variables sit exactly on their bounds with multipliers of the right
-    sign (z_box ≠ 0), the others are free (z_box = 0). Moving the free ones by the
-    least-norm Δ that makes A x̃ = b exact leaves x̃ = x + Δ the exact optimum of
-    the same QP with q replaced by q - r, r = P x̃ + q + Aᵀ y + z_box (its KKT
-    conditions then hold exactly). The optimum of a QP whose Hessian has smallest
-    eigenvalue μ > 0 moves by at most ‖r‖₂/μ when q moves by r, so
-    ‖x - x*‖∞ ≤ ‖Δ‖∞ + ‖r‖₂/μ, up to rounding in evaluating Δ and r.
-    Returns inf when the premises fail (a sign, a bound, μ ≤ 0, A rank deficient on
-    the free variables).
-    """
-    x, y, z = sol.x, sol.y, sol.z_box
-    mu = float(np.linalg.eigvalsh(qp.P)[0])
-    free = z == 0
-    at_low, at_up = z < 0, z > 0
-    if (mu <= 0 or np.any(x[at_low] != qp.lb[at_low]) or np.any(x[at_up] != qp.ub[at_up])):
-        return np.inf
-    A_free = qp.A[:, free]
-    if A_free.shape[0] and np.linalg.matrix_rank(A_free) < A_free.shape[0]:
-        return np.inf  # the free variables cannot restore the equalities
-    delta = np.zeros(qp.n)
-    delta[free] = np.linalg.lstsq(A_free, qp.b - qp.A @ x, rcond=None)[0]
-    moved = x + delta
-    if np.any(moved[free] < qp.lb[free]) or np.any(moved[free] > qp.ub[free]):
-        return np.inf
-    r = qp.P @ moved + qp.q + qp.A.T @ y + z
-    return float(np.max(np.abs(delta)) + np.linalg.norm(r) / mu)

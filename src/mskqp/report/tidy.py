@@ -14,10 +14,12 @@ import numpy as np
 
 from ..errors import MskqpError
 from ..io.files import atomic_write
-from .series import QUANTITIES, CaseSeries
+from .series import QUANTITIES, CaseSeries, series_of
 
 if TYPE_CHECKING:
     import pandas
+
+    from ..pipeline.result import Result
 
 TIDY_COLUMNS = ("case", "time", "mtu", "quantity", "value", "unit")
 
@@ -52,10 +54,12 @@ def write_tidy(path: Path, series: Iterable[CaseSeries]) -> Path:
     return path
 
 
-def to_frame(s: CaseSeries) -> "pandas.DataFrame":
-    """The tidy table of one case as a pandas DataFrame (needs pandas)."""
+def to_frame(data: "CaseSeries | Result") -> "pandas.DataFrame":
+    """The tidy table of one case (a Result or its written series) as a pandas DataFrame
+    (needs pandas, the ``[pandas]`` extra)."""
     try:
         import pandas
     except ImportError:
         raise MskqpError("to_frame needs pandas: pip install 'mskqp[pandas]'") from None
+    s = data if isinstance(data, CaseSeries) else series_of(data)
     return pandas.DataFrame(tidy_columns(s), columns=list(TIDY_COLUMNS))

@@ -40,7 +40,7 @@ MTU_COLUMNS = (
 BODY_COLUMNS = (("x", "m"), ("y", "m"), ("z", "m"), ("v_x", "m/s"), ("v_y", "m/s"), ("v_z", "m/s"))
 OPTIMIZATION_COLUMNS = (
     ("frame", "-"), ("t", "s"), ("solver", "-"), ("status", "-"), ("iterations", "-"),
-    ("solve_time", "s"), ("objective", "Pa^2"), ("eom_residual", "N|N*m"),
+    ("solve_time", "s"), ("objective", "{objective}"), ("eom_residual", "N|N*m"),
     ("max_abs_lambda_star", "N*m"), ("bound_violation", "-"), ("primal_residual", "-"),
     ("dual_residual", "-"), ("duality_gap", "-"), ("activation_error", "-"),
     ("phi", "-"), ("phi_dot", "-"), ("phi_ddot", "-"), ("newton_iterations", "-"),
@@ -50,6 +50,12 @@ OPTIMIZATION = "optimization.txt"
 RESERVES = "reserves.txt"
 BACKEND_MAXIMA = ("eom_residual", "lambda_star_max", "bound_violation", "primal_residual",
                   "dual_residual", "duality_gap", "activation_error")
+
+
+def optimization_columns(result: "Result") -> list[tuple[str, str]]:
+    """The columns of ``optimization.txt``: the objective in its own unit."""
+    unit = result.problem.objective.unit
+    return [(n, unit if u == "{objective}" else u) for n, u in OPTIMIZATION_COLUMNS]
 
 
 def _fmt(value: float) -> str:
@@ -72,8 +78,8 @@ def provenance(result: "Result") -> list[str]:
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
            else "") + "; reported: "
         + _answer(result) + "; reserves: "
-        + (f"weight {result.problem.reserve_weight:g} /(N*m)^2 on {', '.join(result.reserve_names)}"
-           if result.problem.nr else "none"),
+        + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
+           f"{', '.join(result.reserve_names)}" if result.problem.nr else "none"),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
@@ -185,7 +191,7 @@ def summary(result: "Result") -> dict[str, Any]:
                    "frames_after_rejection": sum(1 for m in result.metrics
                                                  if m.rejected and m.check.ok)},
         "reserves": None if not result.problem.nr else {
-            "weight_per_Nm2": result.problem.reserve_weight,
+            "weight_per_Nm2": result.problem.reserves.weight,
             "coordinates": flags,
             "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },
@@ -224,10 +230,10 @@ def report_files(result: "Result") -> list[str]:
                   + ([RESERVES] if result.problem.nr else []))
 
 
-def write_case(result: "Result", directory: Path) -> Path:
+def write_case(result: "Result", directory: str | Path) -> Path:
     """Write the whole data report of ``result`` into ``directory/<case>/``, replacing an
     earlier report of mskqp's there as a whole (:mod:`.folder`); returns that folder."""
-    out = directory / result.case.name
+    out = Path(directory) / result.case.name
     head = provenance(result)
     with staged(out) as stage:
         columns, tables = mtu_tables(result)
@@ -235,7 +241,7 @@ def write_case(result: "Result", directory: Path) -> Path:
             atomic_write(stage / f"{name}.txt",
                          _header(head + [f"MTU {name}"], columns) + _table_text(rows))
         atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
-                                                   list(OPTIMIZATION_COLUMNS))
+                                                   optimization_columns(result))
                      + _rows_text(optimization_rows(result)))
         if result.problem.nr:
             columns, rows = reserve_table(result)

@@ -19,7 +19,8 @@ import numpy as np
 from ..model import Case
 from ..report.writer import mtu_tables
 from ..pipeline.result import Result
-from ..pipeline.solve import DEFAULT_FORM, solve
+from ..pipeline.prepare import DEFAULT_FORM
+from ..pipeline.solve import solve
 
 ACTIVATION_TOLERANCE = 1e-8  # -, activations
 VALUE_TOLERANCE = 1e-9  # every other column and multiplier, in its own unit

@@ -2,67 +2,36 @@
 
 Each frame k poses
 
-    minimise ½ xᵀ diag(p_k) x + q_kᵀ x   subject to   X_k x = y_k,   lb ≤ x ≤ ub
+    minimise ½ xᵀ diag(p_k) x + q_kᵀ x   subject to   A_k x = b_k,   lb ≤ x ≤ ub
 
 with p_k > 0 (the stress objective and reserve penalties are diagonal), except on
 variables pinned by lb = ub (an MTU held inactive), which never move. Its dual
 is a concave piecewise quadratic in the few equality multipliers μ: for given μ
-the best x is the clipped x(μ) = clip(-(q + Xᵀμ)/p, lb, ub), and the dual's
-gradient is X x(μ) - y. Semismooth Newton directions on μ, with the Hessian
--X W Xᵀ (W = 1/p on the unclipped variables), each followed by an exact line
+the best x is the clipped x(μ) = clip(-(q + Aᵀμ)/p, lb, ub), and the dual's
+gradient is A x(μ) - b. Semismooth Newton directions on μ, with the Hessian
+-A W Aᵀ (W = 1/p on the unclipped variables), each followed by an exact line
 search on the dual (along a line it is a concave piecewise quadratic whose
 derivative changes slope only where a variable reaches or leaves a bound), find
 which variables sit on a bound, from any start. For that guess the KKT
 conditions are then solved exactly: a Schur system S μ = r per frame,
-S = X W Xᵀ, all frames in one batched call. The answer is accepted only if it
+S = A W Aᵀ, all frames in one batched call. The answer is accepted only if it
 satisfies every KKT condition — free variables within their bounds, bound
 multipliers of the right sign — which makes it *the* optimum. Frames that do not
 get there within ``max_iter`` steps, or whose Schur system is singular, are
 returned as not converged for the caller to solve otherwise.
 
-Dual convention as :mod:`.problem`: diag(p) x + q + Xᵀ μ + z = 0, z ≤ 0 on active
+Dual convention as :mod:`.problem`: diag(p) x + q + Aᵀ μ + z = 0, z ≤ 0 on active
 lower bounds, z ≥ 0 on active upper bounds.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 
 import numpy as np
 
-from .problem import QP
-
-
-@dataclass
-class FrameQPs:
-    """The reduced QPs of F frames: ``p``, ``q``, ``lb``, ``ub`` (F, n), bounds ±inf
-    allowed; ``X`` (F, m, n); ``y`` (F, m)."""
-
-    p: np.ndarray
-    q: np.ndarray
-    X: np.ndarray
-    y: np.ndarray
-    lb: np.ndarray
-    ub: np.ndarray
-
-    @property
-    def frames(self) -> int:
-        return self.q.shape[0]
-
-    def frame(self, k: int) -> QP:
-        """Frame k as a general :class:`~.problem.QP`."""
-        return QP(np.diag(self.p[k]), self.q[k], self.X[k], self.y[k], self.lb[k], self.ub[k])
-
-    @cached_property
-    def pinned(self) -> np.ndarray:
-        """(F, n): variables with lb = ub, which never move."""
-        return self.lb == self.ub
-
-    @cached_property
-    def inverse_p(self) -> np.ndarray:
-        """(F, n): 1/p, and 1 on pinned variables (their curvature may be 0)."""
-        return 1.0 / np.where(self.pinned, 1.0, self.p)
+from .problem import QPBatch
 
 
 @dataclass(frozen=True)
@@ -86,9 +55,9 @@ def _identity(m: int) -> np.ndarray:
     return eye
 
 
-def _clipped(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray):
+def _clipped(Q: QPBatch, idx: np.ndarray, mu: np.ndarray):
     """x(μ) and its pattern of held variables (-1 lower, +1 upper, 0 free), for frames ``idx``."""
-    grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)
+    grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.A[idx], mu)
     pinned = Q.pinned[idx]
     free_x = -grad * Q.inverse_p[idx]
     lb, ub = Q.lb[idx], Q.ub[idx]
@@ -137,10 +106,10 @@ def spd_solve(S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mu, np.isfinite(mu).all(axis=1) & (residual <= 1e-12 * scale)
 
 
-def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
+def _solve_guess(Q: QPBatch, idx: np.ndarray, state: np.ndarray):
     """x, μ, z of the KKT conditions with variables held as ``state`` says
     (-1 lower, +1 upper, 0 free), for frames ``idx``; ok marks a regular Schur system."""
-    q, X, y = Q.q[idx], Q.X[idx], Q.y[idx]
+    q, X, y = Q.q[idx], Q.A[idx], Q.b[idx]
     p = Q.p[idx]
     free = state == 0
     held = np.where(state < 0, Q.lb[idx], np.where(state > 0, Q.ub[idx], 0.0))
@@ -158,7 +127,7 @@ def _solve_guess(Q: FrameQPs, idx: np.ndarray, state: np.ndarray):
     return x, mu, z, ok
 
 
-def _kkt_holds(Q: FrameQPs, idx: np.ndarray, x: np.ndarray, z: np.ndarray,
+def _kkt_holds(Q: QPBatch, idx: np.ndarray, x: np.ndarray, z: np.ndarray,
                state: np.ndarray) -> np.ndarray:
     """Free variables within bounds and bound multipliers of the right sign (either
     sign on a pinned variable), per frame."""
@@ -168,7 +137,7 @@ def _kkt_holds(Q: FrameQPs, idx: np.ndarray, x: np.ndarray, z: np.ndarray,
     return np.all(signs, axis=1)
 
 
-def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) -> np.ndarray:
+def _line_search(Q: QPBatch, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) -> np.ndarray:
     """The step t > 0 maximising the dual along μ + t d, per frame (inf: unbounded).
 
     With u(t) = -(q + Xᵀ(μ + t d))/p = u0 + b t and x = clip(u, lb, ub), the slope
@@ -176,10 +145,10 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     (Xᵀd)_i b_i = -p_i b_i² to its slope while free. Walking the sorted breakpoints
     accumulates φ' and finds its zero.
     """
-    c = np.einsum("fen,fe->fn", Q.X[idx], d)  # Xᵀ d
+    c = np.einsum("fen,fe->fn", Q.A[idx], d)  # Xᵀ d
     pinned, inverse_p = Q.pinned[idx], Q.inverse_p[idx]
     lb, ub = Q.lb[idx], Q.ub[idx]
-    u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.X[idx], mu)) * inverse_p)
+    u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.A[idx], mu)) * inverse_p)
     b = np.where(pinned, 0.0, -c * inverse_p)  # a pinned variable stays on its bound
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # b tiny or 0: ±inf
         t_low, t_up = (lb - u0) / b, (ub - u0) / b
@@ -193,7 +162,7 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     leave = np.where(moving & (leave > 0), leave, np.inf)
     slope_i = c * b  # ≤ 0
     slope0 = np.sum(np.where(inside, slope_i, 0.0), axis=1)
-    phi0 = np.sum(c * np.clip(u0, lb, ub), axis=1) - np.sum(Q.y[idx] * d, axis=1)
+    phi0 = np.sum(c * np.clip(u0, lb, ub), axis=1) - np.sum(Q.b[idx] * d, axis=1)
     times = np.concatenate([enter, leave], axis=1)
     change = np.concatenate([np.where(np.isfinite(enter), slope_i, 0.0),
                              np.where(np.isfinite(leave), -slope_i, 0.0)], axis=1)
@@ -222,10 +191,10 @@ def _line_search(Q: FrameQPs, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) ->
     return np.where(found, t, np.inf)
 
 
-def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
+def solve_frames(Q: QPBatch, max_iter: int = 50) -> FrameSolutions:
     """The exact optimum of every frame's QP (see the module docstring)."""
     F, n = Q.q.shape
-    m = Q.X.shape[1]
+    m = Q.A.shape[1]
     x, z = np.full((F, n), np.nan), np.full((F, n), np.nan)
     mu_out = np.full((F, m), np.nan)
     mu = np.zeros((F, m))  # the dual iterate
@@ -260,8 +229,8 @@ def solve_frames(Q: FrameQPs, max_iter: int = 50) -> FrameSolutions:
         # singular S gets a small ridge so that the direction stays defined.
         step, xc, state = todo[~warm], xc[~warm], state[~warm]
         if len(step):
-            X = Q.X[step]
-            grad = np.einsum("fen,fn->fe", X, xc) - Q.y[step]
+            X = Q.A[step]
+            grad = np.einsum("fen,fn->fe", X, xc) - Q.b[step]
             S = _schur(X, np.where(state == 0, Q.inverse_p[step], 0.0))
             ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
             d = np.linalg.solve(S + ridge[:, None, None] * _identity(m), grad[..., None])[..., 0]

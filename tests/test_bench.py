@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mskqp.cli import main
-from mskqp.bench.report import readme_block, shifted_geometric_mean, update_readme
+from mskqp.bench.files import update_readme
+from mskqp.bench.report import README_END, README_START, readme_block, shifted_geometric_mean
 from mskqp.bench.store import RESULT_COLUMNS, Store
 from support import weak_path
 
@@ -102,7 +103,7 @@ def test_an_interrupted_bench_keeps_its_rows_and_resumes(bench, tmp_path):
 def test_readme_block_is_rewritten_between_markers(bench, tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text("intro\n<!-- mskqp-bench:start -->\nold\n<!-- mskqp-bench:end -->\nend\n")
-    update_readme(readme, readme_block(Store(bench)))
+    update_readme(readme, readme_block(Store(bench)), README_START, README_END)
     text = readme.read_text()
     assert text.startswith("intro\n") and text.endswith("\nend\n") and "old" not in text
     assert "| daqp | native |" in text and "measured on" in text

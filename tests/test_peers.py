@@ -12,7 +12,8 @@ import pytest
 from mskqp import Tolerances, solve
 from mskqp.cli import main
 from mskqp.bench import nlp, peers
-from mskqp.bench.peers_report import README_END, README_START, summary
+from mskqp.bench.files import read_peers
+from mskqp.bench.peers_report import README_END, README_START, summary, write_peers_report
 from support import solved
 
 
@@ -70,14 +71,15 @@ def peers_run(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("cwd")
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(cwd)
-        report = peers.run_peers(out, ["case1", "case5"], repeat=2, frames=6, command="test")
+        peers.run_peers(out, ["case1", "case5"], repeat=2, frames=6, command="test")
+        report = write_peers_report(out)
     return out, report, cwd
 
 
 def test_peers_writes_its_data_and_report(peers_run):
     out, report, cwd = peers_run
     assert list(cwd.iterdir()) == []  # OpenSim's files and logs stay in a temporary folder
-    times, accuracy, meta = peers.read_peers(out)
+    times, accuracy, meta = read_peers(out)
     stages = {(r["peer"], r["stage"]) for r in times}
     assert stages == {(p, s) for p, ss in peers.STAGES.items() for s in ss}
     assert len(times) == 2 * 2 * 6  # repeats × cases × stages
@@ -112,7 +114,7 @@ def test_without_opensim_its_part_is_skipped(tmp_path, monkeypatch, capsys):
     assert main(["bench", "peers", "--cases", "case1", "--frames", "3", "--repeat", "1",
                  "--out", str(tmp_path), "--no-progress"]) == 0
     assert "OpenSim is not installed" in capsys.readouterr().err
-    times, _, meta = peers.read_peers(tmp_path)
+    times, _, meta = read_peers(tmp_path)
     assert {r["peer"] for r in times} == {"mskqp", "slsqp"}
     assert "pip install" in meta["opensim_skipped"]
     assert "OpenSim skipped" in (tmp_path / "report.md").read_text()
@@ -138,6 +140,6 @@ def test_generated_chains_are_peers_cases_too(tmp_path):
     spec = "chain:bodies=2,mtus=2,seed=3"  # its commas are not a list of cases
     assert main(["bench", "peers", "--cases", spec, "case1", "--frames", "3", "--repeat", "1",
                  "--peers", "mskqp", "slsqp", "--out", str(tmp_path), "--no-progress"]) == 0
-    times, accuracy, _ = peers.read_peers(tmp_path)
+    times, accuracy, _ = read_peers(tmp_path)
     assert [r["case"] for r in accuracy] == [spec, "case1"]
     assert all(r["slsqp_max_activation_error"] <= r["slsqp_min_bound"] for r in accuracy)

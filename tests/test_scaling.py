@@ -10,7 +10,8 @@ import pytest
 
 from mskqp.cli import main
 from mskqp.bench import scaling
-from mskqp.bench.scaling_report import frames_slope
+from mskqp.bench.files import read_scaling
+from mskqp.bench.scaling_report import frames_slope, write_scaling_report
 
 
 @pytest.fixture(scope="module")
@@ -18,13 +19,14 @@ def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("scaling")
     points = scaling.grid(bodies=(1, 2), per_joint=(2,), size_frames=5, frames=(5, 10),
                           frames_model="chain:bodies=1,mtus=2")
-    report = scaling.run_scaling(out, points, repeat=2, budget=1e3, command="test")
+    scaling.run_scaling(out, points, repeat=2, budget=1e3, command="test")
+    report = write_scaling_report(out)
     return out, report
 
 
 def test_scaling_writes_its_data_report_plots_and_profile(tiny):
     out, report = tiny
-    rows, stages, meta, prof = scaling.read_scaling(out)
+    rows, stages, meta, prof = read_scaling(out)
     assert [(r["series"], r["bodies"], r["frames"]) for r in rows] == [
         ("size", 1, 5), ("size", 2, 5), ("frames", 1, 5), ("frames", 1, 10)]
     for r in rows:
@@ -47,11 +49,11 @@ def test_scaling_writes_its_data_report_plots_and_profile(tiny):
 def test_a_series_stops_at_its_budget(tmp_path):
     points = scaling.grid(bodies=(1, 2, 3), per_joint=(2,), size_frames=3, frames=())
     scaling.run_scaling(tmp_path, points, repeat=1, budget=1e-9, profile_spec=None)
-    rows = scaling.read_scaling(tmp_path)[0]
+    rows = read_scaling(tmp_path)[0]
     assert [r["status"] for r in rows][0] == "measured"
     assert all(r["status"].startswith("skipped: chain:bodies=1,") for r in rows[1:])
     assert not (tmp_path / "profile.txt").exists()
-    assert "No profile" in (tmp_path / "report.md").read_text()
+    assert "No profile" in write_scaling_report(tmp_path).read_text()
 
 
 @pytest.mark.parametrize("power", [1.0, 2.0])
@@ -73,7 +75,7 @@ def test_cli_scaling_and_bad_specs(tmp_path, capsys):
 
 
 def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
-    from mskqp.bench.scaling_report import README_END, README_START, write_scaling_report
+    from mskqp.bench.scaling_report import README_END, README_START
 
     out, _ = tiny
     readme = tmp_path / "README.md"

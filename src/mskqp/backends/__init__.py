@@ -21,5 +21,6 @@ def load_all() -> None:
         importlib.import_module(f"{__name__}.{name}")
 
 
-__all__ = ["Answers", "BackendInfo", "FrameLoop", "FrameSolver", "Profile", "SolverSpec", "available_backends",
-           "backend_paths", "known_backends", "load_all", "make_solver", "parse_spec"]
+__all__ = ["Answers", "BackendInfo", "FrameLoop", "FrameSolver", "Profile", "SolverSpec",
+           "available_backends", "backend_paths", "known_backends", "load_all", "make_solver",
+           "parse_spec"]

@@ -35,22 +35,12 @@ from ..model.schema import Analysis, Case
 from ..problem.static_optimization import StaticOptimization
 from ..io.files import atomic_write
 from . import machine, nlp, opensim_peer
-from .store import csv_text, read_rows
+from .files import ACCURACY_COLUMNS, TIME_COLUMNS, csv_text
 
 PEERS = ("mskqp", "slsqp", "opensim")
 # (peer, stage) of every timed measurement
 STAGES = {"mskqp": ("solve", "load+solve"), "slsqp": ("optimize",),
           "opensim": ("load", "setup", "run")}
-TIME_COLUMNS = ("case", "peer", "stage", "repeat", "frames", "seconds")
-ACCURACY_COLUMNS = (
-    "case", "frames", "mskqp_certified_frames", "slsqp_max_activation_error",
-    "slsqp_min_bound", "slsqp_frames_beyond_bound", "slsqp_max_objective_excess",
-    "slsqp_max_eom_residual", "slsqp_median_iterations", "slsqp_max_iterations",
-    "opensim_frames", "opensim_messages", "opensim_max_path_length_difference_m",
-)
-TEXT = {"case", "peer", "stage"}
-
-
 class PeerFailure(MskqpError):
     """A peer gave no usable answer: mskqp uncertified frames, OpenSim a failed run."""
 
@@ -94,17 +84,15 @@ def plan(cases: list[str] | None, peers: tuple[str, ...]) -> tuple[list[str], li
 def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
               peers: tuple[str, ...] = PEERS, frames: int | None = None,
               threads: int | None = 1, progress: Callable[[str], None] | None = None,
-              command: str = "", readme: Path | None = None) -> Path:
-    """Time every peer on every case; write the data files and the report; return the report.
+              command: str = "") -> Path:
+    """Time every peer on every case and write the data files into ``out``; returns ``out``
+    (:func:`~.peers_report.write_peers_report` makes the report from them).
 
     ``frames``: only the first frames of each case (quick runs); ``threads``: BLAS threads
     (1 by default: OpenSim and SLSQP's LAPACK calls are single-threaded, and two threads on
-    a shared machine made SLSQP 20 times slower in our measurements); ``readme``: also
-    rewrite that README's peers block. Raises :class:`PeerFailure` or
+    a shared machine made SLSQP 20 times slower in our measurements). Raises :class:`PeerFailure` or
     :class:`~.nlp.BaselineFailure` when a peer gives no valid answer.
     """
-    from .peers_report import write_peers_report
-
     unknown = set(peers) - set(PEERS)
     if unknown or "mskqp" not in peers:
         raise MskqpError(f"peers must include mskqp and be among {', '.join(PEERS)}; "
@@ -134,7 +122,7 @@ def run_peers(out: str | Path, cases: list[str] | None = None, repeat: int = 5,
     atomic_write(out / "times.csv", csv_text(times, TIME_COLUMNS))
     atomic_write(out / "accuracy.csv", csv_text(accuracy, ACCURACY_COLUMNS))
     machine.write_meta(out, meta)
-    return write_peers_report(out, readme)
+    return out
 
 
 def _opensim_version(osim) -> str:
@@ -226,11 +214,3 @@ def _accuracy(st: _CaseState, osim) -> dict[str, Any]:
     return row
 
 
-def read_peers(out: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]],
-                                         dict[str, Any]]:
-    """times.csv rows, accuracy.csv rows and meta.json of a peers folder."""
-    out = Path(out)
-    meta = machine.read_meta(out, "times.csv", "peers")
-    times = read_rows(out / "times.csv", TIME_COLUMNS, TEXT)
-    accuracy = read_rows(out / "accuracy.csv", ACCURACY_COLUMNS, TEXT)
-    return times, accuracy, meta

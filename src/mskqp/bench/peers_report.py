@@ -15,8 +15,7 @@ import numpy as np
 
 from ..io.files import atomic_write
 from . import machine
-from .peers import read_peers
-from .report import update_readme
+from .files import read_peers, update_readme
 
 README_START = "<!-- mskqp-peers:start -->"
 README_END = "<!-- mskqp-peers:end -->"

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 
-from .report import _profiles
+from .files import profiles_in
 from .store import Store
 
 ERROR_FLOOR = 1e-17  # activation errors of exactly 0 drawn here on the log axis
@@ -70,7 +70,7 @@ def error_vs_time(store: Store, path: Path) -> None:
     """Max activation error against median time per frame, one point per run."""
     plt = _pyplot()
     rows = store.rows()
-    profiles = _profiles(rows)
+    profiles = profiles_in(rows)
     solvers = sorted({r["solver"] for r in rows})
     colors = _colors(plt, rows)
     markers = {("native", "full"): "o", ("native", "reduced"): "s",

@@ -20,6 +20,7 @@ import numpy as np
 from ..backends import known_backends
 from ..io.files import atomic_write
 from . import machine
+from .files import PROFILE_ORDER, profiles_in, update_readme
 from .store import Store
 
 SHIFT_US = 10.0
@@ -27,17 +28,11 @@ PERCENTILES = (50, 99, 100)
 README_START = "<!-- mskqp-bench:start -->"
 README_END = "<!-- mskqp-bench:end -->"
 README_PROFILE = "high"
-PROFILE_ORDER = ("default", "low", "mid", "high", "tight")
 
 
 def shifted_geometric_mean(values: list[float], shift: float = SHIFT_US) -> float:
     v = np.asarray(values, dtype=float)
     return float(np.exp(np.mean(np.log(v + shift))) - shift)
-
-
-def _profiles(rows: list[dict[str, Any]]) -> list[str]:
-    names = {r["profile"] for r in rows}
-    return [p for p in PROFILE_ORDER if p in names] + sorted(names - set(PROFILE_ORDER))
 
 
 def _group(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
@@ -194,7 +189,7 @@ def build_report(store: Store) -> str:
         lines.append(f"| {case} | {int(ref['frames'])} | {_e(ref['max_error_bound'])} | "
                      f"{_e(ref['median_error_bound'])} |")
     lines += ["", "## Profiles", ""] + profile_table(rows) + [""]
-    for profile in _profiles(rows):
+    for profile in profiles_in(rows):
         sub = [r for r in rows if r["profile"] == profile]
         tol = sorted({r["tolerance"] for r in sub})
         lines += [f"## Profile `{profile}` (judged at {', '.join(f'{t:g}' for t in tol)})", ""]
@@ -235,17 +230,6 @@ def readme_block(store: Store, profile: str = README_PROFILE) -> str:
     return "\n".join(out + [README_END])
 
 
-def update_readme(readme: Path, block: str, start: str = README_START,
-                  end: str = README_END) -> None:
-    """Replace the README's ``start`` … ``end`` block (markers included) by ``block``."""
-    text = readme.read_text(encoding="utf-8")
-    if start not in text or end not in text:
-        raise ValueError(f"{readme}: no {start} … {end} block to replace")
-    head, rest = text.split(start, 1)
-    tail = rest.split(end, 1)[1]
-    atomic_write(readme, head + block + tail)
-
-
 def write_report(out: str | Path, readme: Path | None = None) -> Path:
     """Write ``report.md`` and the plots of a comparison folder; optionally the README block."""
     from .plots import error_vs_time, time_per_frame
@@ -257,5 +241,5 @@ def write_report(out: str | Path, readme: Path | None = None) -> Path:
     time_per_frame(store, store.out / "time_per_frame.png")
     error_vs_time(store, store.out / "error_vs_time.png")
     if readme is not None:
-        update_readme(readme, readme_block(store))
+        update_readme(readme, readme_block(store), README_START, README_END)
     return store.out / "report.md"

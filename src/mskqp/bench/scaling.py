@@ -36,22 +36,13 @@ from .. import load_case, solve
 from ..errors import MskqpError
 from ..io.files import atomic_write
 from . import machine
-from .store import csv_text, read_rows
+from .files import SCALING_COLUMNS, STAGE_COLUMNS, TARGET, csv_text
 
 DEFAULT_BODIES = (2, 5, 10, 20, 50)
 DEFAULT_PER_JOINT = (2, 10)
 DEFAULT_SIZE_FRAMES = 201
 DEFAULT_FRAMES = (100, 1000, 10000, 100000)
 DEFAULT_FRAMES_MODEL = "chain:bodies=2,mtus=4"
-TARGET = (20, 10)  # issue 7: 20 bodies, 10 MTUs per joint (200 MTUs) at ≤ 1 ms per frame
-TARGET_US = 1000.0
-COLUMNS = ("series", "spec", "bodies", "per_joint", "mtus", "frames", "coordinates",
-           "status", "repeats", "median_s", "min_s", "us_per_frame", "certified_frames",
-           "peak_mib", "generate_s")
-STAGE_COLUMNS = ("spec", "stage", "seconds")
-TEXT = {"series", "spec", "status", "stage"}
-
-
 @dataclass(frozen=True)
 class Point:
     series: str  # "size" or "frames"
@@ -129,7 +120,7 @@ def measure(point: Point, repeat: int,
 
 def _skipped(point: Point, reason: str) -> dict[str, Any]:
     opts = point.options
-    row = {k: float("nan") for k in COLUMNS}
+    row = {k: float("nan") for k in SCALING_COLUMNS}
     row.update(series=point.series, spec=point.spec, bodies=opts.bodies, per_joint=opts.mtus,
                mtus=opts.bodies * opts.mtus, frames=opts.frames, status=reason)
     return row
@@ -165,13 +156,11 @@ def _profiled(rows: list[dict[str, Any]]) -> str | None:
 
 def run_scaling(out: str | Path, points: list[Point], repeat: int = 3, budget: float = 30.0,
                 profile_spec: str | None = "auto", threads: int | None = 1,
-                progress: Callable[[Point], None] | None = None, command: str = "",
-                readme: Path | None = None) -> Path:
-    """Measure every point (a series stops past ``budget``), write the data and the report;
-    return the report's path. ``profile_spec``: a spec to run under cProfile, ``"auto"``
-    (the target point, or the largest size point measured) or None (no profile)."""
-    from .scaling_report import write_scaling_report
-
+                progress: Callable[[Point], None] | None = None, command: str = "") -> Path:
+    """Measure every point (a series stops past ``budget``) and write the data files into
+    ``out``; returns ``out`` (:func:`~.scaling_report.write_scaling_report` makes the report
+    from them). ``profile_spec``: a spec to run under cProfile, ``"auto"`` (the target
+    point, or the largest size point measured) or None (no profile)."""
     if repeat < 1 or budget <= 0:
         raise MskqpError("--repeat must be at least 1 and --budget positive")
     out = Path(out)
@@ -208,18 +197,9 @@ def run_scaling(out: str | Path, points: list[Point], repeat: int = 3, budget: f
         spec = _profiled(rows) if profile_spec == "auto" else profile_spec
         if spec is not None:
             atomic_write(out / "profile.txt", profile(spec))
-    atomic_write(out / "scaling.csv", csv_text(rows, COLUMNS))
+    atomic_write(out / "scaling.csv", csv_text(rows, SCALING_COLUMNS))
     atomic_write(out / "stages.csv", csv_text(stages, STAGE_COLUMNS))
     machine.write_meta(out, meta)
-    return write_scaling_report(out, readme)
+    return out
 
 
-def read_scaling(out: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]],
-                                           dict[str, Any], str]:
-    """scaling.csv rows, stages.csv rows, meta.json and profile.txt ('' if none) of a folder."""
-    out = Path(out)
-    meta = machine.read_meta(out, "scaling.csv", "scaling")
-    prof = out / "profile.txt"
-    return (read_rows(out / "scaling.csv", COLUMNS, TEXT),
-            read_rows(out / "stages.csv", STAGE_COLUMNS, TEXT), meta,
-            prof.read_text(encoding="utf-8") if prof.exists() else "")

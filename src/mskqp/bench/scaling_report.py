@@ -14,8 +14,7 @@ import numpy as np
 
 from ..io.files import atomic_write
 from . import machine
-from .report import update_readme
-from .scaling import TARGET, TARGET_US, read_scaling
+from .files import TARGET, TARGET_US, read_scaling, update_readme
 
 README_START = "<!-- mskqp-scaling:start -->"
 README_END = "<!-- mskqp-scaling:end -->"

@@ -9,13 +9,12 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 from typing import Any
 
 from ..io.files import atomic_write
+from .files import csv_text, read_rows
 
 RESULT_COLUMNS = (
     "case", "solver", "path", "profile", "form", "tolerance", "frames", "success_rate",
@@ -37,39 +36,6 @@ def row_key(row: dict[str, Any]) -> str:
     return "__".join(str(row[k]) for k in KEY)
 
 
-def _typed(row: dict[str, str], text: set[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in row.items():
-        if k in text:
-            out[k] = v
-        elif v in ("True", "False"):
-            out[k] = v == "True"
-        else:
-            out[k] = float(v)
-    return out
-
-
-def csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...], header: bool = True) -> str:
-    """Rows as CSV text with ``columns`` in order (and a header line)."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
-    if header:
-        w.writeheader()
-    w.writerows(rows)
-    return buf.getvalue()
-
-
-def read_rows(path: Path, columns: tuple[str, ...], text: set[str] = TEXT) -> list[dict[str, Any]]:
-    """Rows of a CSV file, numbers as floats but the ``text`` columns; a row cut short by
-    an interruption is dropped."""
-    if not path.exists():
-        return []
-    with path.open(encoding="utf-8", newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    return [_typed(r, text) for r in rows
-            if list(r) == list(columns) and None not in r.values() and "" not in r.values()]
-
-
 class Store:
     """The data files of one comparison folder."""
 
@@ -86,7 +52,7 @@ class Store:
         atomic_write(self.results_path, csv_text(rows, RESULT_COLUMNS))
 
     def rows(self) -> list[dict[str, Any]]:
-        return read_rows(self.results_path, RESULT_COLUMNS)
+        return read_rows(self.results_path, RESULT_COLUMNS, TEXT)
 
     def done(self) -> set[str]:
         return {row_key(r) for r in self.rows()}
@@ -99,10 +65,10 @@ class Store:
             fh.flush()
 
     def frames(self, row: dict[str, Any]) -> list[dict[str, Any]]:
-        return read_rows(self.frames_dir / f"{row_key(row)}.csv", FRAME_COLUMNS)
+        return read_rows(self.frames_dir / f"{row_key(row)}.csv", FRAME_COLUMNS, TEXT)
 
     def references(self) -> dict[str, dict[str, Any]]:
-        return {r["case"]: r for r in read_rows(self.reference_path, REFERENCE_COLUMNS)}
+        return {r["case"]: r for r in read_rows(self.reference_path, REFERENCE_COLUMNS, TEXT)}
 
     def add_reference(self, row: dict[str, Any]) -> None:
         refs = self.references()

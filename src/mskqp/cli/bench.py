@@ -138,14 +138,16 @@ def run_peers(args: argparse.Namespace) -> int:
               file=sys.stderr)
     with _progress(total, "pass", args) as step:
         try:
-            report = peers.run_peers(args.out, cases, args.repeat, tuple(args.peers), args.frames,
-                                     args.threads or None, step, _command(), args.readme)
+            peers.run_peers(args.out, cases, args.repeat, tuple(args.peers), args.frames,
+                            args.threads or None, step, _command())
         except (peers.PeerFailure, peers.nlp.BaselineFailure) as exc:
             print(f"mskqp: error: {exc}", file=sys.stderr)
             return 1
-    from ..bench.peers_report import summary
+    from ..bench.files import read_peers
+    from ..bench.peers_report import summary, write_peers_report
 
-    for label, ratio in summary(peers.read_peers(args.out)[0])["ratios"]:
+    report = write_peers_report(args.out, args.readme)
+    for label, ratio in summary(read_peers(args.out)[0])["ratios"]:
         print(f"{label}: {ratio:,.1f}x")
     print(f"-> {report}")
     return 0
@@ -191,13 +193,14 @@ def run_scaling(args: argparse.Namespace) -> int:
     points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
                      args.frames_model, args.seed)
     with _progress(len(points), "point", args) as step:
-        report = sc.run_scaling(args.out, points, args.repeat, args.budget,
-                                None if args.profile == "none" else args.profile,
-                                args.threads or None, lambda point: step(point.spec),
-                                _command(), args.readme)
-    from ..bench.scaling_report import verdicts
+        sc.run_scaling(args.out, points, args.repeat, args.budget,
+                       None if args.profile == "none" else args.profile,
+                       args.threads or None, lambda point: step(point.spec), _command())
+    from ..bench.files import read_scaling
+    from ..bench.scaling_report import verdicts, write_scaling_report
 
-    rows = sc.read_scaling(args.out)[0]
+    report = write_scaling_report(args.out, args.readme)
+    rows = read_scaling(args.out)[0]
     for line in verdicts(rows):
         print(line.replace("**", ""))
     print(f"-> {report}")

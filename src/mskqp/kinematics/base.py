@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 if TYPE_CHECKING:
-    from .constraints import VectorMap
     from .tree import BodyMotion
 
 
@@ -37,6 +36,26 @@ class ConstraintInfo:
     kind: str
     owner: str
     unit: str
+
+
+class VectorMap(Protocol):
+    """The body-fixed vectors of a :class:`~.constraints.VectorTable` as functions of q (F, n)."""
+
+    def values(self, q: np.ndarray) -> np.ndarray:
+        """x (F, nv, 3)."""
+
+    def jacobians(self, q: np.ndarray) -> np.ndarray:
+        """X = ∂x/∂q (F, nv, 3, n)."""
+
+    def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """ẋ = X q̇ (F, nv, 3)."""
+
+    def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
+
+    @property
+    def constant_jacobians(self) -> np.ndarray | None:
+        """X (nv, 3, n) when it does not depend on q (FCC-GRB), else None."""
 
 
 class Formulation(Protocol):

@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from ..motion.laws import Law
-from .base import ConstraintInfo
+from .base import ConstraintInfo, VectorMap
 
 
 @dataclass(frozen=True)
@@ -42,26 +42,6 @@ class VectorTable:
         bodies = np.asarray(bodies, dtype=int)
         return cls(bodies, np.asarray(local, dtype=float).reshape(-1, 3),
                    np.ones(len(bodies), dtype=bool))
-
-
-class VectorMap(Protocol):
-    """The vectors of a :class:`VectorTable` as functions of a formulation's q (F, n)."""
-
-    def values(self, q: np.ndarray) -> np.ndarray:
-        """x (F, nv, 3)."""
-
-    def jacobians(self, q: np.ndarray) -> np.ndarray:
-        """X = ∂x/∂q (F, nv, 3, n)."""
-
-    def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """ẋ = X q̇ (F, nv, 3)."""
-
-    def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
-
-    @property
-    def constant_jacobians(self) -> np.ndarray | None:
-        """X (nv, 3, n) when it does not depend on q (FCC-GRB), else None."""
 
 
 @dataclass

@@ -21,7 +21,7 @@ from mskqp.muscles.moment_arms import moment_arms
 from mskqp import prepare
 from support import with_model, CASES, opensim_or_skip, solved
 
-AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp (issue 5)
+AGREEMENT = 1e-9  # m: path lengths and moment arms, OpenSim against mskqp
 
 
 def _rot(axis: int, angle: float) -> np.ndarray:

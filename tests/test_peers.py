@@ -93,7 +93,7 @@ def test_peers_writes_its_data_and_report(peers_run):
     s = summary(times)
     assert [label for label, _ in s["ratios"]][0].startswith("mskqp / OpenSim")
     text = report.read_text()
-    assert "Target (issue 7)" in text and "| case5 | 6 |" in text
+    assert "Target: mskqp ≥ 100× OpenSim" in text and "| case5 | 6 |" in text
 
 
 def test_peers_report_is_regenerated_and_written_into_the_readme(peers_run, tmp_path):

@@ -19,7 +19,7 @@ from .files import read_peers, update_readme
 
 README_START = "<!-- mskqp-peers:start -->"
 README_END = "<!-- mskqp-peers:end -->"
-TARGET = 100.0  # issue 7: mskqp at least 100 times OpenSim's frames per second
+TARGET = 100.0  # mskqp at least 100 times OpenSim's frames per second
 
 # (label, peer, stages summed) of every row of the totals table
 MEASURES = (
@@ -137,7 +137,7 @@ def _target(s: dict[str, Any]) -> str:
     if ratio is None:
         return "OpenSim was not measured: no ratio to the target."
     verdict = "met" if ratio >= TARGET else "not met"
-    return (f"Target (issue 7): mskqp ≥ {TARGET:.0f}× OpenSim's frames per second: "
+    return (f"Target: mskqp ≥ {TARGET:.0f}× OpenSim's frames per second: "
             f"**{ratio:,.1f}×, {verdict}**.")
 
 

@@ -40,8 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")
-    robustness.add_arguments(p)  # --reserves, --fallback, --time-limit (issue 6)
-    # -- output options (issue 5) --
+    robustness.add_arguments(p)  # --reserves, --fallback, --time-limit
     p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
                    help="report: the data report (always written); tidy: also OUT/tidy.csv, "
                         "one long table (case, time, mtu, quantity, value, unit)")
@@ -50,7 +49,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="print nothing but errors")
     quiet.add_argument("--json", action="store_true",
                        help="print the cases' summaries as one JSON document (for scripts)")
-    # -- end output options --
     p.set_defaults(func=run)
 
 
@@ -62,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     options = robustness.options(args)
     cases = [load_case(name) for name in case_list(args.case)]
-    for case in cases:  # refuse before computing anything, so nothing is written (issue 6)
+    for case in cases:  # refuse before computing anything, so nothing is written
         check_target(args.out / case.name)
     done = []
     with progress.progress(len(cases), "mskqp run",
@@ -74,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
             done.append((result, write_case(result, args.out)))
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)
-    # -- reporting (issue 5): tidy table, summary tables or JSON, failed frames --
     if args.format == "tidy":
         from ..report.series import series_of
         from ..report.tidy import write_tidy
@@ -95,7 +92,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"  … and {len(bad) - 10} more failed frames of {result.case.name} "
                   "(see optimization.txt)", file=sys.stderr)
         robustness.report(result)
-    # -- end reporting --
     if failed:
         print(f"mskqp: {failed} frame(s) failed certification; their activation-dependent "
               "values are written as nan", file=sys.stderr)

@@ -1,38 +1,84 @@
-"""One test per pitfall of solver-notes.md that applies to mskqp's backends."""
+"""The solver pitfalls: mskqp's workarounds hold whatever the solver does, and each pitfall
+of tests/pitfalls.py is checked against the installed solver, by name (marker `pitfall`)."""
 
 from __future__ import annotations
 
 import warnings
-from functools import cache
 
 import numpy as np
 import pytest
 
-from mskqp.backends import base, known_backends, make_solver
-from mskqp.backends.base import check_profile
-from mskqp.bench.runner import CaseData, Config, run_config
+import pitfalls
+from mskqp.backends import known_backends, make_solver
+from mskqp.backends.base import Profile, check_profile
 from mskqp.errors import ProfileError
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QP
 
 
-@cache
-def _data(case: str, form: str) -> CaseData:
-    return CaseData(case, form)
+# -- each pitfall, judged against the installed versions -----------------------------------
+
+@pytest.mark.pitfall
+@pytest.mark.parametrize("pitfall", pitfalls.PITFALLS, ids=lambda p: p.name)
+def test_the_pitfall_still_shows(pitfall):
+    verdict = pitfalls.judge(pitfall)
+    if verdict.status == "not installed":
+        pytest.skip(verdict.message())
+    if verdict.status == "no longer holds":
+        if verdict.drift:  # a new release changed it: news, named, not a red run
+            pytest.xfail(verdict.message())
+        pytest.fail(verdict.message())
 
 
-def _run(case, solver, path, profile, form):
-    return run_config(Config(case, solver, path, profile, form), _data(case, form))
+def _fake(holds: bool, distribution: str = "numpy") -> pitfalls.Pitfall:
+    return pitfalls.Pitfall("fake-pitfall", "a behaviour", (distribution,),
+                            lambda: pitfalls.Observation(holds, "as seen"))
 
 
-def test_osqp_default_claims_success_outside_the_optimum():
-    # eps 1e-3: activations leave [0, 1] or the optimum while the status says "solved"
-    row, frames = _run("case1", "osqp", "native", "default", "full")
-    wrong = [f for f in frames if f["found"] and not f["success"]]
-    assert row["claimed_but_failed"] == len(wrong) > 0
-    assert max(f["activation_error"] for f in wrong) > 1e-4
-    assert any(f["bound_violation"] > 1e-9 for f in wrong)
+def test_a_verdict_names_the_pitfall_and_the_versions(monkeypatch):
+    installed = np.__version__
+    monkeypatch.setitem(pitfalls.MEASURED, "numpy", installed)
+    assert pitfalls.judge(_fake(True)).message() == "fake-pitfall: holds (as seen)"
+    same = pitfalls.judge(_fake(False))
+    assert same.status == "no longer holds" and not same.drift
+    assert same.message() == ("fake-pitfall: does not show with the versions it was measured "
+                              f"with (numpy {installed}): as seen")
+    monkeypatch.setitem(pitfalls.MEASURED, "numpy", "0.1")
+    gone = pitfalls.judge(_fake(False))
+    assert gone.drift == {"numpy": ("0.1", installed)}
+    assert gone.message().startswith(
+        f"fake-pitfall: no longer holds with numpy {installed} (measured with 0.1): as seen;")
+    assert "fake-pitfall  no longer holds  numpy 0.1 -> " + installed in pitfalls.table([gone])
 
+
+def test_a_check_that_breaks_on_a_new_release_is_drift_not_an_error(monkeypatch):
+    def broken() -> pitfalls.Observation:
+        raise AttributeError("no attribute 'settings'")
+
+    monkeypatch.setitem(pitfalls.MEASURED, "numpy", "0.1")
+    p = pitfalls.Pitfall("fake-pitfall", "a behaviour", ("numpy",), broken)
+    verdict = pitfalls.judge(p)
+    assert verdict.status == "no longer holds"
+    assert "its check raised AttributeError: no attribute 'settings'" in verdict.message()
+    monkeypatch.setitem(pitfalls.MEASURED, "numpy", np.__version__)
+    with pytest.raises(AttributeError):  # with the measured versions it is a bug of the check
+        pitfalls.judge(p)
+
+
+def test_a_missing_package_names_the_extra_that_installs_it(monkeypatch):
+    monkeypatch.setattr(pitfalls, "_version", lambda d: None)
+    verdict = pitfalls.judge(_fake(True, "daqp"))
+    assert verdict.status == "not installed"
+    assert verdict.message() == "fake-pitfall: daqp not installed (pip install 'mskqp[daqp]')"
+
+
+def test_every_pitfall_concerns_measured_packages_and_has_a_unique_name():
+    names = [p.name for p in pitfalls.PITFALLS]
+    assert len(names) == len(set(names)) >= 14
+    assert all(set(p.packages) <= set(pitfalls.MEASURED) for p in pitfalls.PITFALLS)
+
+
+# -- mskqp's workarounds: these hold whatever the solvers do --------------------------------
 
 def _box_qp(a13: float) -> QP:
     return QP(np.diag([2.0, 2.0, 2.0]), np.array([-2.0, -6.0, -4.0]),
@@ -52,7 +98,7 @@ def test_sparse_native_paths_rebuild_when_a_new_nonzero_appears(backend):
 
 
 def test_osqp_native_solve_emits_no_warning():
-    # osqp 1.x warns on every solve() unless raise_error is given
+    # the workaround of osqp-warns-without-raise-error
     solver = make_solver("osqp/native:mid")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -61,72 +107,35 @@ def test_osqp_native_solve_emits_no_warning():
     assert not caught
 
 
-def test_proxqp_native_gives_no_stale_answers():
-    # WARM_START_WITH_PREVIOUS_RESULT returned "solved" after one iteration with x off
-    # by up to 5e-2 on 4-17 % of frames; the native path must never do that
-    from proxsuite import proxqp
-
-    row, frames = _run("case5", "proxqp", "native", "high", "full")
+def test_proxqp_native_is_accurate_on_every_frame():
+    # the workaround of proxqp-warm-start-stale-answers: never a stale "solved"
+    row, frames = pitfalls._run("case5", "proxqp", "native", "high", "full")
     assert row["success_rate"] == 1.0
     assert max(f["activation_error"] for f in frames) <= 1e-9
-    solver = make_solver("proxqp/native:high")
-    solver.solve(_data("case5", "full").qps[0])
-    assert solver._qp.settings.initial_guess == proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
 
 
-def test_clarabel_refuses_updates_with_infinite_rows_so_none_are_emitted():
-    import clarabel
-    import scipy.sparse as sp
-
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    with_inf = clarabel.DefaultSolver(sp.csc_matrix(np.eye(2)), np.zeros(2),
-                                      sp.csc_matrix(np.eye(2)), np.array([1.0, np.inf]),
-                                      [clarabel.NonnegativeConeT(2)], s)
-    assert not with_inf.is_data_update_allowed()  # the pitfall, in this clarabel version
-    # mskqp's native path on the full form (free multipliers) keeps updating
+def test_clarabel_native_updates_through_the_full_form():
+    # the workaround of clarabel-no-update-after-presolve: free multipliers get no bound
+    # rows, so the solver is updated, not rebuilt, frame after frame (two setups: the first
+    # frame, and once when an entry that was exactly 0 becomes nonzero)
+    data = pitfalls._case("case1", "full")
     solver = make_solver("clarabel/native:mid")
-    for qp in _data("case1", "full").qps[:40]:
-        assert solver.solve(qp).found
-    assert solver._updatable and solver.setups <= 3
+    assert all(solver.solve(qp).found for qp in data.qps)
+    assert solver.setups <= 3 < len(data.qps)
 
 
-def test_clarabel_high_passes_residual_checks_yet_misses_the_activations():
-    # an interior point stays about sqrt(tol) away from bounds with small multipliers:
-    # only the activation error against the exact optimum catches it
-    row, frames = _run("case1", "clarabel", "native", "high", "full")
-    caught = [f for f in frames if f["found"] and f["failures"].startswith("activation")
-              and ";" not in f["failures"]]
-    assert caught and row["claimed_but_failed"] >= len(caught)
-    assert all(max(f["primal_residual"], f["dual_residual"], f["duality_gap"]) <= 1e-9
-               for f in caught)
-    assert max(f["activation_error"] for f in caught) > 1e-8
-
-
-def test_quadprog_refuses_the_singular_full_form_and_solves_the_reduced_one():
-    full = make_solver("quadprog:high")
-    sol = full.solve(_data("case1", "full").qps[0])
-    assert not sol.found and "positive definite" in sol.status
-    row, _ = _run("case1", "quadprog", "qpsolvers", "high", "reduced")
+def test_quadprog_solves_the_reduced_form():
+    # the workaround of quadprog-refuses-singular-hessian: the reduced form's Hessian is
+    # diagonal and positive
+    pytest.importorskip("quadprog", reason="quadprog is the [quadprog] extra")
+    row, _ = pitfalls._run("case1", "quadprog", "qpsolvers", "high", "reduced")
     assert row["success_rate"] == 1.0
 
 
-def test_daqp_handles_the_singular_full_form():
-    row, frames = _run("case1", "daqp", "native", "high", "full")
-    assert row["success_rate"] == 1.0 and row["setups"] == 1
-    assert max(f["activation_error"] for f in frames) <= 1e-11
-
-
-def test_native_warm_start_beats_the_primal_only_initvals_of_qpsolvers():
-    # qpsolvers' initvals is a primal-only warm start; the native path keeps the duals too
-    native, _ = _run("case1", "osqp", "native", "mid", "reduced")
-    through, _ = _run("case1", "osqp", "qpsolvers", "mid", "reduced")
-    assert native["median_iterations"] < through["median_iterations"]
-
-
-def test_highs_tolerance_floor_is_refused_not_ignored():
-    pytest.importorskip("highspy")
+def test_a_highs_option_out_of_range_is_refused_not_ignored():
+    # HiGHS reports a refused option by a return status qpsolvers does not read
+    pytest.importorskip("highspy", reason="HiGHS is the [highs] extra")
     info = known_backends()["highs"]
-    tight = base.Profile("x", 1e-12, {"primal_feasibility_tolerance": 1e-12})
+    bad = Profile("x", 1e-9, {"primal_feasibility_tolerance": -1.0})
     with pytest.raises(ProfileError, match="primal_feasibility_tolerance"):
-        check_profile(info, tight, "qpsolvers")
+        check_profile(info, bad, "qpsolvers")

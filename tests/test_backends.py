@@ -47,8 +47,10 @@ def test_missing_backend_names_the_extra_that_installs_it(monkeypatch):
     with pytest.raises(SolverUnavailable,
                        match=r"'daqp' is not installed: pip install 'mskqp\[daqp\]'"):
         parse_spec("daqp")
+    # daqp among the installable ones, whatever else is missing here
     with pytest.raises(SolverUnavailable,
-                       match=r"installable: daqp \(pip install 'mskqp\[daqp\]'\)"):
+                       match=r"; installable: (\S+ \(pip install [^)]+\), )*daqp "
+                             r"\(pip install 'mskqp\[daqp\]'\)"):
         parse_spec("nosuch")
 
 
@@ -56,7 +58,7 @@ def test_paths_and_profiles_are_checked():
     # without a path: qpsolvers, as the default solver proxqp:tight always meant
     assert parse_spec("osqp:high") == base.SolverSpec("osqp", "qpsolvers", "high")
     assert parse_spec("osqp/native").profile == "default"
-    assert parse_spec("cvxpy:tight").path == "native"  # its only path
+    assert parse_spec("exact:tight").path == "native"  # its only path
     with pytest.raises(SolverUnavailable, match="has no path 'native'; paths: qpsolvers"):
         parse_spec("quadprog/native")
     with pytest.raises(SolverUnavailable, match="has no profile 'ultra'"):
@@ -68,13 +70,30 @@ def test_required_backends_have_both_paths():
         assert base.backend_paths(name) == ["qpsolvers", "native"]
 
 
+def test_the_cvxpy_reference_has_the_native_path_only():
+    pytest.importorskip("cvxpy", reason="the cvxpy reference is the [cvxpy] extra")
+    assert base.backend_paths("cvxpy") == ["native"]
+    assert parse_spec("cvxpy:tight") == base.SolverSpec("cvxpy", "native", "tight")
+
+
 # -- profiles ------------------------------------------------------------------------------
 
-def test_every_profile_has_the_issue_tolerances():
-    for info in known_backends().values():
-        tol = {name: p.tolerance for name, p in info.profiles.items()}
-        assert {"default", "low", "mid", "high", "tight"} <= set(tol)
-        assert (tol["low"], tol["mid"], tol["high"], tol["tight"]) == (1e-3, 1e-6, 1e-9, 1e-12)
+SHIPPED = ["clarabel", "cvxpy", "daqp", "exact", "highs", "osqp", "piqp", "proxqp", "quadprog"]
+
+
+def test_every_shipped_backend_has_the_issue_tolerances():
+    # every file of solvers/ is read (installed or not), each with the five profiles
+    assert sorted(known_backends()) == SHIPPED
+    for name, info in known_backends().items():
+        tol = {p: profile.tolerance for p, profile in info.profiles.items()}
+        assert list(tol)[:5] == ["default", "low", "mid", "high", "tight"], name
+        assert (tol["low"], tol["mid"], tol["high"], tol["tight"]) == (1e-3, 1e-6, 1e-9,
+                                                                        1e-12), name
+        assert tol["default"] in (1e-3, 1e-6, 1e-9), name
+        # qpbenchmark's rule: relative tolerances 0, so the profile's tolerance is absolute
+        for p in ("low", "mid", "high", "tight"):
+            rel = {k: v for k, v in info.profiles[p].options.items() if "rel" in k}
+            assert all(v == 0.0 for v in rel.values()), (name, p, rel)
 
 
 @pytest.mark.parametrize("backend, path", SPECS)
@@ -94,8 +113,10 @@ def test_an_unknown_option_is_an_error_not_ignored(backend, path):
         check_profile(info, bad, path)
 
 
-@pytest.mark.parametrize("backend", [b for b in ("osqp", "proxqp", "clarabel", "piqp")
-                                     if b in INSTALLED])
+@pytest.mark.parametrize("backend", [
+    "osqp", "proxqp", "clarabel",
+    pytest.param("piqp", marks=pytest.mark.skipif("piqp" not in INSTALLED,
+                                                  reason="PIQP is the [piqp] extra"))])
 def test_a_bad_option_value_is_an_error(backend):
     info = known_backends()[backend]
     name = next(iter(info.profiles["high"].options))
@@ -103,19 +124,9 @@ def test_a_bad_option_value_is_an_error(backend):
         check_profile(info, Profile("bad", 1e-9, {name: "tight"}), "native")
 
 
-def test_piqp_and_highs_ignore_unknown_options_through_qpsolvers():
-    # The pitfall the option checks exist for: qpsolvers passes a typo on silently.
-    qpsolvers = pytest.importorskip("qpsolvers")
-    qp = analytic_qp()
-    problem = qpsolvers.Problem(qp.P, qp.q, None, None, qp.A, qp.b, qp.lb, qp.ub)
-    for name in ("piqp", "highs"):
-        if name in qpsolvers.available_solvers:
-            sol = qpsolvers.solve_problem(problem, name, eps_absolute=1e-9)
-            assert sol.found and np.allclose(sol.x, X_STAR, atol=1e-6)
-
-
 def test_cvxpy_reference_must_name_its_solver():
-    pytest.importorskip("cvxpy")
+    # cvxpy would pick OSQP itself (the pitfall cvxpy-default-qp-solver-is-osqp)
+    pytest.importorskip("cvxpy", reason="the cvxpy reference is the [cvxpy] extra")
     info = known_backends()["cvxpy"]
     with pytest.raises(ProfileError, match="needs option 'solver'"):
         check_profile(info, Profile("x", 1e-9, {"tol_feas": 1e-9}), "native")

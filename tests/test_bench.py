@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import importlib.metadata
+import os
+import platform
 import sys
 
 import numpy as np
 import pytest
 
+from mskqp.bench import runner
 from mskqp.cli import main
+from mskqp.qp.exact import exact_solve
 from mskqp.bench.report import readme_block, shifted_geometric_mean, update_readme
 from mskqp.bench.store import RESULT_COLUMNS, Store
 from support import weak_path
@@ -40,24 +46,50 @@ def test_results_have_the_issue_columns_and_one_row_per_run(bench):
     assert len(rows) == 2 * 2 * 2 + 1
     assert {r["solver"] + "/" + r["path"] for r in rows} == {
         "daqp/native", "daqp/qpsolvers", "osqp/native"}
-
-
-def test_rows_summarise_their_frames(bench):
+    # case 1 runs 0 to 2 s at 100 Hz: 201 frames in every row and its frames file
     store = Store(bench)
     for row in store.rows():
         frames = store.frames(row)
-        assert len(frames) == row["frames"] == 201
-        ok = np.array([f["success"] for f in frames])
-        found = np.array([f["found"] for f in frames])
-        assert row["success_rate"] == pytest.approx(ok.mean())
-        assert row["claimed_but_failed"] == np.sum(found & ~ok)
-        assert row["max_activation_error"] == max(f["activation_error"] for f in frames)
-        assert row["median_solve_us"] == pytest.approx(np.median([f["solve_us"] for f in frames]))
-        # success means claimed and every check at the profile's tolerance
-        for f in frames:
-            within = max(f["primal_residual"], f["dual_residual"], f["duality_gap"],
-                         f["activation_error"], f["eom_residual"]) <= row["tolerance"]
-            assert f["success"] == (f["found"] and within and f["failures"] == "-")
+        assert row["frames"] == len(frames) == 201
+        assert [f["t"] for f in frames] == pytest.approx(np.arange(201) / 100, abs=1e-15)
+
+
+DELTA = 1e-6  # the fault: an activation moved by this much
+
+
+class _ExactButWrongOnEveryThirdFrame:
+    """A solver with a fault: each frame's exact optimum, claimed solved, but activation 0
+    moved by DELTA on frames 0, 3, 6, …: 67 of case 1's 201 frames."""
+
+    def __init__(self):
+        self.frame = 0
+
+    def solve(self, qp, x0=None):
+        sol = exact_solve(qp)
+        if self.frame % 3 == 0:
+            sol = dataclasses.replace(sol, x=sol.x + DELTA * np.eye(qp.n)[0])
+        self.frame += 1
+        return sol
+
+
+def test_the_bench_counts_frames_claimed_solved_but_wrong(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "make_solver", lambda spec: _ExactButWrongOnEveryThirdFrame())
+    config = runner.Config("case1", "exact", "native", "high", "reduced")  # judged at 1e-9
+    store = runner.run_bench(str(tmp_path), [config])
+    row, = Store(store.out).rows()
+    frames = Store(store.out).frames(row)
+    wrong = np.arange(201) % 3 == 0
+    assert (row["frames"], row["failed_frames"], row["claimed_but_failed"]) == (201, 67, 67)
+    assert row["success_rate"] == pytest.approx(134 / 201, rel=1e-12)
+    assert row["max_activation_error"] == pytest.approx(DELTA, rel=1e-6)
+    assert [f["success"] for f in frames] == list(~wrong)
+    for f, bad in zip(frames, wrong):
+        assert f["found"]
+        if bad:  # the moved activation unbalances the joint moment too
+            assert f["activation_error"] == pytest.approx(DELTA, rel=1e-6)
+            assert {"activation", "eom"} <= {c.split(":")[0] for c in f["failures"].split("; ")}
+        else:
+            assert f["activation_error"] <= 1e-12 and f["failures"] == "-"
 
 
 def test_report_and_plots_come_from_the_data(bench):
@@ -66,7 +98,10 @@ def test_report_and_plots_come_from_the_data(bench):
                     "## Native path vs qpsolvers path", "## Failed frames",
                     "| case1 | 201 |"):
         assert heading in report
-    assert "Intel" in report or "cores" in report
+    # the machine and packages it ran on, as the system describes them
+    assert f"{os.cpu_count()} cores" in report
+    assert f"Python {platform.python_version()}" in report
+    assert f"| daqp | {importlib.metadata.version('daqp')} |" in report
     # osqp:default (eps 1e-3) at its own tolerance: claimed success wrongly on some frames
     store = Store(bench)
     osqp = [r for r in store.rows() if r["solver"] == "osqp" and r["profile"] == "default"]
@@ -122,9 +157,13 @@ def test_an_infeasible_case_fails_its_frames_in_the_bench(tmp_path, capsys):
 
 
 def test_shifted_geometric_mean():
-    # exp(mean(log(t + 10))) - 10 for t = 10, 30: sqrt(20 · 40) - 10
-    assert shifted_geometric_mean([10.0, 30.0]) == pytest.approx(np.sqrt(800) - 10)
-    assert shifted_geometric_mean([5.0, 5.0, 5.0]) == pytest.approx(5.0)
+    # (Π (t_i + 10))^(1/n) - 10, by hand: t = 10, 30: √(20 · 40) - 10 = 18.2842712474619;
+    # t = 0, 90: √(10 · 100) - 10 = 21.6227766016838; t = 0, 10, 30: ∛(10 · 20 · 40) - 10
+    # = ∛8000 - 10 = 10; equal times are their own mean
+    assert shifted_geometric_mean([10.0, 30.0]) == pytest.approx(18.2842712474619, abs=1e-12)
+    assert shifted_geometric_mean([0.0, 90.0]) == pytest.approx(21.6227766016838, abs=1e-12)
+    assert shifted_geometric_mean([0.0, 10.0, 30.0]) == pytest.approx(10.0, abs=1e-12)
+    assert shifted_geometric_mean([5.0, 5.0, 5.0]) == pytest.approx(5.0, abs=1e-12)
 
 
 def test_bench_user_errors_are_one_line(tmp_path, capsys):

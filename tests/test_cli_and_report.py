@@ -45,11 +45,21 @@ def test_run_writes_the_data_report(tmp_path, capsys):
     assert "case5: 201 frames, 0 failed" in capsys.readouterr().out
 
 
-def test_run_reduced_form(tmp_path):
-    assert main(["run", "case1", "--form", "reduced", "--out", str(tmp_path)]) == 0
-    header, rows = _read(tmp_path / "case1" / "F.txt")
-    assert any("form: reduced" in h for h in header)
-    assert np.allclose(rows[:, 1], solved("case1").a[:, 0], atol=1e-7)
+def test_run_reduced_and_full_forms_write_the_same_activations(tmp_path):
+    # two different QPs (activations only; activations and multipliers) through two
+    # different solvers, each frame certified within 1e-9 of the exact optimum
+    assert main(["run", "case1", "--form", "reduced", "--out", str(tmp_path / "r")]) == 0
+    assert main(["run", "case1", "--form", "full", "--solver", "proxqp:tight",
+                 "--out", str(tmp_path / "f")]) == 0
+    head_r, reduced = _read(tmp_path / "r" / "case1" / "F.txt")
+    head_f, full = _read(tmp_path / "f" / "case1" / "F.txt")
+    assert any("form: reduced" in h for h in head_r) and any("form: full" in h for h in head_f)
+    assert not any("form: full" in h for h in head_r)
+    assert np.max(np.abs(reduced[:, 1] - full[:, 1])) <= 2e-9
+    assert np.max(reduced[:, 1]) > 0.01  # muscles at work, not two rows of zeros
+    # formulation.md's check value: the flexor's l_MT at t = 0 is 1.100 m
+    l_mt = head_r[-1].lstrip("# ").split("\t").index("l_MT [m]")
+    assert reduced[0, l_mt] == pytest.approx(1.100, abs=1e-12)
 
 
 def test_failed_frames_give_exit_1_and_nan(tmp_path, capsys):

@@ -24,12 +24,28 @@ def test_case1_mtu_lengths_at_t0(form):
 
 
 def test_curve_values_at_sample_points():
-    assert SILVA_2003.f_l(np.array(0.95)) == pytest.approx(1.0, abs=1e-15)
-    assert SILVA_2003.f_v(np.array(0.2)) == pytest.approx(1 + math.pi / (4 * math.atan(5)),
-                                                          abs=1e-15)
-    assert SILVA_2003.f_v(np.array(0.2)) == pytest.approx(1.5719, abs=1e-4)
-    assert SILVA_2003.f_pe(np.array(1.63)) == pytest.approx(8 * 0.63**3, abs=1e-14)  # 2.000376
-    assert SILVA_2003.f_pe(np.array(1.63)) == pytest.approx(2.0, abs=1e-3)
+    # formulation.md's closed forms, evaluated by hand at points where they are simple.
+    # f_l = exp(-x⁴ - x²/4), x = 9/4 (l̃ - 0.95): 1 at x = 0, e^-1.25 = 0.28650479686019
+    # at x = ±1 (l̃ = 0.95 ± 4/9), e^-17 = 4.1399377187852e-8 at x = 2 (l̃ = 0.95 + 8/9)
+    f_l = SILVA_2003.f_l
+    assert f_l(np.array(0.95)) == pytest.approx(1.0, abs=1e-15)
+    assert f_l(np.array([0.95 - 4 / 9, 0.95 + 4 / 9])) == pytest.approx(
+        [0.2865047968601901] * 2, rel=1e-13)
+    assert f_l(np.array(0.95 + 8 / 9)) == pytest.approx(4.139937718785167e-08, rel=1e-12)
+    # f_v = 1 - atan(-5ṽ)/atan 5 on [-1, 0.2], with atan 5 = π/2 - atan(1/5) = 1.37340076694502:
+    # 0 at ṽ = -1 (and below), 1 at 0, 1 - (π/4)/atan 5 = 0.428136213186714 at -0.2,
+    # 1 - atan(2.5)/atan 5 = 0.133326572745255 at -0.5, 1 + (π/4)/atan 5 = 1.57186378681329 at
+    # 0.2 and beyond (formulation.md: ≈ 1.5719)
+    f_v = SILVA_2003.f_v
+    assert f_v(np.array([-1.5, -1.0, 0.0])) == pytest.approx([0.0, 0.0, 1.0], abs=1e-15)
+    assert f_v(np.array([-0.5, -0.2, 0.2, 0.7])) == pytest.approx(
+        [0.1333265727452554, 0.4281362131867138, 1.571863786813286, 1.571863786813286],
+        rel=1e-14)
+    # f_PE = 8 (l̃ - 1)³ on [1, 1.63], 0 below, 2 beyond: 8 · 0.25³ = 0.125, 8 · 0.5³ = 1,
+    # 8 · 0.63³ = 8 · 0.250047 = 2.000376
+    f_pe = SILVA_2003.f_pe
+    assert f_pe(np.array([0.5, 0.99, 1.25, 1.5, 1.63, 2.0])) == pytest.approx(
+        [0.0, 0.0, 0.125, 1.0, 2.000376, 2.0], rel=1e-13, abs=1e-15)
 
 
 def test_curves_are_continuous_where_their_pieces_meet():
@@ -43,20 +59,83 @@ def test_curves_are_continuous_where_their_pieces_meet():
     assert ls[np.argmax(SILVA_2003.f_l(ls))] == pytest.approx(0.95, abs=1e-3)
 
 
-def test_fibre_kinematics_of_a_rigid_tendon():
+# Case 1 by hand (benchmark description, Table 5; formulation.md §1), in the (x, z) plane:
+# body 1 hangs from the origin, J1 is at (0, -1), body 2 turns about +y by
+# θ(t) = -(π/6) sin(π t). Per MTU: origin (global), insertion relative to J1 at θ = 0, l_ref.
+CASE1_MTUS = {"F": ((0.075, 0.0), (0.075, -0.1), 1.100),
+              "E": ((-0.100, 0.0), (-0.100, -0.05), 1.050)}
+
+
+def _turned(p: tuple[float, float], theta: float) -> tuple[float, float]:
+    """(x, z) turned by theta about +y."""
+    x, z = p
+    return x * math.cos(theta) + z * math.sin(theta), -x * math.sin(theta) + z * math.cos(theta)
+
+
+def _case1_by_hand(name: str, t: float) -> dict[str, float]:
+    """One MTU of case 1 at time t from its geometry and formulation.md §4."""
+    origin, insertion, l_ref = CASE1_MTUS[name]
+    theta = -math.pi / 6 * math.sin(math.pi * t)
+    theta_dot = -math.pi**2 / 6 * math.cos(math.pi * t)
+    rx, rz = _turned(insertion, theta)
+    dx, dz = rx - origin[0], rz - 1.0 - origin[1]
+    l_mt = math.hypot(dx, dz)
+    # the insertion moves by (rz, -rx) per radian: d l_MT/dθ is its component along the path
+    v_mt = (dx * rz - dz * rx) / l_mt * theta_dot
+    l0, l_s, v0 = l_ref / 4, 3 * l_ref / 4, 10 * l_ref / 4
+    h = l0 * math.sin(math.radians(10.0))
+    l_m, alpha = math.hypot(l_mt - l_s, h), math.atan2(h, l_mt - l_s)
+    return {"l_mt": l_mt, "v_mt": v_mt, "l_m": l_m, "alpha": alpha, "l_tilde": l_m / l0,
+            "v_tilde": v_mt * math.cos(alpha) / v0}
+
+
+TIMES = np.array([0.0, 0.25, 0.5, 1.2, 1.5])
+
+
+@pytest.fixture(scope="module")
+def case1_state():
+    case = load_case("case1")
+    f = FCCFormulation(case)
+    m = analyse(f, TIMES)
+    paths = path_kinematics(case, f, m.q, m.qd)
+    return muscle_state(case, paths.l_mt, paths.v_mt, m.t)
+
+
+def test_hand_values_of_case1_at_t0():
+    # formulation.md's check: flexor l_MT = 1.100 m, extensor 1.050 m at t = 0; there
+    # l_MT - l_s = l0, so l̃ = √(1 + sin²10°) = 1.01496487111971 and α = atan(sin 10°) =
+    # 9.85107611658391°; v_MT = d l_MT/dθ · θ̇(0) with θ̇(0) = -π²/6 rad/s and d l_MT/dθ the
+    # insertion's offset across the path: 0.075 m for the flexor, -0.100 m for the extensor
+    F, E = _case1_by_hand("F", 0.0), _case1_by_hand("E", 0.0)
+    assert (F["l_mt"], E["l_mt"]) == pytest.approx((1.100, 1.050), abs=1e-15)
+    for mtu in (F, E):
+        assert mtu["l_tilde"] == pytest.approx(1.0149648711197081, rel=1e-14)
+        assert math.degrees(mtu["alpha"]) == pytest.approx(9.851076116583906, rel=1e-14)
+    assert F["v_mt"] == pytest.approx(-0.075 * math.pi**2 / 6, rel=1e-14)
+    assert E["v_mt"] == pytest.approx(0.100 * math.pi**2 / 6, rel=1e-14)
+
+
+@pytest.mark.parametrize("name", ["F", "E"])
+def test_fibre_kinematics_of_a_rigid_tendon(case1_state, name):
+    s, i = case1_state, list(CASE1_MTUS).index(name)
+    for k, t in enumerate(TIMES):
+        hand = _case1_by_hand(name, float(t))
+        for key in ("l_mt", "v_mt", "l_m", "alpha", "l_tilde", "v_tilde"):
+            assert getattr(s, key)[k, i] == pytest.approx(hand[key], rel=1e-12, abs=1e-13), (key, t)
+        # the curves (checked above) at the hand state give the forces: F0 = 100 N
+        f_hat = 100.0 * SILVA_2003.f_l(np.array(hand["l_tilde"])) * SILVA_2003.f_v(
+            np.array(hand["v_tilde"]))
+        assert s.f_hat_ce[k, i] == pytest.approx(float(f_hat), rel=1e-12)
+        assert s.F_pe[k, i] == pytest.approx(100.0 * float(SILVA_2003.f_pe(
+            np.array(hand["l_tilde"]))), rel=1e-12, abs=1e-13)
+
+
+def test_l_tilde_stays_near_one_as_the_benchmark_designs():
     case = load_case("case2")
     f = FCCFormulation(case)
     motion = analyse(f, case.analysis.times)
     paths = path_kinematics(case, f, motion.q, motion.qd)
     s = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
-    for i, mtu in enumerate(case.mtus):
-        h = mtu.l0 * math.sin(mtu.alpha0)
-        # fibre, tendon and thickness form a right triangle with angle α at the tendon
-        assert np.allclose(s.l_m[:, i] * np.sin(s.alpha[:, i]), h, rtol=0, atol=1e-15)
-        assert np.allclose(s.l_m[:, i] * np.cos(s.alpha[:, i]), paths.l_mt[:, i] - mtu.l_s,
-                           rtol=0, atol=1e-15)
-        assert np.allclose(s.f_hat_ce[:, i], mtu.F0 * s.f_l[:, i] * s.f_v[:, i], rtol=1e-15)
-    # l̃ close to 1 through the motion, as the benchmark designs
     assert 0.85 < s.l_tilde.min() and s.l_tilde.max() < 1.2
 
 
@@ -72,16 +151,20 @@ def test_lengthening_velocity_is_the_time_derivative_of_length():
         assert np.allclose(paths.v_mt[1], fd, rtol=0, atol=1e-6)
 
 
-def test_mtu_force_is_linear_in_activation():
-    case = load_case("case3")
-    f = FCCFormulation(case)
-    m = analyse(f, case.analysis.times[:5])
-    paths = path_kinematics(case, f, m.q, m.qd)
-    s = muscle_state(case, paths.l_mt, paths.v_mt, m.t)
-    a1, a2 = np.full((5, 4), 0.2), np.full((5, 4), 0.7)
-    F = lambda a: s.forces(a)["F_mt"]  # noqa: E731
-    assert np.allclose(F(0.5 * (a1 + a2)), 0.5 * (F(a1) + F(a2)), rtol=1e-14)
-    assert np.allclose(F(np.zeros((5, 4))), s.F_pe * np.cos(s.alpha), rtol=1e-15)
+@pytest.mark.parametrize("name", ["F", "E"])
+def test_mtu_force_of_an_activation(case1_state, name):
+    # F_MT = (a f̂_CE + F_PE) cos α (formulation.md §4) with f̂_CE, F_PE and α by hand
+    s, i = case1_state, list(CASE1_MTUS).index(name)
+    a = np.array([0.0, 0.3, 1.0, 0.55, 0.2])[:, None] * np.ones((1, 2))
+    F = s.forces(a)
+    for k, t in enumerate(TIMES):
+        hand = _case1_by_hand(name, float(t))
+        lt, vt = np.array(hand["l_tilde"]), np.array(hand["v_tilde"])
+        f_hat = 100.0 * float(SILVA_2003.f_l(lt) * SILVA_2003.f_v(vt))
+        F_pe = 100.0 * float(SILVA_2003.f_pe(lt))
+        assert F["F_ce"][k, i] == pytest.approx(a[k, i] * f_hat, rel=1e-12, abs=1e-14)
+        assert F["F_mt"][k, i] == pytest.approx((a[k, i] * f_hat + F_pe) * math.cos(hand["alpha"]),
+                                                rel=1e-12, abs=1e-14)
 
 
 @pytest.mark.parametrize("name", ["case4", "case5", "chain:bodies=6,mtus=4,seed=2,universal=2"])

@@ -10,7 +10,7 @@ import mskqp
 from mskqp.pipeline.certify import Tolerances, certify
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QPSolution
-from support import CASES, solved, weak
+from support import CASES, edited, solved, weak
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -40,21 +40,84 @@ def test_default_solver_matches_an_exhaustive_active_set_solution(name):
         assert np.max(np.abs(r.a[k] - ref.x)) <= 1e-9
 
 
-def test_activations_are_within_bounds_and_stress_is_minimal():
-    r = solved("case3")
-    assert np.all(r.a >= -1e-9) and np.all(r.a <= 1 + 1e-9)
-    so = r.problem
-    k = 40
-    qp = so.reduced(k)
-    a = r.a[k]
+# case 3 with every F0 five times smaller: E_Lat saturates (a = 1) while E_Med takes the rest
+WEAK_CASE3 = (("F0 = 100.0", "F0 = 20.0"), ("F0 = 25.0", "F0 = 5.0"), ("F0 = 50.0", "F0 = 10.0"),
+              ("F0 = 50.0", "F0 = 10.0"))
+
+
+@pytest.fixture(scope="module")
+def weak_case3(tmp_path_factory):
+    path = tmp_path_factory.mktemp("weak3") / "weak3.toml"
+    path.write_text(edited(*WEAK_CASE3, name="case3"))
+    r = mskqp.solve(path)
+    assert r.ok, r.failures[:3]
+    return r
+
+
+def _steepest_feasible_descent(qp, a: np.ndarray) -> float:
+    """min ∇f·d over every feasible direction d at a (A d = 0, d ≥ 0 where a is at its lower
+    bound, d ≤ 0 where at its upper, |d_i| ≤ 1), by linear programming (HiGHS): ≥ 0 exactly
+    when a is optimal (first-order condition; sufficient, as the QP is convex)."""
+    from scipy.optimize import linprog
+
+    lower, upper = a <= qp.lb + 1e-12, a >= qp.ub - 1e-12
+    box = [(0.0 if lo else -1.0, 0.0 if up else 1.0) for lo, up in zip(lower, upper)]
+    lp = linprog(qp.P @ a + qp.q, A_eq=qp.A, b_eq=np.zeros(qp.A.shape[0]), bounds=box)
+    assert lp.status == 0, lp.message
+    return float(lp.fun)
+
+
+def _check_optimal(qp, a: np.ndarray) -> None:
+    # feasible: both bounds, and the moment balances (N·m)
+    assert np.all(a >= qp.lb) and np.all(a <= qp.ub)
+    assert np.max(np.abs(qp.A @ a - qp.b)) <= 1e-9
+    # no feasible direction descends
+    assert _steepest_feasible_descent(qp, a) >= -1e-12 * np.max(np.abs(qp.P @ a + qp.q))
+    # and a finite step along the face (active bounds held) costs more, both ways
     cost = lambda x: 0.5 * x @ qp.P @ x + qp.q @ x  # noqa: E731
-    # any feasible move along the equality null space raises the objective
-    null = np.linalg.svd(qp.A)[2][qp.A.shape[0]:]
-    for d in null:
+    held = np.flatnonzero((a <= qp.lb) | (a >= qp.ub))
+    face = np.vstack([qp.A, np.eye(qp.n)[held]])
+    directions = np.linalg.svd(face)[2][np.linalg.matrix_rank(face):]
+    directions[:, held] = 0.0  # exactly, not to rounding: the step must not leave a bound
+    for d in directions:
         for step in (1e-4, -1e-4):
             x = a + step * d
-            if np.all(x >= 0):
-                assert cost(x) > cost(a)
+            assert np.all(x >= qp.lb) and np.all(x <= qp.ub), "the step left the bounds"
+            assert cost(x) > cost(a)
+
+
+def test_case3_optimum_with_activations_at_zero():
+    r = solved("case3")
+    k = 40
+    qp, a = r.problem.reduced(k), r.a[k]
+    assert np.any(a == qp.lb) and np.all(a < qp.ub), "this frame should rest some muscles"
+    _check_optimal(qp, a)
+
+
+def test_optimum_with_an_activation_at_one(weak_case3):
+    r = weak_case3
+    at_one = np.flatnonzero(np.any(r.a == 1.0, axis=1))
+    assert at_one.size > 10, "the weakened case 3 should saturate a muscle"
+    names = {r.mtu_names[i] for i in np.flatnonzero(np.any(r.a == 1.0, axis=0))}
+    assert names == {"E_Lat"}
+    for k in at_one[::5]:
+        qp, a = r.problem.reduced(k), r.a[k]
+        assert np.sum(a == qp.ub) == 1 and np.sum((a > qp.lb) & (a < qp.ub)) >= 1
+        _check_optimal(qp, a)
+
+
+def test_the_optimality_check_finds_a_descent_from_a_wrong_answer():
+    # a feasible point off the optimum: move along the face until the cost rises by a
+    # measurable amount; the steepest feasible descent is then negative
+    r = solved("case3")
+    qp, a = r.problem.reduced(40), r.a[40]
+    held = np.flatnonzero(a <= qp.lb)
+    face = np.vstack([qp.A, np.eye(qp.n)[held]])
+    d = np.linalg.svd(face)[2][np.linalg.matrix_rank(face):][0]
+    d[held] = 0.0
+    x = a + 1e-3 * d
+    assert np.all(x >= qp.lb) and np.all(x <= qp.ub)
+    assert _steepest_feasible_descent(qp, x) < -1e-6
 
 
 def _frame(name="case1", k=50):

@@ -3,6 +3,7 @@ no traceback, nothing written."""
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import re
 from pathlib import Path
@@ -11,7 +12,6 @@ import numpy as np
 import pytest
 
 from mskqp import KinematicsError, load_case
-from mskqp.backends import available_backends
 from mskqp.cli import main
 from mskqp.kinematics.analysis import analyse, dependent_constraints
 from mskqp.pipeline.solve import formulation_for
@@ -30,6 +30,12 @@ point2 = [0.0, 0.0, 0.5]
 axis1 = [0.0, 1.0, 0.0]            # eta1 || eta2
 ref1 = [0.0, 0.0, 1.0]             # zero angle: zeta1 || zeta2
 '''
+# every backend of solvers/ and the package it needs, in file order: those that import here
+BACKEND_PACKAGES = {"clarabel": "clarabel", "cvxpy": "cvxpy", "daqp": "daqp", "exact": "mskqp",
+                    "highs": "highspy", "osqp": "osqp", "piqp": "piqp", "proxqp": "proxsuite",
+                    "quadprog": "quadprog"}
+INSTALLED = ", ".join(name for name, package in BACKEND_PACKAGES.items()
+                      if importlib.util.find_spec(package) is not None)
 DRIVER = re.search(r"\[\[drivers\]\].*?period = 2.0[^\n]*\n", CASE1, re.S).group(0)
 
 
@@ -152,8 +158,7 @@ def test_a_driver_past_a_dead_point_names_the_frame_and_the_residual(tmp_path, c
 
 
 @pytest.mark.parametrize("extra, expected", [
-    (("--solver", "nosolver"),
-     f"unknown solver 'nosolver'; available here: {', '.join(available_backends())}"),
+    (("--solver", "nosolver"), "unknown solver 'nosolver'; available here: " + INSTALLED),
     (("--solver", "proxqp:ultra"), "solver 'proxqp' has no profile 'ultra'; profiles: default, "
                                    "low, mid, high, tight"),
     (("--fallback", "osqp:high,nosolver"), "unknown solver 'nosolver'"),

@@ -21,14 +21,29 @@ def test_shipped_cases_are_the_five_benchmark_cases():
     assert names["case5"] == ["F1", "E1", "F2", "E2", "E12"]
 
 
+# the benchmark description's Table 5: F0 (N) and l_ref (m) of every MTU
+CASES_1_2 = {"F": (100.0, 1.100), "E": (100.0, 1.050)}
+CASES_3_4 = {"F_Med": (100.0, 1.150), "E_Med": (25.0, 1.100), "F_Lat": (50.0, 1.100),
+             "E_Lat": (50.0, 1.100)}
+TABLE_5 = {"case1": CASES_1_2, "case2": CASES_1_2, "case3": CASES_3_4, "case4": CASES_3_4,
+           "case5": {"F1": (100.0, 1.100), "E1": (100.0, 1.050), "F2": (100.0, 0.900),
+                     "E2": (100.0, 0.900), "E12": (100.0, 1.075)}}
+
+
 def test_mtu_parameters_follow_the_benchmark_rules():
-    for name in shipped_cases():
-        for m in load_case(name).mtus:
-            l_ref = m.l0 + m.l_s
-            assert m.l0 == pytest.approx(l_ref / 4, abs=1e-15)
-            assert m.l_s == pytest.approx(3 * l_ref / 4, abs=1e-15)
+    # l0 = l_ref/4, l_s = 3 l_ref/4, α0 = 10° (the description); v0 = 10 l0 per second
+    # (formulation.md, adopted)
+    for name, table in TABLE_5.items():
+        mtus = {m.name: m for m in load_case(name).mtus}
+        assert list(mtus) == list(table)
+        for mtu, (F0, l_ref) in table.items():
+            m = mtus[mtu]
+            assert m.F0 == F0
+            assert (m.l0, m.l_s) == pytest.approx((l_ref / 4, 3 * l_ref / 4), abs=1e-15)
             assert m.alpha0 == pytest.approx(math.radians(10.0), abs=1e-15)
-            assert m.v0 == pytest.approx(10 * m.l0, abs=1e-15)  # adopted: 10·l0 per second
+            assert m.v0 == pytest.approx(2.5 * l_ref, abs=1e-15)
+    flexor = load_case("case1").mtus[0]  # by hand: 1.1/4, 3·1.1/4, 10·0.275 m/s
+    assert (flexor.l0, flexor.l_s, flexor.v0) == pytest.approx((0.275, 0.825, 2.75), abs=1e-15)
 
 
 def test_case_from_a_path_is_the_same_as_by_name(tmp_path):

@@ -41,10 +41,14 @@ def test_slsqp_reaches_the_certified_optimum(name):
 def test_nlp_objective_is_the_stress_objective_and_its_gradient_is_exact():
     r = solved("case5")
     so, frames, a_opt = _frames("case5", 3)
+    F0 = np.array([100.0] * 5)  # N, every MTU of case 5 (benchmark description, Table 5)
+    sigma = 0.6e6  # Pa, case 5's specific tension: PCSA = F0/σ
     for k, fr in enumerate(frames):
-        # mskqp reports Σ (F_M/PCSA)² in Pa²; the NLP states it in (N/cm²)² = (1e4 Pa)²
-        assert fr.objective(a_opt[k]) * nlp.STRESS_UNIT**2 == pytest.approx(
-            r.metrics[k].objective, rel=1e-12)
+        # Σ (F_M/PCSA)² by hand, F_M = F_CE + F_PE: mskqp reports it in Pa², the NLP states
+        # it in (N/cm²)², 1 N/cm² = 1e4 Pa
+        stress = (r.F_ce[k] + r.F_pe[k]) * sigma / F0
+        assert r.metrics[k].objective == pytest.approx(np.sum(stress**2), rel=1e-12)
+        assert fr.objective(a_opt[k]) == pytest.approx(np.sum((stress / 1e4) ** 2), rel=1e-12)
         x = np.concatenate([a_opt[k], np.zeros(so.m)]) + 0.01
         h = 1e-6  # central differences of a quadratic: exact up to rounding ~1e-16·f/h
         fd = [(fr.objective(x + h * e) - fr.objective(x - h * e)) / (2 * h) for e in np.eye(x.size)]
@@ -79,7 +83,10 @@ def test_peers_writes_its_data_and_report(peers_run):
     assert list(cwd.iterdir()) == []  # OpenSim's files and logs stay in a temporary folder
     times, accuracy, meta = peers.read_peers(out)
     stages = {(r["peer"], r["stage"]) for r in times}
-    assert stages == {(p, s) for p, ss in peers.STAGES.items() for s in ss}
+    # docs/performance.md: mskqp solving (and with loading), SLSQP's minimize calls, and
+    # OpenSim's model loading, tool setup and run, each timed apart
+    assert stages == {("mskqp", "solve"), ("mskqp", "load+solve"), ("slsqp", "optimize"),
+                      ("opensim", "load"), ("opensim", "setup"), ("opensim", "run")}
     assert len(times) == 2 * 2 * 6  # repeats × cases × stages
     assert all(r["seconds"] > 0 and r["frames"] == 6 for r in times)
     assert meta["blas_threads"] == 1 and meta["versions"]["opensim"].startswith("4.6")

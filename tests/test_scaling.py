@@ -4,6 +4,7 @@ stops past its budget; the slope fit. Pass/fail only: no timing is asserted."""
 from __future__ import annotations
 
 import re
+import time
 
 import numpy as np
 import pytest
@@ -18,12 +19,13 @@ def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("scaling")
     points = scaling.grid(bodies=(1, 2), per_joint=(2,), size_frames=5, frames=(5, 10),
                           frames_model="chain:bodies=1,mtus=2")
+    start = time.perf_counter()
     report = scaling.run_scaling(out, points, repeat=2, budget=1e3, command="test")
-    return out, report
+    return out, report, time.perf_counter() - start
 
 
 def test_scaling_writes_its_data_report_plots_and_profile(tiny):
-    out, report = tiny
+    out, report, wall = tiny
     rows, stages, meta, prof = scaling.read_scaling(out)
     assert [(r["series"], r["bodies"], r["frames"]) for r in rows] == [
         ("size", 1, 5), ("size", 2, 5), ("frames", 1, 5), ("frames", 1, 10)]
@@ -33,7 +35,11 @@ def test_scaling_writes_its_data_report_plots_and_profile(tiny):
         assert r["mtus"] == 2 * r["bodies"] and r["coordinates"] > 0
         # tracemalloc sees numpy's arrays: at least q, q̇ and q̈ of every frame were held
         assert r["peak_mib"] * 2**20 >= 3 * 8 * r["frames"] * r["coordinates"]
-        assert r["us_per_frame"] == pytest.approx(r["median_s"] / r["frames"] * 1e6)
+        assert 0 < r["min_s"] <= r["median_s"]
+    # the median of 2 repeats is their mean, so Σ repeats · frames · µs per frame is all the
+    # solving the run timed, one solve after another: it fits in the run's wall time as
+    # measured here (a unit slip of 1000 would not)
+    assert sum(r["repeats"] * r["frames"] * r["us_per_frame"] * 1e-6 for r in rows) <= wall
     assert {s["stage"] for s in stages} >= {"kinematics_s", "optimization_s"}
     assert "chain:bodies=2,mtus=2,frames=5,seed=1" in prof.splitlines()[0]  # the largest point
     assert "tottime" in prof
@@ -75,7 +81,7 @@ def test_cli_scaling_and_bad_specs(tmp_path, capsys):
 def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
     from mskqp.bench.scaling_report import README_END, README_START, write_scaling_report
 
-    out, _ = tiny
+    out, _, _ = tiny
     readme = tmp_path / "README.md"
     readme.write_text(f"a\n{README_START}\nold\n{README_END}\nb\n")
     write_scaling_report(out, readme)

@@ -130,9 +130,12 @@ def test_run_summary_table_quiet_and_json(tmp_path, capsys):
     out = capsys.readouterr().out
     r = solved("case5")
     assert "case5: 201 frames, 0 failed" in out and "max residuals: EOM" in out
+    # the table's E12 row: its peak activation (4 decimals) and when it occurs (0.01 s)
     i = r.mtu_names.index("E12")
     k = int(np.argmax(r.a[:, i]))
-    assert f"  E12   {r.a[k, i]:6.4f}  {r.t[k]:8.2f}" in out
+    row = next(ln.split() for ln in out.splitlines() if ln.split()[:1] == ["E12"])
+    assert float(row[1]) == pytest.approx(r.a[k, i], abs=5e-5)
+    assert float(row[2]) == pytest.approx(r.t[k], abs=5e-3)
     assert main(["run", "case1", "--out", str(tmp_path), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
     assert main(["run", "case1", "--out", str(tmp_path), "--json"]) == 0

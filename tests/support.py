@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tempfile
 from functools import cache
 from pathlib import Path
@@ -66,3 +67,35 @@ def opensim_or_skip():
     osim.Logger.removeFileSink()
     osim.Logger.setLevelString("warn")
     return osim
+
+
+# Case 1 by hand (benchmark description, Table 5; formulation.md §1), in the (x, z) plane:
+# body 1 hangs from the origin, J1 is at (0, -1), body 2 turns about +y by
+# θ(t) = -(π/6) sin(π t). Per MTU: origin (global), insertion relative to J1 at θ = 0, l_ref.
+CASE1_MTUS = {"F": ((0.075, 0.0), (0.075, -0.1), 1.100),
+              "E": ((-0.100, 0.0), (-0.100, -0.05), 1.050)}
+
+
+def turned(p: tuple[float, float], theta: float) -> tuple[float, float]:
+    """(x, z) turned by theta about +y."""
+    x, z = p
+    return x * math.cos(theta) + z * math.sin(theta), -x * math.sin(theta) + z * math.cos(theta)
+
+
+def case1_mtu_by_hand(name: str, t: float) -> dict[str, float]:
+    """One MTU of case 1 at time t (s) from its geometry and formulation.md §4: l_mt (m),
+    v_mt (m/s), dl_dtheta (m/rad), l_m (m), alpha (rad), l_tilde and v_tilde (-)."""
+    origin, insertion, l_ref = CASE1_MTUS[name]
+    theta = -math.pi / 6 * math.sin(math.pi * t)
+    theta_dot = -math.pi**2 / 6 * math.cos(math.pi * t)
+    rx, rz = turned(insertion, theta)
+    dx, dz = rx - origin[0], rz - 1.0 - origin[1]
+    l_mt = math.hypot(dx, dz)
+    # the insertion moves by (rz, -rx) per radian: d l_MT/dθ is its component along the path
+    arm = (dx * rz - dz * rx) / l_mt
+    v_mt = arm * theta_dot
+    l0, l_s, v0 = l_ref / 4, 3 * l_ref / 4, 10 * l_ref / 4
+    h = l0 * math.sin(math.radians(10.0))
+    l_m, alpha = math.hypot(l_mt - l_s, h), math.atan2(h, l_mt - l_s)
+    return {"l_mt": l_mt, "v_mt": v_mt, "dl_dtheta": arm, "l_m": l_m, "alpha": alpha,
+            "l_tilde": l_m / l0, "v_tilde": v_mt * math.cos(alpha) / v0}

@@ -12,6 +12,7 @@ from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp.muscles import SILVA_2003, muscle_state, path_kinematics
 from mskqp.pipeline.solve import formulation_for
+from support import CASE1_MTUS, case1_mtu_by_hand
 
 
 @pytest.mark.parametrize("form", ["fcc", "euler"])
@@ -59,36 +60,6 @@ def test_curves_are_continuous_where_their_pieces_meet():
     assert ls[np.argmax(SILVA_2003.f_l(ls))] == pytest.approx(0.95, abs=1e-3)
 
 
-# Case 1 by hand (benchmark description, Table 5; formulation.md §1), in the (x, z) plane:
-# body 1 hangs from the origin, J1 is at (0, -1), body 2 turns about +y by
-# θ(t) = -(π/6) sin(π t). Per MTU: origin (global), insertion relative to J1 at θ = 0, l_ref.
-CASE1_MTUS = {"F": ((0.075, 0.0), (0.075, -0.1), 1.100),
-              "E": ((-0.100, 0.0), (-0.100, -0.05), 1.050)}
-
-
-def _turned(p: tuple[float, float], theta: float) -> tuple[float, float]:
-    """(x, z) turned by theta about +y."""
-    x, z = p
-    return x * math.cos(theta) + z * math.sin(theta), -x * math.sin(theta) + z * math.cos(theta)
-
-
-def _case1_by_hand(name: str, t: float) -> dict[str, float]:
-    """One MTU of case 1 at time t from its geometry and formulation.md §4."""
-    origin, insertion, l_ref = CASE1_MTUS[name]
-    theta = -math.pi / 6 * math.sin(math.pi * t)
-    theta_dot = -math.pi**2 / 6 * math.cos(math.pi * t)
-    rx, rz = _turned(insertion, theta)
-    dx, dz = rx - origin[0], rz - 1.0 - origin[1]
-    l_mt = math.hypot(dx, dz)
-    # the insertion moves by (rz, -rx) per radian: d l_MT/dθ is its component along the path
-    v_mt = (dx * rz - dz * rx) / l_mt * theta_dot
-    l0, l_s, v0 = l_ref / 4, 3 * l_ref / 4, 10 * l_ref / 4
-    h = l0 * math.sin(math.radians(10.0))
-    l_m, alpha = math.hypot(l_mt - l_s, h), math.atan2(h, l_mt - l_s)
-    return {"l_mt": l_mt, "v_mt": v_mt, "l_m": l_m, "alpha": alpha, "l_tilde": l_m / l0,
-            "v_tilde": v_mt * math.cos(alpha) / v0}
-
-
 TIMES = np.array([0.0, 0.25, 0.5, 1.2, 1.5])
 
 
@@ -106,7 +77,7 @@ def test_hand_values_of_case1_at_t0():
     # l_MT - l_s = l0, so l̃ = √(1 + sin²10°) = 1.01496487111971 and α = atan(sin 10°) =
     # 9.85107611658391°; v_MT = d l_MT/dθ · θ̇(0) with θ̇(0) = -π²/6 rad/s and d l_MT/dθ the
     # insertion's offset across the path: 0.075 m for the flexor, -0.100 m for the extensor
-    F, E = _case1_by_hand("F", 0.0), _case1_by_hand("E", 0.0)
+    F, E = case1_mtu_by_hand("F", 0.0), case1_mtu_by_hand("E", 0.0)
     assert (F["l_mt"], E["l_mt"]) == pytest.approx((1.100, 1.050), abs=1e-15)
     for mtu in (F, E):
         assert mtu["l_tilde"] == pytest.approx(1.0149648711197081, rel=1e-14)
@@ -119,7 +90,7 @@ def test_hand_values_of_case1_at_t0():
 def test_fibre_kinematics_of_a_rigid_tendon(case1_state, name):
     s, i = case1_state, list(CASE1_MTUS).index(name)
     for k, t in enumerate(TIMES):
-        hand = _case1_by_hand(name, float(t))
+        hand = case1_mtu_by_hand(name, float(t))
         for key in ("l_mt", "v_mt", "l_m", "alpha", "l_tilde", "v_tilde"):
             assert getattr(s, key)[k, i] == pytest.approx(hand[key], rel=1e-12, abs=1e-13), (key, t)
         # the curves (checked above) at the hand state give the forces: F0 = 100 N
@@ -158,7 +129,7 @@ def test_mtu_force_of_an_activation(case1_state, name):
     a = np.array([0.0, 0.3, 1.0, 0.55, 0.2])[:, None] * np.ones((1, 2))
     F = s.forces(a)
     for k, t in enumerate(TIMES):
-        hand = _case1_by_hand(name, float(t))
+        hand = case1_mtu_by_hand(name, float(t))
         lt, vt = np.array(hand["l_tilde"]), np.array(hand["v_tilde"])
         f_hat = 100.0 * float(SILVA_2003.f_l(lt) * SILVA_2003.f_v(vt))
         F_pe = 100.0 * float(SILVA_2003.f_pe(lt))

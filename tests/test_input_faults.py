@@ -164,6 +164,7 @@ def test_a_driver_past_a_dead_point_names_the_frame_and_the_residual(tmp_path, c
     (("--fallback", "osqp:high,nosolver"), "unknown solver 'nosolver'"),
     (("--reserves", "-1"), "--reserves needs a positive number, got '-1'"),
     (("--time-limit", "soon"), "--time-limit needs a positive number, got 'soon'"),
+    (("--form", "full"), "solves the reduced form only; use form 'reduced' or a QP backend"),
 ])
 def test_bad_solver_options_list_what_is_available(tmp_path, capsys, extra, expected):
     err = _run_fault(tmp_path, CASE1, capsys, extra)

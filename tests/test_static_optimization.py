@@ -10,7 +10,7 @@ import mskqp
 from mskqp.pipeline.certify import Tolerances, certify
 from mskqp.qp.exact import exact_solve
 from mskqp.qp.problem import QPSolution
-from support import CASES, edited, solved, weak
+from support import CASES, FULL_FORM_SOLVER, edited, solved, weak
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -180,3 +180,33 @@ def test_case5_biarticular_extensor_carries_the_largest_extensor_peak():
     peaks = solved("case5").peak_activation()
     assert peaks["E12"] > peaks["E1"] and peaks["E12"] > peaks["E2"]
     assert peaks["E12"] == max(peaks.values())
+
+
+@pytest.mark.parametrize("name", ["case1", "case4"])
+def test_fixed_lambda_star_gives_the_bounded_activations_and_exact_zeros(name):
+    # λ* removed from the full form and fixed at 0 is the same problem as |λ*| ≤ 1e-15:
+    # the backend's own answers (unpolished) agree within what certification allows
+    # (1e-9 each), and the fixed λ* are 0 exactly, not within a box
+    bounded = solved(name, "full")
+    fixed = mskqp.solve(name, solver=FULL_FORM_SOLVER, form="full", lambda_star="fixed",
+                        polish=False)
+    assert bounded.ok and fixed.ok
+    star = bounded.lambda_star.shape[1]
+    assert star == {"case1": 1, "case4": 2}[name]
+    # the fixed form has λ* no more among its unknowns
+    assert fixed.problem.build(0).n == bounded.problem.build(0).n - star
+    assert np.max(np.abs(fixed.a - bounded.a)) <= 2e-9
+    assert np.max(fixed.a) > 0.01
+    assert fixed.lambda_star.shape == (201, star) and np.all(fixed.lambda_star == 0.0)
+
+
+def test_the_exact_solver_refuses_the_full_form():
+    # the default backend solves the reduced form only (a diagonal, positive Hessian): the
+    # full form's multipliers have no curvature
+    with pytest.raises(mskqp.MskqpError, match="solves the reduced form only") as err:
+        mskqp.solve("case1", form="full")
+    assert "\n" not in str(err.value) and "proxqp:tight" in str(err.value)
+    # handed a full-form frame one at a time (bench, solver chains), it fails that frame
+    qp = mskqp.prepare("case1", form="full").build(0)
+    sol = mskqp.backends.make_solver("exact").solve(qp)
+    assert not sol.found and sol.x is None and "reduced-form QP" in sol.status

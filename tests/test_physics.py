@@ -11,10 +11,12 @@ the moments of gravity and external loads about the joint point p.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import mskqp
 from mskqp import load_case
 from support import CASES, FORMULATIONS, solved
 
@@ -123,3 +125,83 @@ def test_muscle_moments_balance_the_motion(name, form):
                 # the frontal moment (about x, the universal joint's first arm) must vanish:
                 # gravity and inertia of a motion in the xz plane have none
                 assert abs(have[0]) < 1e-8
+
+
+# -- a closed loop: the four-bar of tests/models/four_bar.toml, by planar geometry -------------
+# In the xz plane, points as (x, z): the crank turns about A, the rocker about D; the coupler
+# joins B (crank end) and C (rocker end). Every body is 1 kg with I_yy = 0.1 kg·m².
+
+FOUR_BAR = Path(__file__).parent / "models" / "four_bar.toml"
+A, D, C0 = np.array([0.0, -1.0]), np.array([1.0, -1.0]), np.array([1.0, -2.0])
+CRANK, COUPLER, ROCKER = 1.2, math.hypot(1.0, 0.2), 1.0
+MTUS = {"F": 0.075, "E": -0.075}  # x of the origin (frame, z = -0.5) and insertion (crank)
+
+
+def _turn(v, theta: float) -> np.ndarray:
+    """(x, z) turned by theta about +y."""
+    return np.array([v[0] * math.cos(theta) + v[1] * math.sin(theta),
+                     -v[0] * math.sin(theta) + v[1] * math.cos(theta)])
+
+
+def _turned_by(v0, v) -> float:
+    """The angle about +y that turns direction v0 into v (both in the xz plane), in (-π, π]."""
+    return math.atan2(v[0] * v0[1] - v[1] * v0[0], v[0] * v0[0] + v[1] * v0[1])
+
+
+def four_bar_pose(theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """CoMs (x, z) of crank, coupler and rocker, and their angles about +y from the start,
+    at crank angle theta: C where the circles about B and D meet, on the start's branch."""
+    B = A + _turn((0.0, -CRANK), theta)
+    d = np.linalg.norm(B - D)
+    along = (d**2 + ROCKER**2 - COUPLER**2) / (2 * d)
+    e = (B - D) / d
+    n = np.array([-e[1], e[0]])
+    C = min((D + along * e + s * math.sqrt(ROCKER**2 - along**2) * n for s in (1, -1)),
+            key=lambda c: np.linalg.norm(c - C0))
+    coms = np.array([A + _turn((0.0, -0.6), theta), (B + C) / 2, (C + D) / 2])
+    angles = np.array([theta, _turned_by((1.0, 0.2), C - B), _turned_by((0.0, -1.0), C - D)])
+    return coms, angles
+
+
+def _mtu_length(x: float, theta: float) -> float:
+    # origin on the frame at (x, -0.5); insertion on the crank 0.1 m below A at θ = 0
+    return float(np.linalg.norm(A + _turn((x, -0.1), theta) - np.array([x, -0.5])))
+
+
+def _derivative(f, x: float, h: float) -> np.ndarray:
+    return (np.asarray(f(x + h)) - np.asarray(f(x - h))) / (2 * h)
+
+
+def _generalized_mass(theta: float) -> float:
+    """M(θ) of T = ½ M(θ) θ̇²: Σ m |dr/dθ|² + I_yy (dφ/dθ)², kg·m²."""
+    dr = _derivative(lambda x: four_bar_pose(x)[0], theta, 1e-5)
+    dphi = _derivative(lambda x: four_bar_pose(x)[1], theta, 1e-5)
+    return float(np.sum(dr**2) + 0.1 * np.sum(dphi**2))
+
+
+@pytest.mark.parametrize("form", FORMULATIONS)
+def test_a_closed_loop_is_solved_and_its_muscles_drive_it(form):
+    r = mskqp.solve(FOUR_BAR, formulation=form)
+    assert r.ok and r.certified.all()  # every frame certified
+    assert r.problem.motion.newton_iterations.sum() > 0  # a loop: no closed-form tree
+    assert np.max(r.kinematic_violation) < 1e-10
+    assert np.nanmax(r.a[:, 0]) > 0.005 and np.nanmax(r.a[:, 1]) > 0.005  # both at work
+    amplitude = math.radians(30.0)
+    for k in range(0, 201, 10):
+        t = float(r.t[k])
+        theta = amplitude * math.sin(math.pi * t)
+        theta_dot = amplitude * math.pi * math.cos(math.pi * t)
+        theta_ddot = -amplitude * math.pi**2 * math.sin(math.pi * t)
+        # Newton's loop closure is the geometry's: crank, coupler, rocker CoMs
+        coms, _ = four_bar_pose(theta)
+        assert np.allclose(r.com[0][k, 1:][:, [0, 2]], coms, rtol=0, atol=1e-9), t
+        # Lagrange for the one degree of freedom: the moment the crank needs is
+        # M θ̈ + ½ M' θ̇² + V' (V = Σ m g z), and the MTUs give Σ -F_MT dl_MT/dθ
+        need = (_generalized_mass(theta) * theta_ddot
+                + 0.5 * _derivative(_generalized_mass, theta, 1e-4) * theta_dot**2
+                + _derivative(lambda x: 9.81 * np.sum(four_bar_pose(x)[0][:, 1]), theta, 1e-6))
+        have = sum(-r.F_mt[k, i] * _derivative(lambda th: _mtu_length(x, th), theta, 1e-6)
+                   for i, x in enumerate(MTUS.values()))
+        # M' by central differences (h = 1e-4) of M, itself by differences (h = 1e-5): their
+        # rounding reaches about 1e-6 N·m, on terms of up to 15 N·m
+        assert have == pytest.approx(need, abs=1e-5), t

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import shutil
+import tomllib
+
 import numpy as np
 import pytest
 
 from mskqp.backends import base, known_backends, load_all, make_solver, parse_spec
 from mskqp.backends.base import Profile, check_profile
-from mskqp.errors import ProfileError, SolverUnavailable
+from mskqp.cli import main
+from mskqp.errors import MskqpError, ProfileError, SolverUnavailable
 from mskqp.qp.problem import QP, QPSolution, residuals
 
 load_all()
@@ -166,3 +170,74 @@ def test_an_infeasible_frame_fails_on_every_backend(backend, path):
     sol = make_solver(f"{backend}/{path}:high").solve(qp)
     # qpsolvers does not raise on infeasibility: found is False, or x is garbage
     assert not sol.found or residuals(qp, sol)["primal"] > 1.0
+
+
+# -- the backend records: solvers/*.toml --------------------------------------------------------
+
+@pytest.fixture
+def solvers_dir(tmp_path, monkeypatch):
+    """A copy of the shipped solvers/ folder that a test may break, read by the registry."""
+    real = base.data_dir
+    folder = tmp_path / "solvers"
+    shutil.copytree(real("solvers"), folder)
+    monkeypatch.setattr(base, "data_dir", lambda name: folder if name == "solvers" else real(name))
+    base.known_backends.cache_clear()
+    yield folder
+    base.known_backends.cache_clear()  # the next reader reads the shipped folder again
+
+
+def needs_fix(today: type[BaseException]) -> pytest.MarkDecorator:
+    """Expected to fail, with what happens today, until the registry reports the mistake."""
+    silent = today is pytest.fail.Exception
+    return pytest.mark.xfail(strict=True, raises=today, reason=(
+        "needs library fix: known_backends() "
+        + ("accepts this mistake silently" if silent else f"raises {today.__name__} here")
+        + " instead of a one-line MskqpError naming the file and the item"))
+
+
+def _replace(old: str, new: str):
+    def edit(text: str) -> str:
+        assert old in text, old
+        return text.replace(old, new, 1)
+    return edit
+
+
+# an edit of solvers/osqp.toml, and the item the message must name
+BROKEN_RECORDS = [
+    pytest.param(_replace('name = "osqp"', 'name = = "osqp"'), "line 3", id="malformed TOML",
+                 marks=needs_fix(tomllib.TOMLDecodeError)),
+    pytest.param(_replace('name = "osqp"\n', ""), "name", id="no name",
+                 marks=needs_fix(KeyError)),
+    pytest.param(lambda text: text[:text.index("[profiles.")], "profiles", id="no profiles",
+                 marks=needs_fix(KeyError)),
+    pytest.param(_replace('qpsolvers = "osqp"', 'qpsolver = "osqp"'), "qpsolver",
+                 id="unknown key", marks=needs_fix(pytest.fail.Exception)),
+    pytest.param(_replace("tolerance = 1e-9", 'tolerance = "tight"'), "profiles.high",
+                 id="tolerance not a number", marks=needs_fix(ValueError)),
+    pytest.param(_replace("options = { eps_abs = 1e-9, eps_rel = 0.0, max_iter = 100000 }",
+                          "options = 3"), "profiles.high", id="options not a table",
+                 marks=needs_fix(TypeError)),
+    pytest.param(_replace("tolerance = 1e-9\n", ""), "profiles.high", id="no tolerance"),
+    pytest.param(_replace("tolerance = 1e-9\n", "tolerance = 1e-9\ntolerence = 1\n"),
+                 "profiles.high", id="unknown profile key"),
+]
+
+
+@pytest.mark.parametrize("edit, item", BROKEN_RECORDS)
+def test_a_broken_backend_record_is_a_one_line_error(solvers_dir, edit, item):
+    path = solvers_dir / "osqp.toml"
+    path.write_text(edit(path.read_text()))
+    with pytest.raises(MskqpError) as err:
+        known_backends()
+    message = str(err.value)
+    assert "\n" not in message and message.startswith("osqp.toml: ") and item in message
+
+
+def test_a_broken_backend_record_stops_the_command_with_one_line(solvers_dir, tmp_path, capsys):
+    path = solvers_dir / "osqp.toml"
+    path.write_text(path.read_text().replace("tolerance = 1e-9\n", "", 1))
+    assert main(["run", "case1", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and len(err.splitlines()) == 1
+    assert "osqp.toml: profiles.high: needs 'tolerance'" in err
+    assert not (tmp_path / "out").exists()

@@ -124,17 +124,18 @@ def judge(p: Pitfall) -> Verdict:
 # -- what the checks solve ----------------------------------------------------------------
 
 @cache
-def _case(case: str, form: str):
+def case_frames(case: str, form: str):
+    """A case's QPs of every frame in one form, built once (mskqp's bench data)."""
     from mskqp.bench.runner import CaseData
 
     return CaseData(case, form)
 
 
-def _run(case: str, solver: str, path: str, profile: str, form: str):
+def bench_run(case: str, solver: str, path: str, profile: str, form: str):
     """mskqp's bench judgement of one run: its row and its frames."""
     from mskqp.bench.runner import Config, run_config
 
-    return run_config(Config(case, solver, path, profile, form), _case(case, form))
+    return run_config(Config(case, solver, path, profile, form), case_frames(case, form))
 
 
 def _muscle_like_sequence(frames: int = 300, n: int = 30, m: int = 6):
@@ -165,7 +166,7 @@ def _quiet(call: Callable):
          "OSQP at its default eps 1e-3 reports 'solved' with activations outside [0, 1] "
          "or off the optimum", "osqp")
 def _osqp_default() -> Observation:
-    _, frames = _run("case1", "osqp", "native", "default", "full")
+    _, frames = bench_run("case1", "osqp", "native", "default", "full")
     wrong = [f for f in frames if f["found"] and not f["success"]]
     error = max((f["activation_error"] for f in wrong), default=0.0)
     outside = max((f["bound_violation"] for f in wrong), default=0.0)
@@ -256,7 +257,7 @@ def _clarabel_presolve() -> Observation:
          "Clarabel at 1e-9 passes the residual checks yet its activations miss the optimum "
          "by more than 1e-9 near weakly active bounds", "clarabel")
 def _clarabel_high() -> Observation:
-    _, frames = _run("case1", "clarabel", "native", "high", "full")
+    _, frames = bench_run("case1", "clarabel", "native", "high", "full")
     caught = [f for f in frames if f["found"] and f["failures"].startswith("activation")
               and ";" not in f["failures"]
               and max(f["primal_residual"], f["dual_residual"], f["duality_gap"]) <= 1e-9]
@@ -281,7 +282,7 @@ def _quadprog_singular() -> Observation:
          "DAQP solves the full form (zero Hessian block on the multipliers) by its proximal "
          "regularisation", "daqp")
 def _daqp_singular() -> Observation:
-    row, frames = _run("case1", "daqp", "native", "high", "full")
+    row, frames = bench_run("case1", "daqp", "native", "high", "full")
     error = max(f["activation_error"] for f in frames)
     return Observation(row["success_rate"] == 1.0 and error <= 1e-11,
                        f"case1, full form: success rate {row['success_rate']:.3f}, activations "
@@ -292,8 +293,8 @@ def _daqp_singular() -> Observation:
          "qpsolvers' initvals is a primal-only warm start: OSQP kept between frames (primal "
          "and dual) needs fewer iterations", "qpsolvers", "osqp")
 def _initvals() -> Observation:
-    native, _ = _run("case1", "osqp", "native", "mid", "reduced")
-    through, _ = _run("case1", "osqp", "qpsolvers", "mid", "reduced")
+    native, _ = bench_run("case1", "osqp", "native", "mid", "reduced")
+    through, _ = bench_run("case1", "osqp", "qpsolvers", "mid", "reduced")
     a, b = native["median_iterations"], through["median_iterations"]
     return Observation(a < b, f"case1, reduced form, eps 1e-6: median iterations {a:g} native, "
                        f"{b:g} through qpsolvers")

@@ -109,7 +109,7 @@ def test_osqp_native_solve_emits_no_warning():
 
 def test_proxqp_native_is_accurate_on_every_frame():
     # the workaround of proxqp-warm-start-stale-answers: never a stale "solved"
-    row, frames = pitfalls._run("case5", "proxqp", "native", "high", "full")
+    row, frames = pitfalls.bench_run("case5", "proxqp", "native", "high", "full")
     assert row["success_rate"] == 1.0
     assert max(f["activation_error"] for f in frames) <= 1e-9
 
@@ -118,7 +118,7 @@ def test_clarabel_native_updates_through_the_full_form():
     # the workaround of clarabel-no-update-after-presolve: free multipliers get no bound
     # rows, so the solver is updated, not rebuilt, frame after frame (two setups: the first
     # frame, and once when an entry that was exactly 0 becomes nonzero)
-    data = pitfalls._case("case1", "full")
+    data = pitfalls.case_frames("case1", "full")
     solver = make_solver("clarabel/native:mid")
     assert all(solver.solve(qp).found for qp in data.qps)
     assert solver.setups <= 3 < len(data.qps)
@@ -128,7 +128,7 @@ def test_quadprog_solves_the_reduced_form():
     # the workaround of quadprog-refuses-singular-hessian: the reduced form's Hessian is
     # diagonal and positive
     pytest.importorskip("quadprog", reason="quadprog is the [quadprog] extra")
-    row, _ = pitfalls._run("case1", "quadprog", "qpsolvers", "high", "reduced")
+    row, _ = pitfalls.bench_run("case1", "quadprog", "qpsolvers", "high", "reduced")
     assert row["success_rate"] == 1.0
 
 

@@ -85,7 +85,7 @@ def test_the_cvxpy_reference_has_the_native_path_only():
 SHIPPED = ["clarabel", "cvxpy", "daqp", "exact", "highs", "osqp", "piqp", "proxqp", "quadprog"]
 
 
-def test_every_shipped_backend_has_the_issue_tolerances():
+def test_every_shipped_backend_has_the_five_profiles_and_their_tolerances():
     # every file of solvers/ is read (installed or not), each with the five profiles
     assert sorted(known_backends()) == SHIPPED
     for name, info in known_backends().items():

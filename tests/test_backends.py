@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
 from mskqp.backends.base import solve_one
 from mskqp.backends import base, known_backends, load_all, make_solver, parse_spec
 from mskqp.backends.base import Profile, check_profile
-from mskqp.errors import ProfileError, SolverUnavailable
+from mskqp.cli import main
+from mskqp.errors import MskqpError, ProfileError, SolverUnavailable
 from mskqp.qp.problem import QP, QPSolution, residuals
 
 load_all()
@@ -48,8 +51,10 @@ def test_missing_backend_names_the_extra_that_installs_it(monkeypatch):
     with pytest.raises(SolverUnavailable,
                        match=r"'daqp' is not installed: pip install 'mskqp\[daqp\]'"):
         parse_spec("daqp")
+    # daqp among the installable ones, whatever else is missing here
     with pytest.raises(SolverUnavailable,
-                       match=r"installable: daqp \(pip install 'mskqp\[daqp\]'\)"):
+                       match=r"; installable: (\S+ \(pip install [^)]+\), )*daqp "
+                             r"\(pip install 'mskqp\[daqp\]'\)"):
         parse_spec("nosuch")
 
 
@@ -57,7 +62,7 @@ def test_paths_and_profiles_are_checked():
     # without a path: qpsolvers, as the default solver proxqp:tight always meant
     assert parse_spec("osqp:high") == base.SolverSpec("osqp", "qpsolvers", "high")
     assert parse_spec("osqp/native").profile == "default"
-    assert parse_spec("cvxpy:tight").path == "native"  # its only path
+    assert parse_spec("exact:tight").path == "native"  # its only path
     with pytest.raises(SolverUnavailable, match="has no path 'native'; paths: qpsolvers"):
         parse_spec("quadprog/native")
     with pytest.raises(SolverUnavailable, match="has no profile 'ultra'"):
@@ -69,13 +74,30 @@ def test_required_backends_have_both_paths():
         assert base.backend_paths(name) == ["qpsolvers", "native"]
 
 
+def test_the_cvxpy_reference_has_the_native_path_only():
+    pytest.importorskip("cvxpy", reason="the cvxpy reference is the [cvxpy] extra")
+    assert base.backend_paths("cvxpy") == ["native"]
+    assert parse_spec("cvxpy:tight") == base.SolverSpec("cvxpy", "native", "tight")
+
+
 # -- profiles ------------------------------------------------------------------------------
 
-def test_every_profile_has_the_issue_tolerances():
-    for info in known_backends().values():
-        tol = {name: p.tolerance for name, p in info.profiles.items()}
-        assert {"default", "low", "mid", "high", "tight"} <= set(tol)
-        assert (tol["low"], tol["mid"], tol["high"], tol["tight"]) == (1e-3, 1e-6, 1e-9, 1e-12)
+SHIPPED = ["clarabel", "cvxpy", "daqp", "exact", "highs", "osqp", "piqp", "proxqp", "quadprog"]
+
+
+def test_every_shipped_backend_has_the_five_profiles_and_their_tolerances():
+    # every file of solvers/ is read (installed or not), each with the five profiles
+    assert sorted(known_backends()) == SHIPPED
+    for name, info in known_backends().items():
+        tol = {p: profile.tolerance for p, profile in info.profiles.items()}
+        assert list(tol)[:5] == ["default", "low", "mid", "high", "tight"], name
+        assert (tol["low"], tol["mid"], tol["high"], tol["tight"]) == (1e-3, 1e-6, 1e-9,
+                                                                        1e-12), name
+        assert tol["default"] in (1e-3, 1e-6, 1e-9), name
+        # qpbenchmark's rule: relative tolerances 0, so the profile's tolerance is absolute
+        for p in ("low", "mid", "high", "tight"):
+            rel = {k: v for k, v in info.profiles[p].options.items() if "rel" in k}
+            assert all(v == 0.0 for v in rel.values()), (name, p, rel)
 
 
 @pytest.mark.parametrize("backend, path", SPECS)
@@ -95,8 +117,10 @@ def test_an_unknown_option_is_an_error_not_ignored(backend, path):
         check_profile(info, bad, path)
 
 
-@pytest.mark.parametrize("backend", [b for b in ("osqp", "proxqp", "clarabel", "piqp")
-                                     if b in INSTALLED])
+@pytest.mark.parametrize("backend", [
+    "osqp", "proxqp", "clarabel",
+    pytest.param("piqp", marks=pytest.mark.skipif("piqp" not in INSTALLED,
+                                                  reason="PIQP is the [piqp] extra"))])
 def test_a_bad_option_value_is_an_error(backend):
     info = known_backends()[backend]
     name = next(iter(info.profiles["high"].options))
@@ -104,19 +128,9 @@ def test_a_bad_option_value_is_an_error(backend):
         check_profile(info, Profile("bad", 1e-9, {name: "tight"}), "native")
 
 
-def test_piqp_and_highs_ignore_unknown_options_through_qpsolvers():
-    # The pitfall the option checks exist for: qpsolvers passes a typo on silently.
-    qpsolvers = pytest.importorskip("qpsolvers")
-    qp = analytic_qp()
-    problem = qpsolvers.Problem(qp.P, qp.q, None, None, qp.A, qp.b, qp.lb, qp.ub)
-    for name in ("piqp", "highs"):
-        if name in qpsolvers.available_solvers:
-            sol = qpsolvers.solve_problem(problem, name, eps_absolute=1e-9)
-            assert sol.found and np.allclose(sol.x, X_STAR, atol=1e-6)
-
-
 def test_cvxpy_reference_must_name_its_solver():
-    pytest.importorskip("cvxpy")
+    # cvxpy would pick OSQP itself (the pitfall cvxpy-default-qp-solver-is-osqp)
+    pytest.importorskip("cvxpy", reason="the cvxpy reference is the [cvxpy] extra")
     info = known_backends()["cvxpy"]
     with pytest.raises(ProfileError, match="needs option 'solver'"):
         check_profile(info, Profile("x", 1e-9, {"tol_feas": 1e-9}), "native")
@@ -156,3 +170,61 @@ def test_an_infeasible_frame_fails_on_every_backend(backend, path):
     sol = solve_one(make_solver(f"{backend}/{path}:high"), qp)
     # qpsolvers does not raise on infeasibility: found is False, or x is garbage
     assert not sol.found or residuals(qp, sol)["primal"] > 1.0
+
+
+# -- the backend records: solvers/*.toml --------------------------------------------------------
+
+@pytest.fixture
+def solvers_dir(tmp_path, monkeypatch):
+    """A copy of the shipped solvers/ folder that a test may break, read by the registry."""
+    real = base.data_dir
+    folder = tmp_path / "solvers"
+    shutil.copytree(real("solvers"), folder)
+    monkeypatch.setattr(base, "data_dir", lambda name: folder if name == "solvers" else real(name))
+    base.known_backends.cache_clear()
+    yield folder
+    base.known_backends.cache_clear()  # the next reader reads the shipped folder again
+
+
+def _replace(old: str, new: str):
+    def edit(text: str) -> str:
+        assert old in text, old
+        return text.replace(old, new, 1)
+    return edit
+
+
+# an edit of solvers/osqp.toml, and the item the message must name
+BROKEN_RECORDS = [
+    pytest.param(_replace('name = "osqp"', 'name = = "osqp"'), "line 3", id="malformed TOML"),
+    pytest.param(_replace('name = "osqp"\n', ""), "name", id="no name"),
+    pytest.param(lambda text: text[:text.index("[profiles.")], "profiles", id="no profiles"),
+    pytest.param(_replace('qpsolvers = "osqp"', 'qpsolver = "osqp"'), "qpsolver",
+                 id="unknown key"),
+    pytest.param(_replace("tolerance = 1e-9", 'tolerance = "tight"'), "profiles.high",
+                 id="tolerance not a number"),
+    pytest.param(_replace("options = { eps_abs = 1e-9, eps_rel = 0.0, max_iter = 100000 }",
+                          "options = 3"), "profiles.high", id="options not a table"),
+    pytest.param(_replace("tolerance = 1e-9\n", ""), "profiles.high", id="no tolerance"),
+    pytest.param(_replace("tolerance = 1e-9\n", "tolerance = 1e-9\ntolerence = 1\n"),
+                 "profiles.high", id="unknown profile key"),
+]
+
+
+@pytest.mark.parametrize("edit, item", BROKEN_RECORDS)
+def test_a_broken_backend_record_is_a_one_line_error(solvers_dir, edit, item):
+    path = solvers_dir / "osqp.toml"
+    path.write_text(edit(path.read_text()))
+    with pytest.raises(MskqpError) as err:
+        known_backends()
+    message = str(err.value)
+    assert "\n" not in message and message.startswith("osqp.toml: ") and item in message
+
+
+def test_a_broken_backend_record_stops_the_command_with_one_line(solvers_dir, tmp_path, capsys):
+    path = solvers_dir / "osqp.toml"
+    path.write_text(path.read_text().replace("tolerance = 1e-9\n", "", 1))
+    assert main(["run", "case1", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and len(err.splitlines()) == 1
+    assert "osqp.toml: profiles.high: needs 'tolerance'" in err
+    assert not (tmp_path / "out").exists()

@@ -38,10 +38,12 @@ class ExactSolver(ProfiledSolver):
         starts from its solved neighbours). The call's time is shared evenly."""
         answers = Answers.empty(batch, frames, verified=True)
         idx = answers.frames
-        if batch.G is not None:
+        # its kind of QP: a positive curvature on every variable that can move, no rows G x ≤ h
+        refused = batch.G is not None or np.any((batch.p[idx] <= 0) & ~batch.pinned[idx])
+        if refused:
             for k in idx:
-                answers.fail(int(k), "not a reduced-form QP: the exact backend takes no "
-                             "inequality rows", 0.0)
+                answers.fail(int(k), "not a reduced-form QP: the exact backend needs a "
+                             "diagonal, positive Hessian and no inequality rows", 0.0)
             return answers
         sub = batch if len(idx) == batch.frames else batch.take(idx)
         start = time.perf_counter()

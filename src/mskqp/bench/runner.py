@@ -123,8 +123,9 @@ def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
     answers (with each frame's time) and the number of solver setups."""
     solver = make_solver(config.spec)
     answers = solver.solve_batch(data.batch, np.arange(data.batch.frames))
-    setups = getattr(solver, "setups", 1 if solver.info.batch else data.batch.frames)
-    return answers, setups
+    # a native path counts its setups; a batch is set up once, the qpsolvers path every frame
+    once = known_backends()[config.solver].batch
+    return answers, getattr(solver, "setups", 1 if once else data.batch.frames)
 
 
 def run_config(config: Config, data: CaseData,

@@ -4,7 +4,6 @@ the model file says, and what that does to the solution."""
 from __future__ import annotations
 
 import re
-from dataclasses import replace
 
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
-"""pytest-benchmark suite of the peers comparison: mskqp's default path against its peers, per case, and
-points of the scaling study. Run on purpose, not in CI (``testpaths`` is ``tests``)::
+"""pytest-benchmark suite of the peers comparison: mskqp's default path against its peers,
+per case, and points of the scaling study. Run on purpose, not in CI (``testpaths`` is ``tests``)::
 
     pytest bench/test_peers_speed.py --benchmark-autosave    # a baseline in .benchmarks/
     pytest bench/test_peers_speed.py --benchmark-compare     # against the latest saved run

@@ -12,13 +12,37 @@ from typing import Callable
 
 import numpy as np
 
+from ...model.schema import MTU
+
 Curve = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
+class OpenSimMuscle:
+    """An OpenSim 4.6 muscle that has a curve set's curves: the muscle class and the
+    XML properties (name -> value; angles in rad, max_contraction_velocity in l0/s)
+    to write for one MTU."""
+
+    class_name: str
+    properties: dict[str, float | bool]
+
+
+@dataclass(frozen=True)
 class CurveSet:
+    """A named curve set. ``opensim`` gives, for an MTU, the OpenSim muscle whose curves
+    at a rigid tendon are these; None when OpenSim has no such muscle."""
+
     name: str
     reference: str
     f_l: Curve
     f_v: Curve
     f_pe: Curve
+    opensim: Callable[[MTU], OpenSimMuscle] | None = None
+
+
+def mtu_properties(mtu: MTU) -> dict[str, float]:
+    """The OpenSim Muscle properties of an MTU's parameters, common to every class
+    (OpenSim's max_contraction_velocity is in optimal fibre lengths per second)."""
+    return {"max_isometric_force": mtu.F0, "optimal_fiber_length": mtu.l0,
+            "tendon_slack_length": mtu.l_s, "pennation_angle_at_optimal": mtu.alpha0,
+            "max_contraction_velocity": mtu.v0 / mtu.l0}

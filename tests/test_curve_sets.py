@@ -7,12 +7,11 @@ checks build the muscle from the class and properties the set's ``opensim`` give
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
-from support import opensim_or_skip
+from support import opensim_or_skip, with_model
 
 from mskqp import load_case
 from mskqp.model.schema import MTU
@@ -25,7 +24,7 @@ OPENSIM_TOL = 1e-9  # curve values, and forces relative to F0
 
 def mtu(curves: str, alpha0: float = 0.3, F0: float = 1000.0) -> MTU:
     """A test MTU: l0 = 0.1 m, l_s = 0.2 m, v0 = 1 m/s (10 l0/s)."""
-    return MTU("m", F0, 0.1, 0.2, alpha0, 1.0, load_case("case1").mtus[0].points, curves)
+    return MTU("m", F0, 0.1, 0.2, alpha0, 1.0, load_case("case1").model.mtus[0].points, curves)
 
 
 def test_registry_keeps_silva_the_default():
@@ -231,7 +230,7 @@ def test_rigid_tendon_forces_match_opensim():
     case, against OpenSim's muscles at the same MTU lengths (m) and speeds (m/s)."""
     osim = opensim_or_skip()
     units = (mtu("degroote2016"), mtu("thelen2003"))
-    case = dataclasses.replace(load_case("case1"), mtus=units)
+    case = with_model(load_case("case1"), mtus=units)
     l_mt = np.array([[p[0], p[0]] for p in POSES])
     v_mt = np.array([[p[1], p[1]] for p in POSES])
     s = muscle_state(case, l_mt, v_mt, np.zeros(len(POSES)))
@@ -285,3 +284,30 @@ def test_opensim_properties_of_an_mtu():
     assert DE_GROOTE_2016.opensim(unit).properties["min_control"] == 0.0
     assert DE_GROOTE_2016.opensim(unit).properties["fiber_damping"] == 0.0
     assert THELEN_2003.opensim(unit).properties["min_control"] == 0.01
+
+
+def test_several_curve_sets_in_one_case(tmp_path):
+    # case 5 with E12 on De Groote's curves and E2 on Thelen's, the others on Silva's: each
+    # MTU's curve values are its own set's (by the papers' formulas, evaluated here), the
+    # case still certifies, and the biarticular's share of the work changes
+    import mskqp
+    from support import case_text
+
+    text = case_text("case5")
+    for name, curves in (("E12", "degroote2016"), ("E2", "thelen2003")):
+        start = text.index(f'name = "{name}"')
+        text = text[:start] + f'name = "{name}"\ncurves = "{curves}"' + \
+            text[start + len(f'name = "{name}"'):]
+    path = tmp_path / "mixed.toml"
+    path.write_text(text)
+    mixed, silva = mskqp.solve(path), mskqp.solve("case5")
+    assert mixed.ok, mixed.failures[:3]
+    s, names = mixed.muscles, mixed.mtu_names
+    e12, e2 = names.index("E12"), names.index("E2")
+    l12 = s.l_tilde[:, e12]
+    assert np.allclose(s.f_l[:, e12], [paper_active(v, TABLE_B) for v in l12], atol=0.003)
+    assert np.allclose(s.f_l[:, e2], np.exp(-(s.l_tilde[:, e2] - 1.0) ** 2 / 0.45), atol=1e-12)
+    others = [i for i in range(len(names)) if i not in (e12, e2)]
+    x = 2.25 * (s.l_tilde[:, others] - 0.95)
+    assert np.allclose(s.f_l[:, others], np.exp(-x**4 - 0.25 * x**2), atol=1e-15)
+    assert np.max(np.abs(mixed.a - silva.a)) > 1e-3

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import mskqp
-from mskqp.backends import FrameLoop, make_solver
+from mskqp.backends import FrameLoop, known_backends, make_solver
+from mskqp.backends.exact import ExactSolver
 from mskqp.cli import main
 from mskqp.qp.problem import QP, QPSolution
 from support import solved
@@ -140,3 +141,73 @@ def test_time_limit_is_handed_to_solvers_that_have_one():
     assert [s.options.get("time_limit") for s in chain.solvers] == [2.0, 2.0, None]
     with pytest.raises(mskqp.MskqpError, match="time limit must be a positive number"):
         SolverChain.of("osqp:high", time_limit=0.0)
+
+
+class Recorder(FrameLoop):
+    """The real ProxQP backend, recording the warm start each frame is handed."""
+
+    backend, path, profile, tolerance = "recorder", "simulated", "tight", 1e-12
+
+    def __init__(self):
+        self.real = make_solver("proxqp:tight")
+        self.options, self.starts = {}, {}
+
+    def solve_batch(self, batch, frames, warm=None):
+        self.frames = list(frames)
+        return super().solve_batch(batch, frames, warm)
+
+    def solve(self, qp, x0=None):
+        self.starts[len(self.starts)] = None if x0 is None else x0.copy()
+        return self.real.solve(qp, x0)
+
+
+class ExactWithFaults(ExactSolver):
+    """The exact batch with simulated faults: every seventh frame unconverged, or, with
+    ``slow``, every frame's share of the call taking that many seconds."""
+
+    def __init__(self, slow: float = 0.0):
+        super().__init__(known_backends()["exact"], known_backends()["exact"].profiles["default"])
+        self.slow = slow
+
+    def solve_batch(self, batch, frames, warm=None):
+        answers = super().solve_batch(batch, frames, warm)
+        if self.slow:
+            answers.seconds[answers.frames] = self.slow
+            return answers
+        for k in answers.frames[answers.frames % 7 == 3]:
+            answers.x[k], answers.found[k], answers.status[k] = np.nan, False, "not found"
+        return answers
+
+
+def test_the_exact_batch_hands_its_failures_to_the_fallback_with_warm_starts():
+    # the frames the batch fails go to the fallback together, and each starts from the
+    # accepted answer of the frame before it
+    fallback = Recorder()
+    r = mskqp.solve("case5", solver=ExactWithFaults(), fallback=[fallback])
+    assert r.ok, r.failures[:3]
+    retried = fallback.frames
+    assert retried == [k for k in range(201) if k % 7 == 3]
+    assert r.frames_by_solver() == {"exact/native:default": 201 - len(retried),
+                                    "recorder/simulated:tight": len(retried)}
+    for i, k in enumerate(retried):
+        reason = r.metrics[k].rejected[0]
+        assert reason.solver == "exact/native:default"
+        assert reason.reason.startswith("finite: the solver returned no finite solution")
+        assert np.array_equal(fallback.starts[i], r.run.x[k - 1])  # its accepted neighbour
+    # the polished answers of the retried frames are the exact optimum as well
+    assert np.max(np.abs(r.a - solved("case5").a)) <= 1e-12
+
+
+def test_a_batch_over_the_time_limit_fails_every_frame_and_the_fallback_takes_them():
+    # the batch's time is shared by its frames: 10 ms a frame is over a 5 ms limit that
+    # ProxQP's frames (well under 1 ms each) keep
+    r = mskqp.solve("case1", solver=ExactWithFaults(slow=0.01), fallback=["proxqp:tight"],
+                    time_limit=0.005)
+    assert r.ok
+    assert r.frames_by_solver() == {"proxqp/qpsolvers:tight": 201}
+    for m in r.metrics:
+        assert m.rejected[0].solver == "exact/native:default"
+        assert "time limit: " in m.rejected[0].reason
+    alone = mskqp.solve("case1", solver=ExactWithFaults(slow=0.01), time_limit=0.005)
+    assert not alone.ok and len(alone.failures) == 201
+    assert all(f.checks[-1].startswith("time limit: ") for f in alone.failures)

@@ -15,8 +15,8 @@ from support import opensim_or_skip, with_model
 
 from mskqp import load_case
 from mskqp.model.schema import MTU
-from mskqp.muscles.curves import CURVE_SETS, DE_GROOTE_2016, SILVA_2003, THELEN_2003
-from mskqp.muscles.curves import degroote2016, thelen2003
+from mskqp.curves import CURVE_SETS, DE_GROOTE_2016, SILVA_2003, THELEN_2003
+from mskqp.curves import degroote2016, thelen2003
 from mskqp.muscles.hill import muscle_state
 
 OPENSIM_TOL = 1e-9  # curve values, and forces relative to F0

@@ -10,7 +10,8 @@ import pytest
 from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.fcc import FCCFormulation
-from mskqp.muscles import SILVA_2003, muscle_state, path_kinematics
+from mskqp.curves import SILVA_2003
+from mskqp.muscles import muscle_state, path_kinematics
 from mskqp.kinematics.formulations import formulation_for
 from support import CASE1_MTUS, case1_mtu_by_hand
 

@@ -1,6 +1,6 @@
 """OpenSim's StaticOptimization on the models mskqp exports, timed (the ``[opensim]`` extra).
 
-The model is written by :func:`~mskqp.interop.osim.export_osim` and the prescribed
+The model is written by :func:`~mskqp.export.osim.export_osim` and the prescribed
 coordinates as a ``.mot``; an ``AnalyzeTool`` with a ``StaticOptimization`` analysis
 runs over the case's window, as docs/opensim.md shows. Timed separately: loading
 (``Model`` from the file and ``initSystem``), the tool's setup (states from the

@@ -155,7 +155,7 @@ def build_report(times, accuracy, meta) -> str:
     lines += ["## Accuracy", "",
               "mskqp: frames certified (activations to 1e-9 of the KKT-verified optimum). "
               "SLSQP: its activations against mskqp's; the bound is what its tolerance allows "
-              "(`comparison/nlp.py`); f − f* is its objective above mskqp's optimum (negative: "
+              "(`bench/nlp.py`); f − f* is its objective above mskqp's optimum (negative: "
               "it lies within its 1e-6 constraint tolerance). OpenSim: frames its "
               "StaticOptimization wrote, and its MTU path lengths against mskqp's (its curves "
               "and objective differ, so its activations are not compared).", ""]

@@ -1,6 +1,6 @@
 """``mskqp bench scaling``: cost of :func:`mskqp.solve` against model size and frames.
 
-Two series of generated chains (:mod:`mskqp.model.generate`), each point solved with
+Two series of generated chains (:mod:`mskqp.generate.chains`), each point solved with
 default settings in a warm process:
 
 - ``size``: N bodies × k MTUs per joint (N·k MTUs) at a fixed number of frames;

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ..curves import CURVE_SETS
 from ..errors import ModelError
 from ..motion.laws import Constant, HalfSine, Law, Sine
 from .joint_types import JOINT_TYPES
@@ -453,8 +454,6 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
     elif v0 <= 0:
         r.fail("v0", "must be positive (m/s)")
     curves = r.get("curves")
-    from ..muscles.curves import CURVE_SETS  # late: the muscle layer owns the names
-
     if curves not in CURVE_SETS:
         r.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
     raw_points = r.get("points")

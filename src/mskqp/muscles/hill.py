@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model.schema import Case, Model
-from .curves import CURVE_SETS, CurveSet
+from ..curves import CURVE_SETS, CurveSet
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ and settings, certification, then the column names with units), one row per fram
 ``<dir>/<case>/optimization.txt``: per-frame solver and certification metrics.
 ``<dir>/<case>/summary.json``: the case in one document (peaks, maxima, failures).
 ``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
-the same results as OpenSim storage files (:mod:`mskqp.interop.results`).
+the same results as OpenSim storage files (:mod:`.storage`).
 ``<dir>/<case>/reserves.txt``: with reserves, their moments per frame (N·m).
 
 Determinism: ``optimization.txt`` is the run record, the one file that holds what

@@ -34,8 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...model.schema import MTU
-from .base import CurveSet, OpenSimMuscle, mtu_properties
+from .base import CurveSet, MuscleParameters, OpenSimMuscle, mtu_properties
 
 # (b1i, b2i, b3i, b4i) of the three terms of f_l; the table rounds them to
 # (0.815, 1.055, 0.162, 0.063), (0.433, 0.717, −0.030, 0.200), (0.100, 1.000, 0.354, 0.000)
@@ -81,7 +80,7 @@ def curve_set(width_scale: float = WIDTH_SCALE, passive_strain: float = PASSIVE_
         return ((np.exp(PASSIVE_SHAPE * (l - 1.0) / passive_strain) - offset)
                 / (np.exp(PASSIVE_SHAPE) - offset))
 
-    def opensim(mtu: MTU) -> OpenSimMuscle:
+    def opensim(mtu: MuscleParameters) -> OpenSimMuscle:
         """A DeGrooteFregly2016Muscle with a rigid tendon, no activation dynamics and no
         fibre damping. OpenSim 4.6's static optimization takes its calcInextensible-
         TendonActiveFiberForce, F0·f_l·f_v along the fibre: without mskqp's cos α."""

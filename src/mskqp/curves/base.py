@@ -8,13 +8,22 @@ f_l(l̃) active force-length, f_v(ṽ) force-velocity, f_PE(l̃) passive force-l
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
-from ...model.schema import MTU
-
 Curve = Callable[[np.ndarray], np.ndarray]
+
+
+class MuscleParameters(Protocol):
+    """What a curve set needs of an MTU (:class:`mskqp.model.schema.MTU` is one): ``F0`` (N),
+    ``l0``, ``l_s`` (m), ``alpha0`` (rad), ``v0`` (m/s)."""
+
+    F0: float
+    l0: float
+    l_s: float
+    alpha0: float
+    v0: float
 
 
 @dataclass(frozen=True)
@@ -37,10 +46,10 @@ class CurveSet:
     f_l: Curve
     f_v: Curve
     f_pe: Curve
-    opensim: Callable[[MTU], OpenSimMuscle] | None = None
+    opensim: Callable[[MuscleParameters], OpenSimMuscle] | None = None
 
 
-def mtu_properties(mtu: MTU) -> dict[str, float]:
+def mtu_properties(mtu: MuscleParameters) -> dict[str, float]:
     """The OpenSim Muscle properties of an MTU's parameters, common to every class
     (OpenSim's max_contraction_velocity is in optimal fibre lengths per second)."""
     return {"max_isometric_force": mtu.F0, "optimal_fiber_length": mtu.l0,

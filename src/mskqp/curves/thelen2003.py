@@ -27,8 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...model.schema import MTU
-from .base import CurveSet, OpenSimMuscle, mtu_properties
+from .base import CurveSet, MuscleParameters, OpenSimMuscle, mtu_properties
 
 ACTIVE_SHAPE = 0.45  # γ
 PASSIVE_SHAPE = 5.0  # k_PE
@@ -79,7 +78,7 @@ def curve_set(active_shape: float = ACTIVE_SHAPE, passive_shape: float = PASSIVE
         return np.where(l > 1.0, (np.exp(passive_shape * (l - 1.0) / passive_strain) - 1.0)
                         / (np.exp(passive_shape) - 1.0), 0.0)
 
-    def opensim(mtu: MTU) -> OpenSimMuscle:
+    def opensim(mtu: MuscleParameters) -> OpenSimMuscle:
         """A Thelen2003Muscle. OpenSim 4.6 refuses ignore_tendon_compliance and
         ignore_activation_dynamics for this class, so the tendon stays compliant; its
         static optimization uses the rigid-tendon calcInextensibleTendonActiveFiberForce,

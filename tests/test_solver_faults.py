@@ -199,15 +199,15 @@ def test_the_exact_batch_hands_its_failures_to_the_fallback_with_warm_starts():
 
 
 def test_a_batch_over_the_time_limit_fails_every_frame_and_the_fallback_takes_them():
-    # the batch's time is shared by its frames: 10 ms a frame is over a 5 ms limit that
-    # ProxQP's frames (well under 1 ms each) keep
-    r = mskqp.solve("case1", solver=ExactWithFaults(slow=0.01), fallback=["proxqp:tight"],
-                    time_limit=0.005)
+    # the batch's time is shared by its frames: 1 s a frame is over a 0.5 s limit that
+    # ProxQP's frames (about a millisecond each) keep, even on a loaded machine
+    r = mskqp.solve("case1", solver=ExactWithFaults(slow=1.0), fallback=["proxqp:tight"],
+                    time_limit=0.5)
     assert r.ok
     assert r.frames_by_solver() == {"proxqp/qpsolvers:tight": 201}
     for m in r.metrics:
         assert m.rejected[0].solver == "exact/native:default"
         assert "time limit: " in m.rejected[0].reason
-    alone = mskqp.solve("case1", solver=ExactWithFaults(slow=0.01), time_limit=0.005)
+    alone = mskqp.solve("case1", solver=ExactWithFaults(slow=1.0), time_limit=0.5)
     assert not alone.ok and len(alone.failures) == 201
     assert all(f.checks[-1].startswith("time limit: ") for f in alone.failures)

@@ -36,25 +36,29 @@ class ExactSolver(ProfiledSolver):
                     warm: np.ndarray | None = None) -> Answers:
         """The frames ``frames`` of ``batch`` at once; ``warm`` is not needed (each frame
         starts from its solved neighbours). The call's time is shared evenly."""
-        answers = Answers.empty(batch, frames, verified=True)
-        idx = answers.frames
+        idx = np.asarray(frames, dtype=int)
         # its kind of QP: a positive curvature on every variable that can move, no rows G x ≤ h
-        refused = batch.G is not None or np.any((batch.p[idx] <= 0) & ~batch.pinned[idx])
-        if refused:
+        if batch.G is not None or np.any((batch.p[idx] <= 0) & ~batch.pinned[idx]):
+            answers = Answers.empty(batch, idx, verified=True)
             for k in idx:
                 answers.fail(int(k), "not a reduced-form QP: the exact backend needs a "
                              "diagonal, positive Hessian and no inequality rows", 0.0)
             return answers
-        sub = batch if len(idx) == batch.frames else batch.take(idx)
+        every = len(idx) == batch.frames  # (frames are sorted) then no copies of the batch
         start = time.perf_counter()
-        sol = solve_frames(sub, **self.options)
+        sol = solve_frames(batch if every else batch.take(idx), **self.options)
         seconds = (time.perf_counter() - start) / max(len(idx), 1)
+        status = ("active set not found", "optimal (KKT verified)")
+        if every:
+            return Answers(idx, sol.x, sol.mu, np.zeros((len(idx), 0)), sol.z,
+                           sol.converged.copy(), [status[c] for c in sol.converged.tolist()],
+                           sol.iterations, np.full(len(idx), seconds), verified=True)
+        answers = Answers.empty(batch, idx, verified=True)
         answers.x[idx], answers.y[idx], answers.z_box[idx] = sol.x, sol.mu, sol.z
-        answers.found[idx] = sol.converged
-        answers.iterations[idx] = sol.iterations
+        answers.found[idx], answers.iterations[idx] = sol.converged, sol.iterations
         answers.seconds[idx] = seconds
-        for k, converged in zip(idx, sol.converged):
-            answers.status[k] = "optimal (KKT verified)" if converged else "active set not found"
+        for k, converged in zip(idx.tolist(), sol.converged.tolist()):
+            answers.status[k] = status[converged]
         return answers
 
 

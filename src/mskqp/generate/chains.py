@@ -316,8 +316,24 @@ def _mtus(opts: ChainOptions, tree: TreeKinematics, rng: np.random.Generator,
     moving = tree.motion(t)
     need = dict(zip((d.name for d in case.model.drivers),
                     np.max(np.abs(_joint_moments(case, moving)), axis=0)))
+    F0 = _peak_forces(opts, case, groups, arms, need)
+    _check_lengths(source, case, _lengths(case, mtus, moving), mtus, l_ref)
+    for mtu, f0, lr in zip(mtus, F0, l_ref):
+        # F0 varies by ±20 % about the size needed; strength covers the weakest
+        mtu.update(F0=float(f0 * rng.uniform(0.8, 1.2)), l_ref=float(lr),
+                   alpha0_deg=float(rng.uniform(5.0, 15.0)))
+    # the document's key order, as in the shipped case files
+    return [{k: m[k] for k in ("name", "F0", "l_ref", "alpha0_deg", "points")} for m in mtus]
+
+
+def _peak_forces(opts: ChainOptions, case: Case, groups: list[tuple[int, bool]],
+                 arms: dict[str, np.ndarray], need: dict[str, float]) -> np.ndarray:
+    """F0 (N) of every MTU: ``strength`` times the largest moment its joint's coordinates
+    need (``need``, N·m) shared by the uniarticulars pulling the same way (moment arms
+    ``arms``, m); a biarticular as strong as the uniarticulars of its first joint.
+    ``groups``: per MTU, its first joint and whether it is uniarticular."""
     floor = 1e-3 * opts.mass * 9.81 * opts.length  # N·m: muscles of a joint at rest keep some size
-    F0 = np.zeros(len(mtus))
+    F0 = np.zeros(len(groups))
     for i, (j, uni) in enumerate(groups):
         if not uni:
             continue
@@ -331,14 +347,7 @@ def _mtus(opts: ChainOptions, tree: TreeKinematics, rng: np.random.Generator,
     for i, (j, uni) in enumerate(groups):
         if not uni:  # a biarticular is as strong as the uniarticulars of its first joint
             F0[i] = float(np.mean([F0[m] for m, (jm, um) in enumerate(groups) if jm == j and um]))
-
-    _check_lengths(source, case, _lengths(case, mtus, moving), mtus, l_ref)
-    for mtu, f0, lr in zip(mtus, F0, l_ref):
-        # F0 varies by ±20 % about the size needed; strength covers the weakest
-        mtu.update(F0=float(f0 * rng.uniform(0.8, 1.2)), l_ref=float(lr),
-                   alpha0_deg=float(rng.uniform(5.0, 15.0)))
-    # the document's key order, as in the shipped case files
-    return [{k: m[k] for k in ("name", "F0", "l_ref", "alpha0_deg", "points")} for m in mtus]
+    return F0
 
 
 def _check_lengths(source: str, case: Case, l_mt: np.ndarray, mtus: list[dict[str, Any]],

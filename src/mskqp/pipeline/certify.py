@@ -40,7 +40,8 @@ from ..qp.problem import QPBatch
 # the measured quantities of a frame, in column order
 MEASURES = ("eom_residual", "bound_violation", "lambda_star_max", "primal_residual",
             "dual_residual", "duality_gap", "activation_error")
-# the checks in the order their failures are listed, with the column each one reads
+# the checks in the order their failures are listed, with the column of MEASURES each one
+# reads (dual and gap fifth and sixth: they go unjudged where a backend gives no duals)
 CHECKS = (("eom", 0), ("primal", 3), ("bounds", 1), ("lambda_star", 2), ("dual", 4),
           ("gap", 5), ("activation", 6))
 
@@ -114,13 +115,15 @@ class Checks:
                 self.failures[k] = other.failures[k]
 
 
-def _residuals(Q: QPBatch, ans: Answers, idx: np.ndarray) -> tuple[np.ndarray, ...]:
+def _residuals(Q: QPBatch, ans: Answers, idx: np.ndarray,
+               balance: np.ndarray) -> tuple[np.ndarray, ...]:
     """Primal residual, dual residual and duality gap (as :func:`~mskqp.qp.problem.residuals`)
-    of the answers to frames ``idx``; NaN dual and gap where duals are missing."""
+    of the answers to frames ``idx`` (a slice or indices), whose equality residuals A x - b
+    are ``balance``; NaN dual and gap where duals are missing."""
     x, y, z_box = ans.x[idx], ans.y[idx], ans.z_box[idx]
     p, q, A, b, lb, ub = Q.p[idx], Q.q[idx], Q.A[idx], Q.b[idx], Q.lb[idx], Q.ub[idx]
     with np.errstate(invalid="ignore", over="ignore"):
-        primal = np.abs(np.einsum("fen,fn->fe", A, x) - b).max(axis=1, initial=0.0)
+        primal = np.abs(balance).max(axis=1, initial=0.0)
         stationarity = p * x + q + np.einsum("fen,fe->fn", A, y) + z_box
         gap = (p * x * x + q * x).sum(axis=1) + (b * y).sum(axis=1)
         has_duals = np.isfinite(y).all(axis=1) & np.isfinite(z_box).all(axis=1)
@@ -135,11 +138,11 @@ def _residuals(Q: QPBatch, ans: Answers, idx: np.ndarray) -> tuple[np.ndarray, .
         primal = np.maximum(primal, np.maximum(outside, 0.0))
         dual = np.abs(stationarity).max(axis=1, initial=0.0)
         z_up, z_low = np.maximum(z_box, 0.0), np.minimum(z_box, 0.0)
-        support = (np.where(np.isfinite(ub), ub, 0.0) * z_up
-                   + np.where(np.isfinite(lb), lb, 0.0) * z_low).sum(axis=1)
+        support_up, support_low = (s[idx] for s in Q.support)
+        support = (support_up * z_up + support_low * z_low).sum(axis=1)
         # an infinite bound with a nonzero dual has no finite support: the gap is infinite
-        unbounded = ((~np.isfinite(ub)) & (z_up > 0)).any(axis=1) | \
-            ((~np.isfinite(lb)) & (z_low < 0)).any(axis=1)
+        unbounded = ((z_up > 0) & (ub == np.inf)).any(axis=1) | \
+            ((z_low < 0) & (lb == -np.inf)).any(axis=1)
         gap = np.where(unbounded, np.inf, np.abs(gap + support))
     return primal, np.where(has_duals, dual, np.nan), np.where(has_duals, gap, np.nan)
 
@@ -158,7 +161,8 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
     failures: dict[int, list[str]] = {}
     idx = answers.frames
     usable = np.isfinite(answers.x[idx]).all(axis=1)
-    usable[np.isin(idx, list(answers.problems))] = False
+    if answers.problems:
+        usable[np.isin(idx, list(answers.problems))] = False
     for k in map(int, idx[~usable]):
         reasons = answers.problems.get(k) or ["finite: the solver returned no finite solution"]
         if k not in answers.problems and not answers.found[k]:
@@ -168,20 +172,20 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
     unverified = _measure(problem, form, Q, reduced, answers, good, values, optimum) \
         if len(good) else {}
     units = {"eom": " N·m" if form == "reduced" else " N", "lambda_star": " N·m"}
-    limits = [(name, column, getattr(tol, name), units.get(name, ""))
-              for name, column in CHECKS]
-    measured = values[good]
-    failing = {name: ~(measured[:, column] <= limit)
-               & ~(np.isnan(measured[:, column]) & (name in ("dual", "gap")))
-               for name, column, limit, _ in limits}
-    bad = ~answers.found[good] | np.isin(good, list(unverified))
-    for mask in failing.values():
-        bad |= mask
+    names, columns = zip(*CHECKS)
+    limits = np.array([getattr(tol, name) for name in names])
+    measured = values[good][:, list(columns)]
+    with np.errstate(invalid="ignore"):
+        failing = ~(measured <= limits)
+    failing[:, 4:6] &= ~np.isnan(measured[:, 4:6])  # no duals: dual and gap are not judged
+    bad = failing.any(axis=1) | ~answers.found[good]
+    if unverified:
+        bad |= np.isin(good, list(unverified))
     for i in np.flatnonzero(bad):
         k = int(good[i])
         reasons = [] if answers.found[k] else [f"status: solver reports '{answers.status[k]}'"]
-        reasons += [f"{name}: {measured[i, column]:.3g}{unit} > {limit:.1g}"
-                    for name, column, limit, unit in limits if failing[name][i]]
+        reasons += [f"{name}: {measured[i, c]:.3g}{units.get(name, '')} > {limits[c]:.1g}"
+                    for c, name in enumerate(names) if failing[i, c]]
         if k in unverified:
             reasons[-1:] = [f"activation: optimum not verified ({unverified[k]})"]
         failures[k] = reasons
@@ -194,10 +198,13 @@ def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatc
     """Fill ``values`` and ``optimum`` of the frames ``idx`` (whose answers are finite);
     returns the frames whose optimum could not be verified, with the exact solve's status."""
     nm = problem.nm
-    x = answers.x[idx]
+    every = len(idx) == Q.frames  # (idx is sorted) every frame: views, not copies
+    rows = slice(None) if every else idx
+    x = answers.x[rows]
     a, lam, tau = problem.unpack(x, form)
+    balance = np.einsum("fen,fn->fe", Q.A[rows], x) - Q.b[rows]
     if form == "reduced":
-        eom = np.abs(np.einsum("fen,fn->fe", Q.A[idx], x) - Q.b[idx]).max(axis=1, initial=0.0)
+        eom = np.abs(balance).max(axis=1, initial=0.0)
         lstar = np.zeros(len(idx))
     else:
         eom = np.array([problem.terms(int(k)).eom_residual(a[i], lam[i], tau[i])
@@ -205,10 +212,12 @@ def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatc
         lstar = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
     bounds = np.maximum(np.maximum((-a).max(axis=1, initial=0.0),
                                    (a - 1.0).max(axis=1, initial=0.0)), 0.0)
-    primal, dual, gap = _residuals(Q, answers, idx)
+    primal, dual, gap = _residuals(Q, answers, rows, balance)
     unverified = {}
     if answers.verified:  # the answer is the exact optimum of its active set: bound it
-        activation = error_bound(reduced.take(idx), x, answers.y[idx], answers.z_box[idx])
+        sub = reduced if every else reduced.take(idx)
+        activation = error_bound(sub, x, answers.y[rows], answers.z_box[rows],
+                                 balance if form == "reduced" else None)
         optimum[idx] = x
     else:  # solve each frame exactly on the active set the answer suggests
         activation = np.full(len(idx), np.inf)
@@ -220,5 +229,6 @@ def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatc
                 activation[i] = float(np.max(np.abs(a[i] - best.x[:nm]), initial=0.0))
             else:
                 unverified[k] = best.status
-    values[idx] = np.column_stack([eom, bounds, lstar, primal, dual, gap, activation])
+    for column, measured in enumerate((eom, bounds, lstar, primal, dual, gap, activation)):
+        values[rows, column] = measured
     return unverified

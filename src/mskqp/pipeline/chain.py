@@ -110,7 +110,7 @@ class SolverChain:
         batch = problem.batch(form)
         F = batch.frames
         todo = np.arange(F)
-        warm = np.full((F, batch.n), np.nan)  # accepted answers, the warm starts of retries
+        warm = None  # accepted answers, the warm starts of the retries
         run = None
         for i, (name, solver) in enumerate(zip(self.labels, self.solvers)):
             answers = solver.solve_batch(batch, todo, warm)
@@ -124,11 +124,13 @@ class SolverChain:
                                answers.iterations, answers.seconds, {})
             else:
                 self._take(run, todo, name, answers, checks)
-            failed = todo[~checks.ok[todo]]
-            accepted = np.setdiff1d(todo, failed)
-            warm[accepted] = answers.x[accepted]
+            rejected = ~checks.ok[todo]
+            failed, accepted = todo[rejected], todo[~rejected]
             if i + 1 == len(self.solvers) or not len(failed):
                 break
+            if warm is None:
+                warm = np.full((F, batch.n), np.nan)
+            warm[accepted] = answers.x[accepted]
             for k in map(int, failed):
                 run.rejected[k] = (*run.rejected.get(k, ()),
                                    Attempt(name, "; ".join(checks.failures[k]),

@@ -193,8 +193,9 @@ class StaticOptimization:
         if form not in self._batches:
             blocks = self.blocks(form)
 
-            def stack(name: str) -> np.ndarray:
-                return np.concatenate([getattr(b, name) for b in blocks], axis=-1)
+            def stack(name: str) -> np.ndarray:  # C order: the batched solves read rows
+                return np.ascontiguousarray(np.concatenate([getattr(b, name) for b in blocks],
+                                                           axis=-1))
 
             self._batches[form] = QPBatch(stack("p"), stack("q"), stack("columns"),
                                           self.y_star if form == "reduced" else self.c,

@@ -23,14 +23,17 @@ from .dual_newton import regular_psd, spd_solve
 from .problem import QPBatch
 
 
-def error_bound(Q: QPBatch, x: np.ndarray, mu: np.ndarray, z: np.ndarray) -> np.ndarray:
+def error_bound(Q: QPBatch, x: np.ndarray, mu: np.ndarray, z: np.ndarray,
+                balance: np.ndarray | None = None) -> np.ndarray:
     """The bound (F,) on max |x - x*| of answers x (F, n), μ (F, me), z (F, n) to ``Q``
-    (equality rows only: the batch must have no inequality rows)."""
+    (equality rows only: the batch must have no inequality rows); ``balance``: A x - b, when
+    the caller has it."""
     if Q.G is not None:
         raise ValueError("the a-posteriori bound covers equality-constrained QPs only")
     with np.errstate(invalid="ignore", over="ignore"):
         finite = np.isfinite(x).all(axis=1) & np.isfinite(mu).all(axis=1)
-        balance = np.einsum("fen,fn->fe", Q.A, x) - Q.b
+        if balance is None:
+            balance = np.einsum("fen,fn->fe", Q.A, x) - Q.b
         free = (z == 0) & ~Q.pinned  # pinned variables (lb = ub) cannot move
         premises = ((~(z < 0) | (x == Q.lb)) & (~(z > 0) | (x == Q.ub))).all(axis=1)
         Af = Q.A * free[:, None, :]

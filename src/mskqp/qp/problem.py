@@ -136,6 +136,13 @@ class QPBatch:
         return self.lb == self.ub
 
     @cached_property
+    def support(self) -> tuple[np.ndarray, np.ndarray]:
+        """(F, n) each: the finite upper and lower bounds, 0 where a bound is infinite (the
+        support function of the box, as the duality gap takes it)."""
+        return (np.where(np.isfinite(self.ub), self.ub, 0.0),
+                np.where(np.isfinite(self.lb), self.lb, 0.0))
+
+    @cached_property
     def inverse_p(self) -> np.ndarray:
         """(F, n): 1/p, and 1 on pinned variables (their curvature may be 0)."""
         return 1.0 / np.where(self.pinned, 1.0, self.p)

@@ -175,7 +175,10 @@ class BackendInfo:
 
 class FrameLoop:
     """The batch answered frame by frame, for solvers that take one frame at a time:
-    subclasses define ``solve(qp, x0)``."""
+    subclasses define ``solve(qp, x0)``. ``setups``: how many times a solver kept between
+    frames was set up (native paths count them; None: set up on every call)."""
+
+    setups: int | None = None
 
     def solve(self, qp: QP, x0: np.ndarray | None = None) -> QPSolution:
         """Solve one frame's ``qp``; ``x0``: the previous frame's answer, if any."""

@@ -64,17 +64,19 @@ def _status(sol: Any) -> str:
     for key in ("status",):
         if key in extras:
             return str(extras[key])
-    info = extras.get("info")
+    # each solver's own info object names its status differently
     for attr in ("status", "status_val"):
-        if info is not None and hasattr(info, attr):
-            return str(getattr(info, attr))
+        value = getattr(extras.get("info"), attr, None)
+        if value is not None:
+            return str(value)
     return "found" if sol.found else "not found"
 
 
 def _iterations(sol: Any, info: Any) -> int:
     for attr in ("iter", "iterations", "iter_ext"):
-        if info is not None and hasattr(info, attr):
-            return int(getattr(info, attr))
+        value = getattr(info, attr, None)
+        if value is not None:
+            return int(value)
     extras = sol.extras if isinstance(sol.extras, dict) else {}
     for key in ("iterations", "iter"):
         if key in extras:  # quadprog gives an array (iterations, constraints dropped)

@@ -124,8 +124,9 @@ def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
     solver = make_solver(config.spec)
     answers = solver.solve_batch(data.batch, np.arange(data.batch.frames))
     # a native path counts its setups; a batch is set up once, the qpsolvers path every frame
-    once = known_backends()[config.solver].batch
-    return answers, getattr(solver, "setups", 1 if once else data.batch.frames)
+    if solver.setups is not None:
+        return answers, solver.setups
+    return answers, 1 if known_backends()[config.solver].batch else data.batch.frames
 
 
 def run_config(config: Config, data: CaseData,

@@ -1,0 +1,445 @@
+"""OpenSim models as mskqp's model engine (``mskqp.osim``), checked against OpenSim 4.6 itself,
+against published muscle curves and forward dynamics, and against OpenSim's own
+StaticOptimization on arm26, whose per-frame problem is rebuilt from the engine and solved
+exactly."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support import opensim_or_skip
+
+from mskqp.errors import MskqpError
+from mskqp.io.storage import read_storage
+from mskqp.osim import OsimModel
+from mskqp.qp.exact import error_bound, exact_solve
+from mskqp.qp.problem import QP, residuals
+
+DATA = Path(__file__).parent / "data"
+ARM26 = DATA / "arm26" / "arm26.osim"
+ARM26_IK = DATA / "arm26" / "arm26_InverseKinematics.mot"
+GEOMETRY_TOL = 1e-9  # m: moment arms and l_MT against OpenSim's own calls
+
+
+@pytest.fixture(scope="module")
+def osim():
+    return opensim_or_skip()
+
+
+@pytest.fixture(scope="module")
+def arm26(osim) -> OsimModel:
+    return OsimModel(ARM26)
+
+
+def sampled_poses(model: OsimModel, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` random coordinates within the model's ranges and random speeds (free coordinates)."""
+    rng = np.random.default_rng(seed)
+    free = [c for c in model.coordinates if c.status == "free"]
+    lo, hi = np.array([c.range for c in free]).T
+    return rng.uniform(lo, hi, (n, len(free))), rng.normal(0.0, 2.0, (n, len(free)))
+
+
+def opensim_geometry(osim, path: Path, names, q, u, time_s=None, **files):
+    """l_MT, v_MT, computeMomentArm and calcInextensibleTendonActiveFiberForce from a model
+    posed coordinate by coordinate (OpenSim's own calls, no mskqp code)."""
+    model = osim.Model(str(path))
+    for force in files.get("forces", ()):
+        model.addForce(force)
+    state = model.initSystem()
+    coords = [model.getCoordinateSet().get(n) for n in names]
+    muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
+    n = len(q)
+    out = {k: np.zeros((n, len(muscles))) for k in ("l_mt", "v_mt", "capacity")}
+    out["moment_arm"] = np.zeros((n, len(muscles), len(coords)))
+    for f in range(n):
+        state.setTime(0.0 if time_s is None else float(time_s[f]))
+        for c, value, speed in zip(coords, q[f], u[f]):
+            c.setValue(state, float(value), False)
+            c.setSpeedValue(state, float(speed))
+        model.realizeVelocity(state)
+        for i, mu in enumerate(muscles):
+            out["l_mt"][f, i] = mu.getLength(state)
+            out["v_mt"][f, i] = mu.getLengtheningSpeed(state)
+            out["capacity"][f, i] = mu.calcInextensibleTendonActiveFiberForce(state, 1.0)
+            for d, c in enumerate(coords):
+                out["moment_arm"][f, i, d] = mu.computeMomentArm(state, c)
+    return out
+
+
+# ----- the model's description -----------------------------------------------------------
+
+
+def test_arm26_is_described_as_its_file_says(arm26):
+    root = ET.parse(ARM26).getroot()
+    assert arm26.name == "arm26"
+    assert [(c.name, c.motion, c.status) for c in arm26.coordinates] == [
+        ("r_shoulder_elev", "rotational", "free"), ("r_elbow_flex", "rotational", "free")]
+    assert arm26.free == ("r_shoulder_elev", "r_elbow_flex")
+    elements = root.findall(".//Thelen2003Muscle")
+    assert [m.name for m in arm26.muscles] == [e.get("name") for e in elements]
+    for muscle, e in zip(arm26.muscles, elements):
+        assert muscle.kind == "Thelen2003Muscle"
+        for attr, tag in (("max_isometric_force", "max_isometric_force"),
+                          ("optimal_fiber_length", "optimal_fiber_length"),
+                          ("tendon_slack_length", "tendon_slack_length"),
+                          ("pennation_angle", "pennation_angle_at_optimal"),
+                          ("max_contraction_velocity", "max_contraction_velocity")):
+            assert getattr(muscle, attr) == float(e.find(tag).text)
+        # Thelen2003Muscle's control bounds when the file sets none: [0.01, 1]
+        assert (muscle.min_control, muscle.max_control) == (0.01, 1.0)
+    # the triceps' long head and the biceps cross shoulder and elbow; the others the elbow only
+    spans = {m.name: m.spans for m in arm26.muscles}
+    both = ("r_shoulder_elev", "r_elbow_flex")
+    assert spans == {"TRIlong": both, "TRIlat": ("r_elbow_flex",), "TRImed": ("r_elbow_flex",),
+                     "BIClong": both, "BICshort": both, "BRA": ("r_elbow_flex",)}
+    assert arm26.actuators == ()
+
+
+# ----- per-frame data against OpenSim's own calls ----------------------------------------
+
+
+def test_geometry_and_capacity_match_opensims_own_calls(osim, arm26):
+    ik = read_storage(ARM26_IK)
+    q_ik = ik.data[::10]
+    q_rand, u_rand = sampled_poses(arm26, 40, seed=3)
+    q = np.vstack([q_ik, q_rand])
+    u = np.vstack([np.gradient(ik.data, ik.time, axis=0)[::10], u_rand])
+    frames = arm26.frames(np.zeros(len(q)), arm26.free, q, u, np.zeros_like(q))
+    ref = opensim_geometry(osim, ARM26, arm26.free, q, u)
+    assert np.max(np.abs(frames.l_mt - ref["l_mt"])) <= GEOMETRY_TOL
+    assert np.max(np.abs(frames.moment_arm - ref["moment_arm"])) <= GEOMETRY_TOL
+    assert np.max(np.abs(frames.v_mt - ref["v_mt"])) <= GEOMETRY_TOL
+    F0 = np.array([m.max_isometric_force for m in arm26.muscles])
+    assert np.max(np.abs(frames.capacity - ref["capacity"]) / F0) <= 1e-12
+
+
+def test_path_length_differences_are_not_opensims_moment_arms_where_paths_wrap(osim, arm26):
+    """Why the engine does not difference path lengths: where a wrap surface carries the
+    biceps' long head, OpenSim's moment arm (the force of a unit tension) is not -∂l/∂q,
+    by far more than the differencing error; elsewhere the two agree."""
+    elbow = 0.72316635
+    shoulder = np.array([0.30, 0.40, 0.50, 0.60, 0.70, 0.80])
+    h = 1e-6
+    q = np.column_stack([shoulder, np.full(6, elbow)])
+    z = np.zeros_like(q)
+    up, down, at = (arm26.frames(np.zeros(6), arm26.free, q + dq, z, z)
+                    for dq in ([h, 0.0], [-h, 0.0], [0.0, 0.0]))
+    biclong = [m.name for m in arm26.muscles].index("BIClong")
+    difference = -(up.l_mt[:, biclong] - down.l_mt[:, biclong]) / (2 * h)
+    gap = np.abs(difference - at.moment_arm[:, biclong, 0])
+    assert np.all(gap[:3] > 1e-4)  # wrapped over the humeral head
+    assert np.all(gap[3:] < 1e-7)  # free of it
+
+
+def test_capacity_and_passive_force_follow_thelens_published_curves(arm26):
+    """At rest (v = 0, so f_V = 1), with the rigid tendon's fixed-width pennation geometry:
+    f̂ = F0 exp(-(l̃-1)²/γ) cos α and p = F0 (exp(k_PE (l̃-1)/ε0) - 1)/(exp(k_PE) - 1) cos α
+    for l̃ > 1 (0 below), Thelen (2003), with the model's γ = KshapeActive, k_PE = KshapePassive
+    and ε0 = FmaxMuscleStrain."""
+    root = ET.parse(ARM26).getroot()
+    elements = root.findall(".//Thelen2003Muscle")
+    gamma, k_pe, e0 = (np.array([float(e.find(tag).text) for e in elements])
+                       for tag in ("KshapeActive", "KshapePassive", "FmaxMuscleStrain"))
+    q, _ = sampled_poses(arm26, 300, seed=1)
+    z = np.zeros_like(q)
+    frames = arm26.frames(np.zeros(len(q)), arm26.free, q, z, z)
+    F0, l0, ls, a0 = (np.array([getattr(m, a) for m in arm26.muscles]) for a in (
+        "max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "pennation_angle"))
+    along = frames.l_mt - ls
+    fiber = np.hypot(along, l0 * np.sin(a0))
+    cos_alpha, stretch = along / fiber, fiber / l0
+    assert stretch.max() > 1.5  # the passive curve is exercised
+    capacity = F0 * np.exp(-((stretch - 1) ** 2) / gamma) * cos_alpha
+    passive = np.where(stretch > 1, np.expm1(k_pe * (stretch - 1) / e0) / np.expm1(k_pe), 0.0)
+    assert np.max(np.abs(frames.capacity - capacity) / F0) <= 1e-12
+    assert np.max(np.abs(frames.passive - F0 * passive * cos_alpha) / F0) <= 1e-12
+
+
+ACTUATORS_XML = """<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="40600">
+  <ForceSet name="reserves">
+    <objects>
+{}
+    </objects>
+  </ForceSet>
+</OpenSimDocument>
+"""
+RESERVE = """      <CoordinateActuator name="{0}_reserve">
+        <coordinate>{0}</coordinate>
+        <optimal_force>{1}</optimal_force>
+        <min_control>-inf</min_control>
+        <max_control>inf</max_control>
+      </CoordinateActuator>"""
+
+
+def reserves_file(folder: Path, coordinates, optimal_force: float = 1.0) -> Path:
+    path = folder / "reserves.xml"
+    path.write_text(ACTUATORS_XML.format("\n".join(RESERVE.format(c, optimal_force)
+                                                   for c in coordinates)))
+    return path
+
+
+def test_inverse_dynamics_is_undone_by_opensims_forward_dynamics(osim, tmp_path):
+    """τ applied by coordinate actuators to the model without its muscles gives back u̇: the
+    forward dynamics of OpenSim (Simbody's articulated-body solve, not its inverse)."""
+    model = OsimModel(ARM26, actuators=reserves_file(tmp_path, ("r_shoulder_elev",
+                                                                "r_elbow_flex")))
+    assert [a.acts_on for a in model.actuators] == ["coordinate r_shoulder_elev",
+                                                    "coordinate r_elbow_flex"]
+    assert not any(a.residual for a in model.actuators)
+    q, u = sampled_poses(model, 20, seed=5)
+    udot = np.random.default_rng(6).normal(0.0, 10.0, q.shape)
+    frames = model.frames(np.zeros(len(q)), model.free, q, u, udot)
+    assert np.array_equal(frames.actuator_arm, np.broadcast_to(np.eye(2), (20, 2, 2)))
+    fresh = osim.Model(str(ARM26))
+    for i in range(2):
+        reserve = osim.CoordinateActuator(model.free[i])
+        reserve.setName(f"drive{i}")
+        reserve.setOptimalForce(1.0)
+        fresh.addForce(reserve)
+    state = fresh.initSystem()
+    muscles = fresh.getMuscles()
+    for i in range(muscles.getSize()):
+        muscles.get(i).setAppliesForce(state, False)
+    drives = [osim.ScalarActuator.safeDownCast(fresh.getForceSet().get(f"drive{i}"))
+              for i in range(2)]
+    coords = [fresh.getCoordinateSet().get(n) for n in model.free]
+    for f in range(len(q)):
+        for c, value, speed in zip(coords, q[f], u[f]):
+            c.setValue(state, float(value), False)
+            c.setSpeedValue(state, float(speed))
+        for drive, tau in zip(drives, frames.tau[f]):
+            drive.overrideActuation(state, True)
+            drive.setOverrideActuation(state, float(tau))
+        fresh.realizeAcceleration(state)
+        accel = [c.getAccelerationValue(state) for c in coords]
+        assert np.allclose(accel, udot[f], rtol=1e-9, atol=1e-9)
+
+
+# ----- bad input: one line each ----------------------------------------------------------
+
+
+def one_line(exc: pytest.ExceptionInfo) -> str:
+    text = str(exc.value)
+    assert "\n" not in text and text
+    return text
+
+
+def test_a_model_opensim_cannot_load_is_one_line_with_opensims_reason(osim, tmp_path):
+    broken = tmp_path / "broken.osim"
+    broken.write_text(ARM26.read_text().replace("<mass>1.8", "<mass>-1.8", 1))
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(broken)
+    text = one_line(exc)
+    assert text.startswith(f"{broken}: OpenSim cannot load the model: ")
+    assert "negative mass" in text and "Thrown at" not in text
+    truncated = tmp_path / "truncated.osim"
+    truncated.write_text(ARM26.read_text()[:3000])
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(truncated)
+    assert "Failed to load the Xml file" in one_line(exc)
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(tmp_path / "missing.osim")
+    assert one_line(exc) == f"{tmp_path / 'missing.osim'}: no such model file"
+
+
+def test_without_opensim_the_error_names_the_extra(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "opensim", None)  # simulates the package not installed
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(ARM26)
+    assert "pip install 'mskqp[opensim]'" in one_line(exc)
+
+
+def test_motion_columns_must_name_the_models_coordinates(arm26):
+    q = np.zeros((3, 2))
+    with pytest.raises(MskqpError) as exc:
+        arm26.frames(np.zeros(3), ["r_shoulder_elev"], q[:, :1], q[:, :1], q[:, :1],
+                     source="walk.mot")
+    assert one_line(exc) == ("walk.mot: the motion lacks free coordinate 'r_elbow_flex' of "
+                             "model 'arm26' (or has NaN in it)")
+    with pytest.raises(MskqpError) as exc:
+        arm26.frames(np.zeros(3), ["r_shoulder_elev", "knee_angle"], q, q, q, source="walk.mot")
+    assert one_line(exc).startswith("walk.mot: column 'knee_angle' names no coordinate of model "
+                                    "'arm26' (coordinates: r_shoulder_elev, r_elbow_flex)")
+    # state paths name coordinates too
+    paths = ["/jointset/r_shoulder/r_shoulder_elev/value", "/jointset/r_elbow/r_elbow_flex/value"]
+    assert arm26.frames(np.zeros(3), paths, q, q, q).l_mt.shape == (3, 6)
+
+
+def test_a_locked_coordinate_must_hold_still(osim, tmp_path):
+    text = ARM26.read_text()
+    locked = tmp_path / "locked.osim"
+    marker = '<Coordinate name="r_shoulder_elev">'
+    start = text.index(marker)
+    end = text.index("<locked>false</locked>", start)
+    locked.write_text(text[:end] + "<locked>true</locked>" + text[end + 22:])
+    model = OsimModel(locked)
+    assert [c.status for c in model.coordinates] == ["locked", "free"]
+    assert model.free == ("r_elbow_flex",)
+    assert [m.spans for m in model.muscles][0] == ("r_elbow_flex",)
+    q = np.column_stack([np.linspace(0.0, 0.1, 4), np.linspace(0.2, 1.0, 4)])
+    with pytest.raises(MskqpError) as exc:
+        model.frames(np.zeros(4), ["r_shoulder_elev", "r_elbow_flex"], q, q, q, source="m.mot")
+    assert one_line(exc) == ("m.mot: coordinate 'r_shoulder_elev' is locked in the model but "
+                             "moves in the motion (by 0.1); unlock it or hold it still")
+    # held still (or left out) it is fine, and the moment arms about the elbow are arm26's
+    frames = model.frames(np.zeros(4), ["r_elbow_flex"], q[:, 1:], q[:, 1:] * 0, q[:, 1:] * 0)
+    free = OsimModel(ARM26).frames(np.zeros(4), ["r_shoulder_elev", "r_elbow_flex"],
+                                   np.column_stack([np.zeros(4), q[:, 1]]), q * 0, q * 0)
+    assert np.max(np.abs(frames.moment_arm[:, :, 0] - free.moment_arm[:, :, 1])) <= 1e-12
+
+
+def test_a_muscle_class_without_a_rigid_tendon_capacity_is_refused(osim, tmp_path):
+    text = ARM26.read_text()
+    start = text.index('<Thelen2003Muscle name="BRA">')
+    end = text.index("</Thelen2003Muscle>", start)
+    old = tmp_path / "schutte.osim"
+    old.write_text(text[:start] + text[start:end].replace("Thelen2003Muscle",
+                                                          "Schutte1993Muscle_Deprecated")
+                   + "</Schutte1993Muscle_Deprecated>" + text[end + len("</Thelen2003Muscle>"):])
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(old)
+    assert one_line(exc).startswith(f"{old}: BRA: OpenSim's Schutte1993Muscle_Deprecated has no "
+                                    "rigid-tendon capacity; use one of Thelen2003Muscle")
+
+
+# ----- OpenSim's StaticOptimization on arm26, rebuilt and solved exactly ------------------
+
+
+def storage_arrays(storage) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """time (rows,), labels and data (rows, labels) of an OpenSim Storage in memory."""
+    labels = storage.getColumnLabels()
+    labels = [labels.get(i) for i in range(1, labels.getSize())]
+    time_s = np.zeros(storage.getSize())
+    data = np.zeros((storage.getSize(), len(labels)))
+    for i in range(storage.getSize()):
+        row = storage.getStateVector(i)
+        time_s[i] = row.getTime()
+        values = row.getData()
+        assert values.getSize() == len(labels)
+        data[i] = [values.get(j) for j in range(values.getSize())]
+    return time_s, labels, data
+
+
+def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpass: float,
+                            **files) -> dict:
+    """OpenSim's AnalyzeTool with a StaticOptimization as its tutorial sets it up (model force
+    set, activation exponent 2, muscle physiology, the coordinates low-pass filtered,
+    convergence 1e-6), from a setup file as the GUI and ``opensim-cmd`` run it. Returns its
+    activations and forces at its time stamps, the states it analysed (q, u) and the
+    accelerations its constraints target: the time derivative of the quintic GCV splines
+    through those states (StaticOptimization::begin makes GCVSplineSet(5, states) and
+    constructStorage(1)), here made by the same OpenSim classes."""
+    for path in (model, motion, *files.values()):
+        shutil.copy(path, folder)
+    tool = osim.AnalyzeTool()
+    tool.setName(model.stem)
+    tool.setModelFilename(model.name)
+    tool.setCoordinatesFileName(motion.name)
+    tool.setLowpassCutoffFrequency(lowpass)
+    if "actuators" in files:
+        names = osim.ArrayStr()
+        names.append(files["actuators"].name)
+        tool.setForceSetFiles(names)
+    if "loads" in files:
+        tool.setExternalLoadsFileName(files["loads"].name)
+    storage = osim.Storage(str(motion))
+    tool.setInitialTime(storage.getFirstTime())
+    tool.setFinalTime(storage.getLastTime())
+    tool.setResultsDir("results")
+    tool.setOutputPrecision(16)
+    so = osim.StaticOptimization()
+    so.setUseModelForceSet(True)
+    so.setActivationExponent(2)
+    so.setUseMusclePhysiology(True)
+    so.setConvergenceCriterion(1e-6)
+    so.setStartTime(storage.getFirstTime())
+    so.setEndTime(storage.getLastTime())
+    tool.updAnalysisSet().cloneAndAppend(so)
+    setup = folder / "setup.xml"
+    tool.printToXML(str(setup))
+    run = osim.AnalyzeTool(str(setup), True)
+    assert run.run()
+    done = osim.StaticOptimization.safeDownCast(
+        run.getModel().getAnalysisSet().get("StaticOptimization"))
+    t, actuators, activation = storage_arrays(done.getActivationStorage())
+    t_force, force_labels, force = storage_arrays(done.getForceStorage())
+    assert np.array_equal(t_force, t)
+    states = run.getStatesStorage()
+    t_states, labels, values = storage_arrays(states)
+    t_rates, rate_labels, rates = storage_arrays(osim.GCVSplineSet(5, states).constructStorage(1))
+    rows, rate_rows = np.searchsorted(t_states, t), np.searchsorted(t_rates, t)
+    assert np.array_equal(t_states[rows], t) and np.array_equal(t_rates[rate_rows], t)
+    return {"time": t, "actuators": actuators, "activation": activation,
+            "force": force[:, [force_labels.index(a) for a in actuators]],
+            "states": (labels, values[rows]), "rates": (rate_labels, rates[rate_rows])}
+
+
+def opensim_kinematics(model: OsimModel, run: dict):
+    """The q, u and u̇ OpenSim's StaticOptimization worked with, per coordinate of ``model``."""
+    labels, values = run["states"]
+    rate_labels, rates = run["rates"]
+    columns = [f"/jointset/{c.joint}/{c.name}/" for c in model.coordinates]
+    q = values[:, [labels.index(c + "value") for c in columns]]
+    u = values[:, [labels.index(c + "speed") for c in columns]]
+    udot = rates[:, [rate_labels.index(c + "speed") for c in columns]]
+    return [c.name for c in model.coordinates], q, u, udot
+
+
+def exact_reference(model: OsimModel, frames, activation: np.ndarray) -> dict:
+    """The exact optimum of OpenSim's per-frame problem: min Σ x² (activations and actuator
+    controls alike, activation exponent 2) subject to the moment balance without passive
+    force (StaticOptimization overrides each actuator's force with control × f̂), within the
+    min/max controls."""
+    X, y = frames.balance(passive=False)
+    lb, ub = model.bounds()
+    n = X.shape[2]
+    x, kkt, bounds = [], [], []
+    for f in range(len(frames.time)):
+        qp = QP(2.0 * np.eye(n), np.zeros(n), X[f], y[f], lb, ub)
+        sol = exact_solve(qp, guess=activation[f])
+        assert sol.found, sol.status
+        x.append(sol.x)
+        kkt.append(residuals(qp, sol))
+        bounds.append(error_bound(qp, sol))
+    return {"x": np.array(x), "X": X, "y": y, "error_bound": np.array(bounds),
+            **{k: np.array([r[k] for r in kkt]) for k in ("primal", "dual", "gap")}}
+
+
+@pytest.fixture(scope="module")
+def arm26_opensim(osim, tmp_path_factory):
+    run = run_static_optimization(osim, tmp_path_factory.mktemp("arm26_so"), ARM26, ARM26_IK,
+                                  lowpass=6.0)
+    model = OsimModel(ARM26)
+    names, q, u, udot = opensim_kinematics(model, run)
+    frames = model.frames(run["time"], names, q, u, udot)
+    return model, run, frames, exact_reference(model, frames, run["activation"])
+
+
+def test_opensims_static_optimization_of_arm26_is_the_rebuilt_problem(arm26_opensim):
+    model, run, frames, exact = arm26_opensim
+    assert run["actuators"] == [m.name for m in model.muscles]
+    assert len(run["time"]) == 121
+    # the capacity OpenSim used is its force over its activation: the engine's, to rounding
+    used = run["force"] / run["activation"]
+    assert np.max(np.abs(used - frames.capacity) / frames.capacity) <= 1e-12
+    # OpenSim's activations satisfy the rebuilt moment balance (its constraints are on the
+    # accelerations: the same equations times the mass matrix)
+    balance = np.einsum("fdi,fi->fd", exact["X"], run["activation"]) - exact["y"]
+    assert np.max(np.abs(balance)) <= 1e-9  # N·m, against moments of about 1 N·m
+    # ... and reach no lower objective than the exact optimum, which they approach
+    objective = (run["activation"] ** 2).sum(axis=1) - (exact["x"] ** 2).sum(axis=1)
+    assert objective.min() >= -1e-12 and objective.max() <= 1e-5
+
+
+def test_the_exact_optimum_is_within_1e_3_of_opensims_activations(arm26_opensim):
+    model, run, frames, exact = arm26_opensim
+    gap = np.max(np.abs(exact["x"] - run["activation"]), axis=0)
+    assert np.all(gap <= 1e-3), dict(zip(frames.muscles, gap))
+    assert max(exact["primal"].max(), exact["dual"].max(), exact["gap"].max()) <= 1e-12
+    assert exact["error_bound"].max() <= 1e-12

@@ -16,7 +16,7 @@ from support import opensim_or_skip
 
 from mskqp.errors import MskqpError
 from mskqp.io.storage import read_storage
-from mskqp.osim import OsimModel
+from mskqp.osim import RIGID_TENDON_CLASSES, OsimModel
 from mskqp.qp.exact import error_bound, exact_solve
 from mskqp.qp.problem import QP, residuals
 
@@ -158,6 +158,72 @@ def test_capacity_and_passive_force_follow_thelens_published_curves(arm26):
     passive = np.where(stretch > 1, np.expm1(k_pe * (stretch - 1) / e0) / np.expm1(k_pe), 0.0)
     assert np.max(np.abs(frames.capacity - capacity) / F0) <= 1e-12
     assert np.max(np.abs(frames.passive - F0 * passive * cos_alpha) / F0) <= 1e-12
+
+
+def pendulum(osim, folder: Path, kind: str, rigid: bool) -> Path:
+    """A pin-jointed link pulled by one muscle of class ``kind`` (rigid: its tendon ignored
+    by the class itself, where the class can)."""
+    model = osim.Model()
+    model.setName("pendulum")
+    link = osim.Body("link", 1.0, osim.Vec3(0, -0.25, 0), osim.Inertia(0.01))
+    model.addBody(link)
+    model.addJoint(osim.PinJoint("pin", model.getGround(), osim.Vec3(0), osim.Vec3(0), link,
+                                 osim.Vec3(0), osim.Vec3(0)))
+    muscle = getattr(osim, kind)()
+    muscle.setName("muscle")
+    muscle.setMaxIsometricForce(500.0)
+    muscle.setOptimalFiberLength(0.1)
+    muscle.setTendonSlackLength(0.15)
+    muscle.setPennationAngleAtOptimalFiberLength(0.2)
+    if rigid:
+        muscle.set_ignore_tendon_compliance(True)
+    muscle.addNewPathPoint("origin", model.getGround(), osim.Vec3(0.05, 0.05, 0))
+    muscle.addNewPathPoint("insertion", link, osim.Vec3(0.05, -0.25, 0))
+    model.addForce(muscle)
+    model.finalizeConnections()
+    path = folder / f"{kind}.osim"
+    model.printToXML(str(path))
+    return path
+
+
+# the classes that can ignore their tendon's compliance themselves
+SELF_RIGID = ("Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "MeyerFregly2016Muscle")
+
+
+@pytest.mark.parametrize("kind", RIGID_TENDON_CLASSES)
+def test_every_rigid_tendon_class_gives_opensims_capacity_and_passive_force(osim, kind,
+                                                                             tmp_path):
+    """Capacity against OpenSim's call on a freshly posed model, whatever the fiber state;
+    passive force against OpenSim's own rigid-tendon passive force: the class's with its tendon
+    ignored, RigidTendonMuscle's, and for the others the curves they share (Thelen's is
+    checked against its published form above; Millard's acceleration muscle has the
+    equilibrium muscle's default fiber force-length curve)."""
+    path = pendulum(osim, tmp_path, kind, rigid=kind in SELF_RIGID)
+    model = OsimModel(path)
+    q = np.linspace(-1.0, 2.5, 15)[:, None]
+    u = np.full_like(q, 0.3)
+    frames = model.frames(np.zeros(15), ["pin_coord_0"], q, u, np.zeros_like(q))
+    assert frames.passive.max() > 100.0 and frames.capacity.min() >= 0.0
+    fresh = osim.Model(str(path))
+    state = fresh.initSystem()
+    muscle = getattr(osim, kind).safeDownCast(fresh.getMuscles().get(0))
+    coordinate = fresh.getCoordinateSet().get(0)
+    capacity, passive = np.zeros(15), np.full(15, np.nan)
+    for f in range(15):
+        coordinate.setValue(state, float(q[f, 0]))
+        coordinate.setSpeedValue(state, float(u[f, 0]))
+        fresh.realizeDynamics(state)
+        capacity[f] = muscle.calcInextensibleTendonActiveFiberForce(state, 1.0)
+        if kind in SELF_RIGID:
+            passive[f] = muscle.getPassiveFiberElasticForceAlongTendon(state)
+        elif kind == "RigidTendonMuscle":
+            passive[f] = muscle.getPassiveFiberForceAlongTendon(state)
+    assert np.max(np.abs(frames.capacity[:, 0] - capacity)) <= 1e-9
+    if kind == "Millard2012AccelerationMuscle":
+        twin = OsimModel(pendulum(osim, tmp_path, "Millard2012EquilibriumMuscle", rigid=True))
+        passive = twin.frames(np.zeros(15), ["pin_coord_0"], q, u, np.zeros_like(q)).passive[:, 0]
+    if kind != "Thelen2003Muscle":
+        assert np.max(np.abs(frames.passive[:, 0] - passive)) <= 1e-9
 
 
 ACTUATORS_XML = """<?xml version="1.0" encoding="UTF-8" ?>

@@ -54,8 +54,8 @@ EXTRA = "pip install 'mskqp[opensim]'"
 RIGID_TENDON_CLASSES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle",
                         "Millard2012AccelerationMuscle", "DeGrooteFregly2016Muscle",
                         "MeyerFregly2016Muscle", "RigidTendonMuscle")
-# Muscle classes whose passive curve is read from the fiber-length state set to its
-# rigid-tendon value (they expose no curve of their own).
+# Muscle classes whose passive force-length multiplier is read with their fiber-length state
+# set to its rigid-tendon value (they expose no curve of their own).
 _FIBER_STATE_PASSIVE = ("Thelen2003Muscle", "Millard2012AccelerationMuscle")
 LOCKED_TOLERANCE = 1e-9  # rad or m: a locked coordinate's motion may vary this much
 STAGES = ("state", "lengths", "moment_arms", "capacity", "actuators", "inverse_dynamics")
@@ -525,14 +525,13 @@ class OsimModel:
         mu, kind = self._muscles[i], self.muscles[i].kind
         if kind in _FIBER_STATE_PASSIVE:
             mu.setFiberLength(self._geometry, length)
+        if kind in (*_FIBER_STATE_PASSIVE, "RigidTendonMuscle"):
             return float(mu.getPassiveForceMultiplier(self._geometry))
         if kind == "Millard2012EquilibriumMuscle":
             return float(mu.getFiberForceLengthCurve().calcValue(norm_length))
-        if kind in ("DeGrooteFregly2016Muscle", "MeyerFregly2016Muscle"):
-            return 0.0 if mu.get_ignore_passive_fiber_force() else \
-                float(mu.calcPassiveForceMultiplier(norm_length))
-        curve = mu.get_passive_force_length_curve()  # RigidTendonMuscle
-        return float(curve.calcValue(self._osim.Vector(1, norm_length)))
+        # DeGrooteFregly2016Muscle, MeyerFregly2016Muscle
+        return 0.0 if mu.get_ignore_passive_fiber_force() else \
+            float(mu.calcPassiveForceMultiplier(norm_length))
 
     def columns(self, names: Sequence[str], values: np.ndarray, in_degrees: bool) -> np.ndarray:
         """``values`` (F, len(names)) in model units: rotational columns converted from degrees

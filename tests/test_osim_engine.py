@@ -5,6 +5,7 @@ exactly."""
 
 from __future__ import annotations
 
+import math
 import shutil
 import sys
 import xml.etree.ElementTree as ET
@@ -427,6 +428,11 @@ def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpa
     so.setStartTime(storage.getFirstTime())
     so.setEndTime(storage.getLastTime())
     tool.updAnalysisSet().cloneAndAppend(so)
+    reporter = osim.StatesReporter()
+    reporter.setInDegrees(False)
+    reporter.setStartTime(storage.getFirstTime())
+    reporter.setEndTime(storage.getLastTime())
+    tool.updAnalysisSet().cloneAndAppend(reporter)
     setup = folder / "setup.xml"
     tool.printToXML(str(setup))
     run = osim.AnalyzeTool(str(setup), True)
@@ -436,6 +442,9 @@ def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpa
     t, actuators, activation = storage_arrays(done.getActivationStorage())
     t_force, force_labels, force = storage_arrays(done.getForceStorage())
     assert np.array_equal(t_force, t)
+    reported = osim.StatesReporter.safeDownCast(
+        run.getModel().getAnalysisSet().get("StatesReporter"))
+    t_reported, reported_labels, reported_values = storage_arrays(reported.getStatesStorage())
     states = run.getStatesStorage()
     t_states, labels, values = storage_arrays(states)
     t_rates, rate_labels, rates = storage_arrays(osim.GCVSplineSet(5, states).constructStorage(1))
@@ -443,12 +452,17 @@ def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpa
     assert np.array_equal(t_states[rows], t) and np.array_equal(t_rates[rate_rows], t)
     return {"time": t, "actuators": actuators, "activation": activation,
             "force": force[:, [force_labels.index(a) for a in actuators]],
-            "states": (labels, values[rows]), "rates": (rate_labels, rates[rate_rows])}
+            "states": (labels, values[rows]), "rates": (rate_labels, rates[rate_rows]),
+            "reported": (t_reported, reported_labels, reported_values)}
 
 
 def opensim_kinematics(model: OsimModel, run: dict):
-    """The q, u and u̇ OpenSim's StaticOptimization worked with, per coordinate of ``model``."""
-    labels, values = run["states"]
+    """The q, u and u̇ OpenSim's StaticOptimization worked with, per coordinate of ``model``:
+    the states as its analyses received them (after the AnalyzeTool's assembly, which moves
+    the coordinates of a constrained model by about 1e-9), the accelerations its constraints
+    target."""
+    t, labels, values = run["reported"]
+    assert np.array_equal(t, run["time"])
     rate_labels, rates = run["rates"]
     columns = [f"/jointset/{c.joint}/{c.name}/" for c in model.coordinates]
     q = values[:, [labels.index(c + "value") for c in columns]]
@@ -468,7 +482,11 @@ def exact_reference(model: OsimModel, frames, activation: np.ndarray) -> dict:
     x, kkt, bounds = [], [], []
     for f in range(len(frames.time)):
         qp = QP(2.0 * np.eye(n), np.zeros(n), X[f], y[f], lb, ub)
-        sol = exact_solve(qp, guess=activation[f])
+        # OpenSim's interior point stops short of its bounds: its near-bound values (within
+        # 1e-3) suggest the active set, which exact_solve then verifies (or enumerates)
+        guess = np.where(activation[f] - lb < 1e-3, lb, np.where(ub - activation[f] < 1e-3, ub,
+                                                                 activation[f]))
+        sol = exact_solve(qp, guess=guess)
         assert sol.found, sol.status
         x.append(sol.x)
         kkt.append(residuals(qp, sol))
@@ -509,3 +527,178 @@ def test_the_exact_optimum_is_within_1e_3_of_opensims_activations(arm26_opensim)
     assert np.all(gap <= 1e-3), dict(zip(frames.muscles, gap))
     assert max(exact["primal"].max(), exact["dual"].max(), exact["gap"].max()) <= 1e-12
     assert exact["error_bound"].max() <= 1e-12
+
+
+def opensim_accelerations(osim, path: Path, names, time_s, q, u, forces: dict[str, np.ndarray],
+                          actuators: Path | None = None, loads: Path | None = None) -> np.ndarray:
+    """u̇ (F, len(names)) by OpenSim's forward dynamics with every actuator's force set to
+    ``forces[name]`` (F,): the quantity OpenSim's StaticOptimization constrains."""
+    model = osim.Model(str(path))
+    if actuators is not None:
+        extra = osim.ForceSet(str(actuators))
+        for i in range(extra.getSize()):
+            model.addForce(extra.get(i).clone())
+    if loads is not None:
+        model.addModelComponent(osim.ExternalLoads(str(loads), True))
+    state = model.initSystem()
+    acts = model.getActuators()
+    acts = [osim.ScalarActuator.safeDownCast(acts.get(i)) for i in range(acts.getSize())]
+    assert sorted(a.getName() for a in acts) == sorted(forces)
+    coords = [model.getCoordinateSet().get(n) for n in names]
+    out = np.zeros((len(time_s), len(names)))
+    for f in range(len(time_s)):
+        state.setTime(float(time_s[f]))
+        for c, value, speed in zip(coords, q[f], u[f]):
+            c.setValue(state, float(value), False)
+            c.setSpeedValue(state, float(speed))
+        for a in acts:
+            a.overrideActuation(state, True)
+            a.setOverrideActuation(state, float(forces[a.getName()][f]))
+        model.realizeAcceleration(state)
+        out[f] = [c.getAccelerationValue(state) for c in coords]
+    return out
+
+
+def test_the_exact_optimum_gives_opensims_target_accelerations(osim, arm26_opensim):
+    """The rebuilt problem is OpenSim's: its exact solution, applied as forces a·f̂ by OpenSim's
+    forward dynamics, gives the accelerations OpenSim's constraints target."""
+    model, run, frames, exact = arm26_opensim
+    names, q, u, udot = opensim_kinematics(model, run)
+    forces = dict(zip(frames.muscles, (exact["x"] * frames.capacity).T))
+    accel = opensim_accelerations(osim, ARM26, names, run["time"], q, u, forces)
+    assert np.max(np.abs(accel - udot)) <= 1e-8 * np.max(np.abs(udot))
+
+
+# ----- the leg: moving and conditional path points, a coupler, a locked joint, external
+# loads and an actuators file (tests/data/leg/build_leg.py) -------------------------------
+
+LEG = DATA / "leg"
+LEG_FILES = {"actuators": LEG / "leg_actuators.xml", "loads": LEG / "leg_external_loads.xml"}
+
+
+@pytest.fixture(scope="module")
+def leg(osim) -> OsimModel:
+    return OsimModel(LEG / "leg.osim", **LEG_FILES)
+
+
+def test_the_leg_is_described_as_built(leg):
+    assert [(c.name, c.motion, c.status) for c in leg.coordinates] == [
+        ("pelvis_tilt", "rotational", "free"), ("pelvis_tx", "translational", "free"),
+        ("pelvis_ty", "translational", "free"), ("hip_flexion", "rotational", "free"),
+        ("knee_angle", "rotational", "free"), ("patella_angle", "rotational", "constrained"),
+        ("ankle_angle", "rotational", "free"), ("mtp_angle", "rotational", "locked")]
+    assert {m.name: (m.kind, m.spans) for m in leg.muscles} == {
+        "glut": ("Thelen2003Muscle", ("hip_flexion",)),
+        "iliopsoas": ("Millard2012EquilibriumMuscle", ("hip_flexion",)),
+        "hamstrings": ("Thelen2003Muscle", ("hip_flexion", "knee_angle")),
+        "vasti": ("DeGrooteFregly2016Muscle", ("knee_angle",)),
+        # inserts on the patella, whose angle follows the knee's
+        "rectus_femoris": ("Thelen2003Muscle", ("hip_flexion", "knee_angle")),
+        "gastrocnemius": ("Millard2012EquilibriumMuscle", ("knee_angle", "ankle_angle")),
+        "tibialis_anterior": ("RigidTendonMuscle", ("ankle_angle",)),
+        "soleus": ("DeGrooteFregly2016Muscle", ("ankle_angle",))}
+    assert [(a.name, a.kind, a.optimal_force, a.min_control, a.max_control, a.residual)
+            for a in leg.actuators] == [
+        ("residual_tilt", "CoordinateActuator", 100.0, -math.inf, math.inf, True),
+        ("residual_ty", "CoordinateActuator", 100.0, -math.inf, math.inf, True),
+        ("residual_fx", "PointActuator", 100.0, -math.inf, math.inf, True),
+        ("reserve_hip_flexion", "CoordinateActuator", 10.0, -math.inf, math.inf, False),
+        ("reserve_knee_angle", "CoordinateActuator", 10.0, -math.inf, math.inf, False),
+        ("reserve_ankle_angle", "CoordinateActuator", 10.0, -math.inf, math.inf, False)]
+    assert leg.actuators[2].acts_on.startswith("body pelvis, point")
+
+
+def leg_poses(model: OsimModel, n: int, seed: int):
+    """Random poses of the leg with the patella where the coupler puts it and the toes locked."""
+    q_free, u_free = sampled_poses(model, n, seed)
+    names = [c.name for c in model.coordinates]
+    q, u = np.zeros((n, len(names))), np.zeros((n, len(names)))
+    for j, name in enumerate(model.free):
+        q[:, names.index(name)], u[:, names.index(name)] = q_free[:, j], u_free[:, j]
+    knee, patella = names.index("knee_angle"), names.index("patella_angle")
+    q[:, patella], u[:, patella] = -0.5 * q[:, knee], -0.5 * u[:, knee]
+    return names, q, u
+
+
+def test_leg_geometry_matches_opensims_own_calls(osim, leg):
+    """Moving and conditional points, a wrap cylinder and a muscle on the coupled patella:
+    OpenSim's computeMomentArm (which follows the coupler) and getLength, to 1e-9."""
+    names, q, u = leg_poses(leg, 60, seed=2)
+    frames = leg.frames(np.zeros(len(q)), names, q, u, np.zeros_like(q))
+    ref = opensim_geometry(osim, LEG / "leg.osim", names, q, u)
+    free = [names.index(n) for n in leg.free]
+    assert np.max(np.abs(frames.l_mt - ref["l_mt"])) <= GEOMETRY_TOL
+    assert np.max(np.abs(frames.moment_arm - ref["moment_arm"][:, :, free])) <= GEOMETRY_TOL
+    assert np.max(np.abs(frames.v_mt - ref["v_mt"])) <= GEOMETRY_TOL
+    assert np.max(np.abs(frames.capacity - ref["capacity"])) <= 1e-9
+    hamstrings = [m.name for m in leg.muscles].index("hamstrings")
+    knee = leg.free.index("knee_angle")
+    flexed = q[:, names.index("knee_angle")] < -0.5  # the conditional via point is on
+    assert flexed.any() and (~flexed).any()
+    assert np.all(frames.moment_arm[:, hamstrings, knee] != 0.0)
+
+
+def test_leg_actuator_arms_are_unit_forces(leg):
+    """Coordinate actuators: 1 on their coordinate. The point actuator pushing the pelvis along
+    ground x: 1 on pelvis_tx and none on the joints below, whatever the pose."""
+    names, q, u = leg_poses(leg, 20, seed=4)
+    frames = leg.frames(np.zeros(len(q)), names, q, u, np.zeros_like(q))
+    expected = np.zeros((6, 6))
+    for k, coordinate in enumerate(("pelvis_tilt", "pelvis_ty", "pelvis_tx", "hip_flexion",
+                                    "knee_angle", "ankle_angle")):
+        expected[k, leg.free.index(coordinate)] = 1.0
+    push = frames.actuator_arm[:, 2]
+    assert np.allclose(push[:, leg.free.index("pelvis_tx")], 1.0, rtol=0, atol=1e-12)
+    assert np.max(np.abs(push[:, 3:])) <= 1e-12  # the hip, knee and ankle do not feel it
+    others = np.delete(frames.actuator_arm, 2, axis=1)
+    assert np.array_equal(others, np.broadcast_to(np.delete(expected, 2, axis=0), others.shape))
+
+
+@pytest.fixture(scope="module")
+def leg_opensim(osim, leg, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("leg_so")
+    shutil.copy(LEG / "leg_grf.mot", folder)
+    run = run_static_optimization(osim, folder, LEG / "leg.osim", LEG / "leg_motion.mot",
+                                  lowpass=6.0, **LEG_FILES)
+    names, q, u, udot = opensim_kinematics(leg, run)
+    frames = leg.frames(run["time"], names, q, u, udot)
+    return run, frames, exact_reference(leg, frames, run["activation"])
+
+
+def test_opensims_static_optimization_of_the_leg_is_the_rebuilt_problem(osim, leg, leg_opensim):
+    run, frames, exact = leg_opensim
+    assert run["actuators"] == [*frames.muscles, *frames.actuators]
+    m = len(frames.muscles)
+    used = run["force"] / run["activation"]
+    assert np.max(np.abs(used[:, :m] - frames.capacity) / frames.capacity) <= 1e-12
+    assert np.max(np.abs(used[:, m:] - frames.optimal_force)) <= 1e-12
+    # the exact optimum, applied by OpenSim's forward dynamics (muscles, residuals, reserves,
+    # the ground reaction and gravity), gives the accelerations OpenSim targets
+    names, q, u, udot = opensim_kinematics(leg, run)
+    scale = np.concatenate([frames.capacity, np.broadcast_to(frames.optimal_force,
+                                                             (len(run["time"]), 6))], axis=1)
+    forces = dict(zip(run["actuators"], (exact["x"] * scale).T))
+    accel = opensim_accelerations(osim, LEG / "leg.osim", names, run["time"], q, u, forces,
+                                  **LEG_FILES)
+    free = [names.index(n) for n in leg.free]
+    assert np.max(np.abs(accel - udot)[:, free]) <= 1e-8 * np.max(np.abs(udot))
+    gap = np.max(np.abs(exact["x"] - run["activation"]), axis=0)
+    assert np.all(gap <= 1e-3), dict(zip(run["actuators"], gap))
+    assert max(exact["primal"].max(), exact["dual"].max(), exact["gap"].max()) <= 1e-12
+
+
+def test_bad_actuator_and_load_files_are_one_line(osim, tmp_path):
+    broken = tmp_path / "actuators.xml"
+    broken.write_text(LEG_FILES["actuators"].read_text()[:400])
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(LEG / "leg.osim", actuators=broken)
+    assert one_line(exc).startswith(f"{broken}: not an OpenSim force set: ")
+    loads = tmp_path / "loads.xml"
+    loads.write_text(LEG_FILES["loads"].read_text().replace(
+        "<applied_to_body>foot", "<applied_to_body>calcn_r"))
+    shutil.copy(LEG / "leg_grf.mot", tmp_path)
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(LEG / "leg.osim", loads=loads)
+    assert one_line(exc) == (f"{loads}: ground_reaction: applied_to_body 'calcn_r' is not a "
+                             "body of the model (bodies: ground, femur, foot, patella, pelvis, "
+                             "tibia, toes)")

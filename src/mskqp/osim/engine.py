@@ -120,7 +120,7 @@ class ActuatorInfo:
     """One actuator that is not a muscle: force = control × ``optimal_force`` (N or N·m), the
     control within [``min_control``, ``max_control``]. ``acts_on``: what it drives (a
     coordinate, or a body with point and direction); ``residual``: it drives a coordinate of
-    a joint to ground with six coordinates, or the body of such a joint."""
+    a joint that translates a body relative to ground (a floating base), or that body."""
 
     name: str
     kind: str
@@ -376,13 +376,15 @@ class OsimModel:
                             residual)
 
     def _root_bodies(self) -> dict[str, str]:
-        """Bodies joined to ground by a joint with six coordinates: body -> joint."""
+        """Bodies joined to ground by a joint that translates them (a floating base, whose
+        actuators are residuals): body -> joint."""
         joints = self._model.getJointSet()
         out = {}
         for i in range(joints.getSize()):
             j = joints.get(i)
-            if (j.getParentFrame().findBaseFrame().getName() == "ground"
-                    and j.numCoordinates() == 6):
+            translates = any(int(j.get_coordinates(k).getMotionType()) == 2
+                             for k in range(j.numCoordinates()))
+            if j.getParentFrame().findBaseFrame().getName() == "ground" and translates:
                 out[j.getChildFrame().findBaseFrame().getName()] = j.getName()
         return out
 

@@ -227,6 +227,38 @@ def test_every_rigid_tendon_class_gives_opensims_capacity_and_passive_force(osim
         assert np.max(np.abs(frames.passive[:, 0] - passive)) <= 1e-9
 
 
+def test_a_function_based_path_spans_what_its_function_reads(osim, tmp_path):
+    """A path given as a length function of coordinates (no points): it spans the coordinates
+    the function reads, and its moment arm is -∂l/∂q, here -(-0.02 m/rad)."""
+    model = osim.Model()
+    model.setName("function_path")
+    upper = osim.Body("upper", 1.0, osim.Vec3(0, -0.25, 0), osim.Inertia(0.01))
+    lower = osim.Body("lower", 1.0, osim.Vec3(0, -0.25, 0), osim.Inertia(0.01))
+    for b in (upper, lower):
+        model.addBody(b)
+    for name, parent, child, at in (("shoulder", model.getGround(), upper, 0.0),
+                                    ("elbow", upper, lower, -0.5)):
+        joint = osim.PinJoint(name, parent, osim.Vec3(0, at, 0), osim.Vec3(0), child,
+                              osim.Vec3(0), osim.Vec3(0))
+        joint.upd_coordinates(0).setName(f"{name}_angle")
+        model.addJoint(joint)
+    muscle = osim.Thelen2003Muscle("flexor", 500.0, 0.1, 0.2, 0.0)
+    path = osim.FunctionBasedPath()
+    path.appendCoordinatePath("/jointset/elbow/elbow_angle")
+    path.setLengthFunction(osim.LinearFunction(-0.02, 0.3))
+    muscle.set_path(path)
+    model.addForce(muscle)
+    model.finalizeConnections()
+    file = tmp_path / "function_path.osim"
+    model.printToXML(str(file))
+    loaded = OsimModel(file)
+    assert loaded.muscles[0].spans == ("elbow_angle",)
+    q = np.array([[0.1, 0.2], [0.3, 0.5], [0.0, 1.0]])
+    frames = loaded.frames(np.zeros(3), loaded.free, q, np.zeros_like(q), np.zeros_like(q))
+    assert np.allclose(frames.l_mt[:, 0], 0.3 - 0.02 * q[:, 1], rtol=0, atol=1e-15)
+    assert np.array_equal(frames.moment_arm[:, 0], np.broadcast_to([0.0, 0.02], (3, 2)))
+
+
 ACTUATORS_XML = """<?xml version="1.0" encoding="UTF-8" ?>
 <OpenSimDocument Version="40600">
   <ForceSet name="reserves">
@@ -702,3 +734,21 @@ def test_bad_actuator_and_load_files_are_one_line(osim, tmp_path):
     assert one_line(exc) == (f"{loads}: ground_reaction: applied_to_body 'calcn_r' is not a "
                              "body of the model (bodies: ground, femur, foot, patella, pelvis, "
                              "tibia, toes)")
+
+
+def test_the_balance_with_passive_forces_is_what_opensims_dynamics_needs(osim, arm26_opensim):
+    """With passive forces in the balance (X x = y, passive=True), the muscles' total force
+    a f̂ + p applied by OpenSim's forward dynamics gives the target accelerations."""
+    model, run, frames, _ = arm26_opensim
+    X, y = frames.balance(passive=True)
+    assert frames.passive.max() > 10.0  # N: the triceps' long head is stretched
+    lb, ub = model.bounds()
+    n = X.shape[2]
+    a = np.array([exact_solve(QP(2.0 * np.eye(n), np.zeros(n), X[f], y[f], lb, ub)).x
+                  for f in range(0, len(frames.time), 10)])
+    names, q, u, udot = (x[::10] if isinstance(x, np.ndarray) else x
+                         for x in opensim_kinematics(model, run))
+    total = a * frames.capacity[::10] + frames.passive[::10]
+    accel = opensim_accelerations(osim, ARM26, names, frames.time[::10], q, u,
+                                  dict(zip(frames.muscles, total.T)))
+    assert np.max(np.abs(accel - udot)) <= 1e-8 * np.max(np.abs(udot))

@@ -535,7 +535,8 @@ class OsimModel:
         return 0.0 if mu.get_ignore_passive_fiber_force() else \
             float(mu.calcPassiveForceMultiplier(norm_length))
 
-    def columns(self, names: Sequence[str], values: np.ndarray, in_degrees: bool) -> np.ndarray:
+    def model_units(self, names: Sequence[str], values: np.ndarray,
+                    in_degrees: bool) -> np.ndarray:
         """``values`` (F, len(names)) in model units: rotational columns converted from degrees
         when ``in_degrees`` (a .mot file's ``inDegrees=yes``); other columns unchanged."""
         values = np.array(values, dtype=float)
@@ -595,7 +596,7 @@ class OsimModel:
 
         ``time_s`` (F,) s (external loads are read at these times); ``names`` the motion's
         columns (coordinate names or state paths); ``q``, ``u``, ``udot`` (F, len(names)) the
-        coordinates, speeds and accelerations in model units (rad, m; see :meth:`columns`).
+        coordinates, speeds and accelerations in model units (rad, m; see :meth:`model_units`).
         Every free and constrained coordinate must be given; a locked one may be left out
         (held at its default value) or given constant. The speeds and accelerations of
         constrained coordinates are used as given (inverse dynamics ignores constraints and

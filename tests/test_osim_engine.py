@@ -734,6 +734,22 @@ def test_bad_actuator_and_load_files_are_one_line(osim, tmp_path):
     assert one_line(exc) == (f"{loads}: ground_reaction: applied_to_body 'calcn_r' is not a "
                              "body of the model (bodies: ground, femur, foot, patella, pelvis, "
                              "tibia, toes)")
+    (tmp_path / "leg_grf.mot").unlink()
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(LEG / "leg.osim", loads=loads)
+    assert one_line(exc) == f"{loads}: datafile: 'leg_grf.mot' not found (looked in {tmp_path})"
+    loads.write_text("<ExternalLoads>")
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(LEG / "leg.osim", loads=loads)
+    assert one_line(exc).startswith(f"{loads}: not OpenSim external loads: ")
+    wrong = tmp_path / "wrong.xml"
+    wrong.write_text(LEG_FILES["actuators"].read_text().replace("<coordinate>pelvis_ty",
+                                                                 "<coordinate>pelvis_tz"))
+    with pytest.raises(MskqpError) as exc:
+        OsimModel(LEG / "leg.osim", actuators=wrong)
+    assert one_line(exc) == (f"{LEG / 'leg.osim'}: OpenSim cannot load the model with actuators "
+                             f"{wrong}: CoordinateActuator: Invalid coordinate (pelvis_tz) "
+                             "specified in Actuator residual_ty")
 
 
 def test_the_balance_with_passive_forces_is_what_opensims_dynamics_needs(osim, arm26_opensim):

@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 import re
 import time
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -188,13 +189,15 @@ class OsimModel:
         osim = opensim_module()
         self._osim = osim
         osim.Logger.setLevelString("error")  # missing display meshes are no concern here
+        extra = "".join(f" with {what} {file}" for what, file in (("actuators", actuators),
+                                                                 ("loads", loads)) if file)
         try:
             self._model = self._load(osim, actuators, loads)
             self._state = self._model.initSystem()
         except MskqpError:
             raise
         except RuntimeError as exc:
-            raise ModelError(self.path, "", f"OpenSim cannot load the model: "
+            raise ModelError(self.path, "", f"OpenSim cannot load the model{extra}: "
                              f"{opensim_reason(exc)}") from None
         finally:
             osim.Logger.setLevelString("warn")
@@ -236,6 +239,13 @@ class OsimModel:
     def _add_loads(osim: ModuleType, model, file: Path) -> None:
         if not file.is_file():
             raise MskqpError(f"{file}: no such external loads file")
+        try:  # a missing data file OpenSim reports as "std::exception" only
+            data = ET.parse(file).getroot().find(".//ExternalLoads/datafile")
+        except ET.ParseError as exc:
+            raise ModelError(file, "", f"not OpenSim external loads: {exc}") from None
+        if data is not None and data.text and not (file.parent / data.text.strip()).is_file():
+            raise ModelError(file, "datafile", f"'{data.text.strip()}' not found (looked in "
+                             f"{file.parent})")
         try:
             loads = osim.ExternalLoads(str(file), True)
         except RuntimeError as exc:
@@ -395,7 +405,8 @@ class OsimModel:
         osim = self._osim
         path = osim.GeometryPath.safeDownCast(mu.getPath())
         if path is None:  # a path without points (e.g. function based): ask its moment arms
-            return tuple(n for n, r in zip(self.free, self._unit_forces(mu.getPath())) if r)
+            arms = self._unit_forces(mu.getPath()) @ self._free_basis()
+            return tuple(n for n, r in zip(self.free, arms) if r)
         bodies, coords = set(), set()
         points = path.getPathPointSet()
         for i in range(points.getSize()):

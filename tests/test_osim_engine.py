@@ -18,12 +18,13 @@ from support import opensim_or_skip
 from mskqp.errors import MskqpError
 from mskqp.io.storage import read_storage
 from mskqp.osim import RIGID_TENDON_CLASSES, OsimModel
-from mskqp.qp.exact import error_bound, exact_solve
-from mskqp.qp.problem import QP, residuals
+from mskqp.qp.bound import error_bound
+from mskqp.qp.exact import exact_solve
+from mskqp.qp.problem import QP, QPBatch, residuals
 
 DATA = Path(__file__).parent / "data"
-ARM26 = DATA / "arm26" / "arm26.osim"
-ARM26_IK = DATA / "arm26" / "arm26_InverseKinematics.mot"
+ARM26 = DATA / "opensim-models" / "arm26" / "arm26.osim"
+ARM26_IK = DATA / "opensim-models" / "arm26" / "arm26_InverseKinematics.mot"
 GEOMETRY_TOL = 1e-9  # m: moment arms and l_MT against OpenSim's own calls
 
 
@@ -511,7 +512,7 @@ def exact_reference(model: OsimModel, frames, activation: np.ndarray) -> dict:
     X, y = frames.balance(passive=False)
     lb, ub = model.bounds()
     n = X.shape[2]
-    x, kkt, bounds = [], [], []
+    x, kkt, duals = [], [], []
     for f in range(len(frames.time)):
         qp = QP(2.0 * np.eye(n), np.zeros(n), X[f], y[f], lb, ub)
         # OpenSim's interior point stops short of its bounds: its near-bound values (within
@@ -522,8 +523,13 @@ def exact_reference(model: OsimModel, frames, activation: np.ndarray) -> dict:
         assert sol.found, sol.status
         x.append(sol.x)
         kkt.append(residuals(qp, sol))
-        bounds.append(error_bound(qp, sol))
-    return {"x": np.array(x), "X": X, "y": y, "error_bound": np.array(bounds),
+        duals.append((sol.y, sol.z_box))
+    F = len(frames.time)
+    batch = QPBatch(np.full((F, n), 2.0), np.zeros((F, n)), X, y, np.broadcast_to(lb, (F, n)),
+                    np.broadcast_to(ub, (F, n)))
+    bounds = error_bound(batch, np.array(x), np.array([d[0] for d in duals]),
+                         np.array([d[1] for d in duals]))
+    return {"x": np.array(x), "X": X, "y": y, "error_bound": bounds,
             **{k: np.array([r[k] for r in kkt]) for k in ("primal", "dual", "gap")}}
 
 

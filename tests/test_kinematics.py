@@ -237,3 +237,65 @@ def test_rotation_of_euler_parameters_is_G_Lt_and_a_rotation():
     # and back: Shepperd's method recovers ±p
     back = euler_parameters_from_rotation(R)
     assert np.allclose(np.abs(np.einsum("fj,fj->f", back, unit)), 1.0, rtol=0, atol=1e-14)
+
+
+@both
+@pytest.mark.parametrize("name", ["case4", "case5", "chain:bodies=6,mtus=4,seed=2,universal=2"])
+def test_constraint_derivatives_by_gathered_vectors_equal_the_jacobian_products(name, form):
+    # At arbitrary states (not assembled): dΦ/dt = Φ_q q̇ + Φ_t and d²Φ/dt² = Φ_q q̈ - γ
+    # (Φ_q with the dense point Jacobians, checked against finite differences above),
+    # while the derivatives evaluate the vectors body by body
+    f = formulation_for(load_case(name), form)
+    states = [_random_state(f) for _ in range(4)]
+    q, qd = (np.array([s[i] for s in states]) for i in (0, 1))
+    qdd, t = rng.standard_normal(q.shape), np.array([s[2] for s in states])
+    phi, first, second = f.constraint_derivatives(q, qd, qdd, t)
+    J = f.phi_q(q, t)
+    scale = 1.0 + np.abs(J).max()
+    assert np.allclose(phi, f.phi(q, t), rtol=0, atol=1e-14 * scale)
+    assert np.allclose(first, np.einsum("fmn,fn->fm", J, qd) + f.phi_t(q, t),
+                       rtol=0, atol=1e-13 * scale)
+    assert np.allclose(second, np.einsum("fmn,fn->fm", J, qdd) - f.gamma(q, qd, t),
+                       rtol=0, atol=1e-12 * scale ** 2)
+
+
+@both
+@pytest.mark.parametrize("name", ["case4", "case5", "chain:bodies=6,mtus=4,seed=2,universal=2"])
+def test_point_values_by_body_equal_the_dense_point_jacobian(name, form):
+    # ẋ = X q̇ with the dense point Jacobians X; in FCC-GRB also x = G q + g
+    case = load_case(name)
+    f = formulation_for(case, form)
+    bodies = np.array([case.model.body_index(p.body) for m in case.model.mtus for p in m.points])
+    local = np.array([p.local for m in case.model.mtus for p in m.points])
+    points = f.point_map(bodies, local)
+    q, qd, _ = _random_state(f)
+    X = points.jacobians(q[None])[0]
+    levels = points.levels(q[None], qd[None])[..., 0]  # (np, 3, 2)
+    assert np.allclose(levels[:, :, 0], points.values(q[None])[0], rtol=0, atol=0)
+    assert np.allclose(levels[:, :, 1], X @ qd, rtol=0, atol=1e-13)
+    if form == "fcc":
+        g = np.where(bodies[:, None] >= 0, 0.0, local)
+        assert np.allclose(levels[:, :, 0], X @ q + g, rtol=0, atol=1e-14)
+
+
+@both
+@pytest.mark.parametrize("name", ["case4", "case5", "chain:bodies=6,mtus=4,seed=2,universal=2"])
+def test_driver_forces_of_a_tree_are_the_driver_jacobian_transposed(name, form):
+    # Dᵀ Q from the bodies' wrenches (no D) against the product with D, for random Q
+    # and a subset of the drivers in another order; and the wrenches are the adjoint of
+    # the velocity coordinates, Q·q̇(v, ω) = Σ f·v + m·ω
+    case = load_case(name)
+    f = formulation_for(case, form)
+    motion = analyse(f, case.motion.analysis.times[::25])
+    Q = rng.standard_normal(motion.q.shape)
+    drivers = list(range(len(case.model.drivers)))[::-1][:max(1, len(case.model.drivers) - 1)]
+    D = motion.driver_jacobian[:, :, drivers]
+    assert motion.bodies is not None
+    assert np.allclose(motion.driver_forces(Q, drivers), np.einsum("fn,fnd->fd", Q, D),
+                       rtol=0, atol=1e-13 * (1 + np.abs(D).max()))
+    A = motion.bodies.A
+    v, omega = rng.standard_normal((2,) + A.shape[:-1])
+    force, moment = f.body_wrenches(A, Q)
+    power = np.einsum("fn,fn->f", Q, f.velocity_coordinates(A, v, omega))
+    assert np.allclose(power, np.einsum("fbk,fbk->f", force, v)
+                       + np.einsum("fbk,fbk->f", moment, omega), rtol=0, atol=1e-12)

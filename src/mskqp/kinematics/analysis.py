@@ -18,6 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import KinematicsError
+from ..geometry.rotations import cross
 from .base import Formulation
 from .tree import BodyMotion, TreeKinematics
 
@@ -60,6 +61,30 @@ class Kinematics:
         E = np.zeros((len(self.formulation.constraints), len(rows)))
         E[rows, np.arange(len(rows))] = 1.0
         return np.linalg.solve(self.phi_q, np.broadcast_to(E, self.phi_q.shape[:1] + E.shape))
+
+    def driver_forces(self, Q: np.ndarray, drivers) -> np.ndarray:
+        """Dᵀ Q (F, len(drivers)), N·m: generalized forces Q (F, n) along the angles of the
+        drivers ``drivers`` (indices in the case's order), the power they put into each
+        angle per unit rate.
+
+        On a tree without forming D: a driver's angle turns the bodies below its joint
+        about its axis n through its centre C, so its share is n·Σ_b ((r_b - C) × f_b + m_b)
+        over those bodies, with (f_b, m_b) the wrench Q amounts to on body b
+        (:meth:`~.base.Formulation.body_wrenches`)."""
+        drivers = np.asarray(drivers, dtype=int)
+        if self.bodies is None:
+            return np.einsum("fn,fnd->fd", Q, self.driver_jacobian[:, :, drivers])
+        b = self.bodies
+        f, m = self.formulation.body_wrenches(b.A, Q)
+        d_p, b_p = np.nonzero(b.distal[drivers])  # (driver, body it turns), by driver
+        axes, centres = b.axes[:, drivers[d_p]], b.centres[:, drivers[d_p]]
+        share = np.einsum("fpk,fpk->fp", axes,
+                          cross(b.r[:, b_p] - centres, f[:, b_p]) + m[:, b_p])
+        out = np.zeros((Q.shape[0], len(drivers)))
+        if len(d_p):
+            starts = np.flatnonzero(np.r_[True, d_p[1:] != d_p[:-1]])
+            out[:, d_p[starts]] = np.add.reduceat(share, starts, axis=1)
+        return out
 
 
 def check_square(f: Formulation, t0: float) -> None:

@@ -53,6 +53,10 @@ class VectorMap(Protocol):
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
 
+    def levels(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray | None = None) -> np.ndarray:
+        """x, ẋ and (given q̈) ẍ = X q̈ + h along a motion, component-major:
+        (nv, 3, levels, F)."""
+
     @property
     def constant_jacobians(self) -> np.ndarray | None:
         """X (nv, 3, n) when it does not depend on q (FCC-GRB), else None."""
@@ -92,6 +96,12 @@ class Formulation(Protocol):
     def velocity_coordinates(self, A: np.ndarray, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
         """q̇ (..., n) of bodies with orientations A (..., nb, 3, 3), CoM velocities v and
         angular velocities ω (..., nb, 3); leading axes broadcast."""
+
+    def body_wrenches(self, A: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The force f (N) and moment m (N·m, global axes) on each body, (..., nb, 3) each,
+        that generalized forces Q (..., n) amount to for bodies with orientations A
+        (..., nb, 3, 3): Q·q̇ = Σ_b f_b·v_b + m_b·ω_b for every q̇ =
+        :meth:`velocity_coordinates` (A, v, ω) — its adjoint."""
 
     def driver_cosines(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
         """cos(θ_actual - θ(t)) of every driver (F, nd): 1 when assembled on the

@@ -99,86 +99,104 @@ class ConstraintBlock(Protocol):
 
 
 class VectorConstraints:
-    """:class:`ConstraintTerms` evaluated on batches of frames through a :class:`VectorMap`."""
+    """:class:`ConstraintTerms` evaluated on batches of frames through a :class:`VectorMap`.
+
+    Internally component-major: vectors as (nv, 3, F), term values as (nt, F), so that
+    every product runs along contiguous frames. Each constraint is the sum of its own
+    few terms, gathered by index (:meth:`_sum_terms`): no dense term-to-constraint or
+    vector-to-constraint matrices.
+    """
 
     def __init__(self, terms: ConstraintTerms, laws: tuple[Law, ...], vectors: VectorMap):
         self.info = tuple(terms.info)
         self.laws, self.map = laws, vectors
         self.const = np.array(terms.const)
-        m, nv = len(terms.info), len(terms.vectors)
         d = np.array(terms.dot_terms, dtype=float).reshape(-1, 6)
         self.t_a, self.t_b = d[:, 1].astype(int), d[:, 2].astype(int)
         self.t_s, self.t_kind, self.t_drv = d[:, 3], d[:, 4].astype(int), d[:, 5].astype(int)
-        self.S = np.zeros((len(d), m))  # dot term -> constraint
-        self.S[np.arange(len(d)), d[:, 0].astype(int)] = 1.0
-        self.K = np.zeros((m, nv * 3))  # linear terms: Φ_lin = K · vec(x)
-        for c, a, k, s in terms.lin_terms:
-            self.K[c, 3 * a + k] += s
+        lin = np.array(terms.lin_terms, dtype=float).reshape(-1, 4)
+        self.l_vector, self.l_component = lin[:, 1].astype(int), lin[:, 2].astype(int)
+        self.l_s = lin[:, 3]
+        # each constraint sums its own few terms
+        self._dot_groups = _Groups(d[:, 0].astype(int))
+        self._lin_groups = _Groups(lin[:, 0].astype(int))
         # the dot terms carrying cos θ_d and sin θ_d of each driver d
         self._cos, self._sin = ([np.flatnonzero((self.t_drv == d) & (self.t_kind == kind))
                                  for d in range(len(laws))] for kind in (1, 2))
-        G = vectors.constant_jacobians
-        if G is not None:  # linear vectors: gathered terms and linear rows are matrix products
-            n = G.shape[-1]
-            self._g = vectors.values(np.zeros((1, n)))[0]  # the vectors at q = 0
-            self._KG = self.K @ G.reshape(-1, n)  # the linear rows' Jacobian
-            # one product gives every vector and every linear row of the three levels
-            self._GK = np.vstack([G.reshape(-1, n), self._KG])
-            self._Kg = self.K @ self._g.ravel()
 
     def _coefficients(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """s·c, s·c', s·c'' of every dot term at times t, (F, nt) each."""
+        """s·c, s·c', s·c'' of every dot term at times t, (nt, F) each."""
         F, nt = len(t), len(self.t_s)
-        c, c1, c2 = np.ones((F, nt)), np.zeros((F, nt)), np.zeros((F, nt))
+        c, c1, c2 = np.ones((nt, F)), np.zeros((nt, F)), np.zeros((nt, F))
         for d, law in enumerate(self.laws):
-            th, th1, th2 = (x[:, None] for x in law.angles(t))
+            th, th1, th2 = law.angles(t)
             cos_t, sin_t = np.cos(th), np.sin(th)
             i, j = self._cos[d], self._sin[d]
-            c[:, i], c1[:, i], c2[:, i] = cos_t, -sin_t * th1, -cos_t * th1**2 - sin_t * th2
-            c[:, j], c1[:, j], c2[:, j] = sin_t, cos_t * th1, -sin_t * th1**2 + cos_t * th2
-        return self.t_s * c, self.t_s * c1, self.t_s * c2
+            c[i], c1[i], c2[i] = cos_t, -sin_t * th1, -cos_t * th1**2 - sin_t * th2
+            c[j], c1[j], c2[j] = sin_t, cos_t * th1, -sin_t * th1**2 + cos_t * th2
+        s = self.t_s[:, None]
+        return s * c, s * c1, s * c2
 
-    def _lin(self, x: np.ndarray) -> np.ndarray:
-        return x.reshape(x.shape[0], -1) @ self.K.T
+    def _sum_terms(self, dots: np.ndarray, lins: np.ndarray | None = None) -> np.ndarray:
+        """Per constraint, the sum of its dot-term values ``dots`` (nt, ...) and linear-term
+        values ``lins`` (nl, ...; None: zero): (m, ...)."""
+        out = np.zeros((len(self.info),) + dots.shape[1:])
+        self._dot_groups.add_to(out, dots)
+        if lins is not None:
+            self._lin_groups.add_to(out, lins)
+        return out
 
-    def _dots(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """x_a·y_b of every dot term, (F, nt)."""
-        return np.einsum("ftk,ftk->ft", x[:, self.t_a], y[:, self.t_b])
+    def _linear_terms(self, x: np.ndarray) -> np.ndarray:
+        """s·(x_a)_k of every linear term from vectors x (nv, 3, ...): (nl, ...)."""
+        return self.l_s.reshape((-1,) + (1,) * (x.ndim - 2)) * x[self.l_vector, self.l_component]
 
-    def _jacobian(self, q: np.ndarray, V: np.ndarray, c: np.ndarray) -> np.ndarray:
-        G = self.map.constant_jacobians
-        if G is not None:  # FCC-GRB: X is constant, contract with its (nt, 3, n) slices
-            rows = (np.einsum("ftk,tkn->ftn", V[:, self.t_b], G[self.t_a])
-                    + np.einsum("ftk,tkn->ftn", V[:, self.t_a], G[self.t_b]))
-            lin = self._KG
-        else:
-            X = self.map.jacobians(q)
-            rows = (np.einsum("ftk,ftkn->ftn", V[:, self.t_b], X[:, self.t_a])
-                    + np.einsum("ftk,ftkn->ftn", V[:, self.t_a], X[:, self.t_b]))
-            lin = np.einsum("cj,fjn->fcn", self.K, X.reshape(X.shape[0], -1, X.shape[-1]))
-        return np.matmul(self.S.T, c[..., None] * rows) + lin
+    def _columns(self, x: np.ndarray) -> np.ndarray:
+        """Vectors (F, nv, 3) as (nv, 3, F)."""
+        return np.moveaxis(x, 0, -1)
 
-    def _gamma(self, q, qd, V, c, c1, c2) -> np.ndarray:
-        W, H = self.map.velocities(q, qd), self.map.velocity_terms(q, qd)
-        terms = (c2 * self._dots(V, V) + 2 * c1 * (self._dots(W, V) + self._dots(V, W))
-                 + c * (self._dots(H, V) + self._dots(V, H) + 2 * self._dots(W, W)))
-        return -terms @ self.S - self._lin(H)
+    def _rows(self, per_constraint: np.ndarray) -> np.ndarray:
+        """(m, F) as (F, m): Φ's own layout."""
+        return per_constraint.T
 
     def phi(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
-        V = self.map.values(q)
+        x = self._columns(self.map.values(q))
         c, _, _ = self._coefficients(t)
-        return (c * self._dots(V, V)) @ self.S + self._lin(V) + self.const
-
-    def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
-        c, _, _ = self._coefficients(t)
-        return self._jacobian(q, self.map.values(q), c)
+        return self._rows(self._sum_terms(c * _dot(x[self.t_a], x[self.t_b]),
+                                          self._linear_terms(x))) + self.const
 
     def phi_t(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        x = self._columns(self.map.values(q))
         _, c1, _ = self._coefficients(t)
-        return (c1 * self._dots(*(2 * [self.map.values(q)]))) @ self.S
+        return self._rows(self._sum_terms(c1 * _dot(x[self.t_a], x[self.t_b])))
+
+    def phi_q(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Σ s·c·(x_bᵀ X_a + x_aᵀ X_b) + Σ s·(X_a)_k, (F, m, n)."""
+        c, _, _ = self._coefficients(t)
+        x = self.map.values(q)  # (F, nv, 3)
+        G = self.map.constant_jacobians
+        if G is not None:  # FCC-GRB: X is constant, contract with its (nt, 3, n) slices
+            rows = (np.einsum("ftk,tkn->tfn", x[:, self.t_b], G[self.t_a])
+                    + np.einsum("ftk,tkn->tfn", x[:, self.t_a], G[self.t_b]))
+            X = G[:, :, None]  # (nv, 3, 1, n)
+        else:
+            J = self.map.jacobians(q)  # (F, nv, 3, n)
+            rows = (np.einsum("ftk,ftkn->tfn", x[:, self.t_b], J[:, self.t_a])
+                    + np.einsum("ftk,ftkn->tfn", x[:, self.t_a], J[:, self.t_b]))
+            X = np.moveaxis(J, 0, 2)
+        lin = np.broadcast_to(self._linear_terms(X), (len(self.l_s),) + rows.shape[1:])
+        return np.moveaxis(self._sum_terms(c[..., None] * rows, lin), 0, 1)
 
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return self._gamma(q, qd, self.map.values(q), *self._coefficients(t))
+        """-Σ s·[c''(x_a·x_b) + 2c'(ẋ_a·x_b + x_a·ẋ_b) + c(h_a·x_b + x_a·h_b + 2ẋ_a·ẋ_b)]
+        - Σ s·(h_a)_k."""
+        c, c1, c2 = self._coefficients(t)
+        x = self._columns(self.map.values(q))
+        w = self._columns(self.map.velocities(q, qd))
+        h = self._columns(self.map.velocity_terms(q, qd))
+        (xa, xb), (wa, wb), (ha, hb) = ((v[self.t_a], v[self.t_b]) for v in (x, w, h))
+        terms = (c2 * _dot(xa, xb) + 2 * c1 * (_dot(wa, xb) + _dot(xa, wb))
+                 + c * (_dot(ha, xb) + _dot(xa, hb) + 2 * _dot(wa, wb)))
+        return -self._rows(self._sum_terms(terms, self._linear_terms(h)))
 
     def derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: np.ndarray):
         """Φ, dΦ/dt = Φ_q q̇ + Φ_t and d²Φ/dt² = Φ_q q̈ - γ along a motion, without Φ_q.
@@ -188,30 +206,33 @@ class VectorConstraints:
         s[c''(x_a·x_b) + 2c'(ẋ_a·x_b + x_a·ẋ_b) + c(ẍ_a·x_b + x_a·ẍ_b + 2ẋ_a·ẋ_b)].
         """
         c, c1, c2 = self._coefficients(t)
-        F = q.shape[0]
-        if self.map.constant_jacobians is not None:
-            # x = G q + g (h = 0): every vector and linear row of the three levels from one
-            # product with [q, q̇, q̈]ᵀ, laid out (vector, component, level, frame)
-            nv3 = self._g.size
-            out = self._GK @ np.concatenate([q.T, qd.T, qdd.T], axis=1)
-            X = out[:nv3].reshape(-1, 3, 3, F)
-            X[:, :, 0] += self._g[:, :, None]
-            rows = out[nv3:].reshape(-1, 3, F)
-            lin = [rows[:, level].T for level in range(3)]
-            lin[0] = lin[0] + self._Kg
-            A, B = np.take(X, self.t_a, axis=0), np.take(X, self.t_b, axis=0)
-            (Va, Wa, Aa), (Vb, Wb, Ab) = np.moveaxis(A, 2, 0), np.moveaxis(B, 2, 0)
-            dot = lambda x, y: np.einsum("tkf,tkf->ft", x, y)  # noqa: E731
-        else:
-            V = self.map.values(q)
-            W = self.map.velocities(q, qd)
-            Acc = self.map.velocities(q, qdd) + self.map.velocity_terms(q, qd)
-            Va, Vb, Wa, Wb = V[:, self.t_a], V[:, self.t_b], W[:, self.t_a], W[:, self.t_b]
-            Aa, Ab = Acc[:, self.t_a], Acc[:, self.t_b]
-            lin = (self._lin(V), self._lin(W), self._lin(Acc))
-            dot = lambda x, y: np.einsum("ftk,ftk->ft", x, y)  # noqa: E731
-        xx, vx = dot(Va, Vb), dot(Wa, Vb) + dot(Va, Wb)
-        ax = dot(Aa, Vb) + dot(Va, Ab) + 2 * dot(Wa, Wb)
-        return ((c * xx) @ self.S + lin[0] + self.const,
-                (c1 * xx + c * vx) @ self.S + lin[1],
-                (c2 * xx + 2 * c1 * vx + c * ax) @ self.S + lin[2])
+        X = self.map.levels(q, qd, qdd)  # (vector, component, level, frame)
+        A, B = X[self.t_a], X[self.t_b]  # (nt, 3, 3, F)
+        (Va, Wa, Aa), (Vb, Wb, Ab) = np.moveaxis(A, 2, 0), np.moveaxis(B, 2, 0)
+        xx, vx = _dot(Va, Vb), _dot(Wa, Vb) + _dot(Va, Wb)
+        ax = _dot(Aa, Vb) + _dot(Va, Ab) + 2 * _dot(Wa, Wb)
+        dots = np.stack([c * xx, c1 * xx + c * vx, c2 * xx + 2 * c1 * vx + c * ax], axis=1)
+        levels = self._sum_terms(dots, self._linear_terms(X))  # (m, 3, F)
+        return (self._rows(levels[:, 0]) + self.const, self._rows(levels[:, 1]),
+                self._rows(levels[:, 2]))
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x·y over the component axis of (nt, 3, ...) arrays: (nt, ...)."""
+    return x[:, 0] * y[:, 0] + x[:, 1] * y[:, 1] + x[:, 2] * y[:, 2]
+
+
+class _Groups:
+    """Terms summed per owner (a constraint): the sums of index groups, by one reduceat."""
+
+    def __init__(self, owner: np.ndarray):
+        self.order = np.argsort(owner, kind="stable")
+        grouped = owner[self.order]
+        self.starts = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]]) \
+            if grouped.size else np.zeros(0, dtype=int)
+        self.owners = grouped[self.starts]
+
+    def add_to(self, out: np.ndarray, values: np.ndarray) -> None:
+        """out[owner] += the sum of the ``values`` (terms first) of each owner's terms."""
+        if len(self.starts):
+            out[self.owners] += np.add.reduceat(values[self.order], self.starts, axis=0)

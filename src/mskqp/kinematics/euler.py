@@ -83,6 +83,13 @@ class EulerVectors:
 
     constant_jacobians = None
 
+    def levels(self, q, qd, qdd=None):
+        X = self.jacobians(q)
+        out = [self.values(q), np.einsum("fvkn,fn->fvk", X, qd)]
+        if qdd is not None:
+            out.append(np.einsum("fvkn,fn->fvk", X, qdd) + self.velocity_terms(q, qd))
+        return np.stack([np.moveaxis(y, 0, -1) for y in out], axis=2)
+
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         # A(p) s is a quadratic form in p: d²/dt² (A s) = D(p) p̈ + D(ṗ) ṗ.
         Pd = np.einsum("vjn,fn->fvj", self.Sp, qd)
@@ -175,6 +182,12 @@ class EulerFormulation(RigidBodyFormulation):
     def velocity_coordinates(self, A, v, omega):
         _, pd = _rates(euler_L(euler_parameters_from_rotation(A)), A, omega)
         return _join(v, np.broadcast_to(pd, v.shape[:-1] + (4,)))
+
+    def body_wrenches(self, A, Q):
+        # ṗ = ½ Lᵀ Aᵀ ω, so Q_p·ṗ = ω·(½ A L Q_p)
+        x = Q.reshape(Q.shape[:-1] + (self.nb, COORDS_PER_BODY))
+        L = euler_L(euler_parameters_from_rotation(A))
+        return x[..., :3], 0.5 * np.einsum("...kl,...lj,...j->...k", A, L, x[..., 3:])
 
     def initial_guess(self) -> np.ndarray:
         return np.concatenate([np.concatenate([b.position, b.orientation])

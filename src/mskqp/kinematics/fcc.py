@@ -12,6 +12,8 @@ J_ξ = ∫ξ² dm, and there are no velocity-dependent inertia terms.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from .base import ConstraintInfo
@@ -29,33 +31,65 @@ def _stack(r: np.ndarray, e: np.ndarray) -> np.ndarray:
 
 
 class LinearVectors:
-    """Body-fixed vectors x = G q + g, linear in the FCC-GRB coordinates."""
+    """Body-fixed vectors x = G q + g, linear in the FCC-GRB coordinates.
+
+    A vector of body b is w_0 r + w_1 u + w_2 v + w_3 w with weights w = [point, ξ, η, ζ]:
+    each is evaluated from its own body's 12 coordinates (a gather and four products),
+    not through the dense G (3 rows per vector over all n coordinates), which is formed
+    only when asked for (:attr:`constant_jacobians`). Ground vectors have weights 0 and
+    the constant g = their local components.
+    """
 
     def __init__(self, table: VectorTable, n: int):
-        nv = len(table.body)
-        # per vector the 4×3 block [point, ξ, η, ζ] ⊗ I3 over its body's r, u, v, w
-        weights = np.concatenate([table.point[:, None].astype(float), table.local], axis=1)
+        self.n = n
         on_body = table.body >= 0
-        blocks = np.einsum("vw,kl->vkwl", weights * on_body[:, None], np.eye(3))
-        self.G = np.zeros((nv, 3, n))
-        columns = COORDS_PER_BODY * np.maximum(table.body, 0)[:, None] + np.arange(12)
-        self.G[np.arange(nv)[:, None, None], np.arange(3)[None, :, None],
-               columns[:, None, :]] = blocks.reshape(nv, 3, 12)
+        self.body = np.maximum(table.body, 0)  # ground vectors read body 0 with weights 0
+        self.weights = (np.concatenate([table.point[:, None].astype(float), table.local], axis=1)
+                        * on_body[:, None])  # (nv, 4)
         self.g = np.where(on_body[:, None], 0.0, table.local)
 
     def values(self, q: np.ndarray) -> np.ndarray:
         return self.linear(q) + self.g
 
     def linear(self, q: np.ndarray) -> np.ndarray:
-        """G q for a batch of q (F, n), as one matrix product: (F, nv, 3)."""
-        G2 = self.G.reshape(-1, self.G.shape[-1])
-        return (q @ G2.T).reshape(q.shape[0], *self.G.shape[:2])
+        """G q for a batch of q (F, n): (F, nv, 3)."""
+        return np.moveaxis(self.linear_columns(q.T), -1, 0)
+
+    def linear_columns(self, qT: np.ndarray) -> np.ndarray:
+        """G q for the columns of qT (n, K): (nv, 3, K), component-major. Each vector is read
+        from its body's four 3-vectors r, u, v, w (rows of qT, contiguous in K)."""
+        K = qT.shape[1]
+        per_body = np.ascontiguousarray(qT).reshape(-1, 4, 3 * K)
+        w = self.weights
+        out = per_body[self.body, 0] * w[:, :1]
+        for j in range(1, 4):
+            out += per_body[self.body, j] * w[:, j:j + 1]
+        return out.reshape(len(self.body), 3, K)
+
+    def levels(self, q, qd, qdd=None):
+        # one gather of [q, q̇, q̈]; h = 0
+        rates = [q, qd] if qdd is None else [q, qd, qdd]
+        X = self.linear_columns(np.concatenate(rates).T).reshape(-1, 3, len(rates), q.shape[0])
+        X[:, :, 0] += self.g[:, :, None]
+        return X
 
     def jacobians(self, q: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.G, (q.shape[0],) + self.G.shape)
 
     def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return self.linear(qd)
+
+    @cached_property
+    def G(self) -> np.ndarray:
+        """∂x/∂q (nv, 3, n): per vector the 4×3 block [point, ξ, η, ζ] ⊗ I3 over its body's
+        r, u, v, w."""
+        nv = len(self.body)
+        G = np.zeros((nv, 3, self.n))
+        blocks = np.einsum("vw,kl->vkwl", self.weights, np.eye(3)).reshape(nv, 3, 12)
+        columns = COORDS_PER_BODY * self.body[:, None] + np.arange(12)
+        G[np.arange(nv)[:, None, None], np.arange(3)[None, :, None], columns[:, None, :]] = blocks
+        G.flags.writeable = False
+        return G
 
     @property
     def constant_jacobians(self) -> np.ndarray:
@@ -118,6 +152,11 @@ class FCCFormulation(RigidBodyFormulation):
     def velocity_coordinates(self, A, v, omega):
         # ė = ω × e for each of u, v, w (the columns of A)
         return _stack(v, cross(omega[..., None, :], np.swapaxes(A, -1, -2)))
+
+    def body_wrenches(self, A, Q):
+        # Q·q̇ = Q_r·v + Σ_k Q_k·(ω × e_k) = Q_r·v + ω·Σ_k (e_k × Q_k) over u, v, w
+        per_body = Q.reshape(Q.shape[:-1] + (self.nb, 4, 3))
+        return per_body[..., 0, :], cross(np.swapaxes(A, -1, -2), per_body[..., 1:, :]).sum(-2)
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)

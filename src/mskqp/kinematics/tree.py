@@ -112,6 +112,7 @@ class TreeKinematics:
                                              _AxisRotation.about(kind.tree_axis(j, c)),
                                              driver_of[(j.name, c)])
                 for c in (kind.pre, kind.post))
+        self.distal = self._distal()
 
     @classmethod
     @lru_cache(maxsize=32)
@@ -152,15 +153,18 @@ class TreeKinematics:
         nd = len(model.drivers)
         per_driver = [np.stack([axes[k][i] for k in range(nd)], axis=1) if nd
                       else np.zeros((F, 0, 3)) for i in (0, 1)]
-        return BodyMotion(*out, axes=per_driver[0], centres=per_driver[1],
-                          distal=self._distal().reshape(nd, nb))
+        return BodyMotion(*out, axes=per_driver[0], centres=per_driver[1], distal=self.distal)
 
     def _distal(self) -> np.ndarray:
-        """(nd, nb): the bodies below each driver's joint (its side away from the ground)."""
+        """(nd, nb), read-only: the bodies below each driver's joint (its side away from the
+        ground)."""
         model = self.case.model
         below = {joint.name: side for joint, side, _ in joint_sides(model)}
-        return np.array([[b.name in below[d.joint] for b in model.bodies]
-                         for d in model.drivers], dtype=float)
+        distal = np.array([[b.name in below[d.joint] for b in model.bodies]
+                           for d in model.drivers], dtype=float).reshape(len(model.drivers),
+                                                                         len(model.bodies))
+        distal.flags.writeable = False
+        return distal
 
     def _child(self, joint: Joint, angles, r1, A1, v1, w1, a1, al1, axes):
         """(r, A, v, ω, a, α) of body 2 of ``joint`` from those of body 1 at the driven

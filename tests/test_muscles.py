@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from mskqp import load_case
 from mskqp.kinematics.analysis import analyse
 from mskqp.kinematics.fcc import FCCFormulation
+from mskqp.kinematics.tree import TreeKinematics
 from mskqp.curves import SILVA_2003
 from mskqp.muscles import muscle_state, path_kinematics
 from mskqp.kinematics.formulations import formulation_for
@@ -147,10 +149,59 @@ def test_length_rates_of_the_tree_are_the_path_jacobian_times_D(name):
     motion = analyse(f, case.motion.analysis.times[::10])
     paths = path_kinematics(case, f, motion.q, motion.qd)
     drivers = list(range(len(case.model.drivers)))
-    closed = paths.length_rates(motion.driver_jacobian, motion.bodies, drivers)
-    general = paths.length_rates(motion.driver_jacobian, None, drivers)
+    closed = paths.length_rates(motion, drivers)
+    general = paths.length_rates(replace(motion, bodies=None), drivers)  # L D
     assert np.allclose(closed, general, rtol=0, atol=1e-13)
     # and the lengthening velocity is R θ̇
 
     rates = np.column_stack([law.angles(motion.t)[1] for law in case.motion.laws])
     assert np.allclose(paths.v_mt, np.einsum("fid,fd->fi", closed, rates), rtol=0, atol=1e-13)
+
+
+def _dense_length_rates(paths, bodies, drivers):
+    """R of every (segment, driver) pair, as n_d·((P - C_d) × ê) at each end θ_d moves:
+    the dense formula the structural pairs stand for; and per (segment, driver) +1 where
+    θ_d moves the end only, -1 the start only, 0 both or neither."""
+    model = paths.case.model
+    body_of_point = np.array([model.body_index(p.body) for m in model.mtus for p in m.points])
+    moved = np.array([[b >= 0 and bodies.distal[d, b] for d in drivers] for b in body_of_point],
+                     dtype=float)  # (np, nd)
+    P, e, s = paths.points, paths.directions, paths.start
+    n, C = bodies.axes[:, drivers], bodies.centres[:, drivers]  # (F, nd, 3)
+    rate = np.zeros(e.shape[:2] + (len(drivers),))
+    for end, sign in ((s + 1, 1.0), (s, -1.0)):
+        arm = P[:, end, None, :] - C[:, None]  # (F, ns, nd, 3)
+        rate += sign * moved[end] * np.einsum("fdk,fsdk->fsd", n, np.cross(arm, e[:, :, None]))
+    return paths.per_mtu(rate), moved[s + 1] - moved[s]
+
+
+@pytest.mark.parametrize("name", ["case5", "chain:bodies=6,mtus=4,seed=2,universal=2",
+                                  "chain:bodies=5,mtus=3,seed=4,biarticular=1"])
+def test_length_rates_by_structural_pairs_match_dense_formula_and_finite_differences(name):
+    case = load_case(name)
+    f = FCCFormulation(case)
+    t = case.motion.analysis.times[::20]
+    motion = analyse(f, t)
+    paths = path_kinematics(case, f, motion.q, motion.qd)
+    drivers = list(range(len(case.model.drivers)))[::-1]  # any order of the drivers
+    R = paths.length_rates(motion, drivers)
+    dense, change = _dense_length_rates(paths, motion.bodies, drivers)
+    assert np.allclose(R, dense, rtol=0, atol=1e-15)
+    # pairs whose driver moves both ends of a segment, or neither, add exactly nothing: an MTU
+    # none of whose segments has one end moved by θ_d has R = 0 exactly, where the dense
+    # formula leaves rounding
+    per_mtu = np.add.reduceat(np.abs(change), paths.first, axis=0)  # (nm, nd)
+    assert np.any(per_mtu == 0) and np.all(R[:, per_mtu == 0] == 0.0)
+    assert np.max(np.abs(dense[:, per_mtu == 0])) < 1e-15
+    # central differences of l_MT in each driven angle, the other angles held
+    tree = TreeKinematics.of(case)
+    levels = [law.angles(t) for law in case.motion.laws]
+    h = 1e-6
+    for j, d in enumerate(drivers):
+        lengths = []
+        for step in (h, -h):
+            moved = [(th + step * (k == d), th1, th2) for k, (th, th1, th2) in enumerate(levels)]
+            q, qd, _ = f.coordinates(tree.compose(moved, len(t)))
+            lengths.append(path_kinematics(case, f, q, qd).l_mt)
+        # truncation h²/6 times the third derivative of l_MT, rounding 1e-16/h
+        assert np.allclose(R[:, :, j], (lengths[0] - lengths[1]) / (2 * h), rtol=0, atol=1e-9)

@@ -109,12 +109,11 @@ class StaticOptimization:
         self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd)  # (F, n)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
         star_drivers = [formulation.driver_rows.index(i) for i in self.star]
-        D = motion.driver_jacobian
-        self.R = paths.length_rates(D, motion.bodies, star_drivers)  # ∂l_MT/∂θ*, m/rad
-        self.X_star = (self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None]).swapaxes(1, 2)
+        self.R = paths.length_rates(motion, star_drivers)  # ∂l_MT/∂θ*, m/rad
+        self.X_star = self.R.swapaxes(1, 2) * (muscles.f_hat_ce * muscles.cos_alpha)[:, None]
         # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
-        self.y_star = (np.einsum("fn,fnd->fd", self.Q_known, D[:, :, star_drivers])
-                       - np.einsum("fid,fi->fd", self.R, muscles.F_pe * muscles.cos_alpha))
+        self.y_star = (motion.driver_forces(self.Q_known, star_drivers)
+                       - np.matmul((muscles.F_pe * muscles.cos_alpha)[:, None], self.R)[:, 0])
         self._batches: dict[str, QPBatch] = {}
 
     @property

@@ -121,10 +121,10 @@ def _residuals(Q: QPBatch, ans: Answers, idx: np.ndarray,
     of the answers to frames ``idx`` (a slice or indices), whose equality residuals A x - b
     are ``balance``; NaN dual and gap where duals are missing."""
     x, y, z_box = ans.x[idx], ans.y[idx], ans.z_box[idx]
-    p, q, A, b, lb, ub = Q.p[idx], Q.q[idx], Q.A[idx], Q.b[idx], Q.lb[idx], Q.ub[idx]
+    p, q, b, lb, ub = Q.p[idx], Q.q[idx], Q.b[idx], Q.lb[idx], Q.ub[idx]
     with np.errstate(invalid="ignore", over="ignore"):
         primal = np.abs(balance).max(axis=1, initial=0.0)
-        stationarity = p * x + q + np.einsum("fen,fe->fn", A, y) + z_box
+        stationarity = p * x + q + Q.rows.tdot(idx, y) + z_box
         gap = (p * x * x + q * x).sum(axis=1) + (b * y).sum(axis=1)
         has_duals = np.isfinite(y).all(axis=1) & np.isfinite(z_box).all(axis=1)
         if Q.G is not None:
@@ -202,7 +202,7 @@ def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatc
     rows = slice(None) if every else idx
     x = answers.x[rows]
     a, lam, tau = problem.unpack(x, form)
-    balance = np.einsum("fen,fn->fe", Q.A[rows], x) - Q.b[rows]
+    balance = Q.rows.dot(rows, x) - Q.b[rows]
     if form == "reduced":
         eom = np.abs(balance).max(axis=1, initial=0.0)
         lstar = np.zeros(len(idx))

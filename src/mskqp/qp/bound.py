@@ -33,17 +33,16 @@ def error_bound(Q: QPBatch, x: np.ndarray, mu: np.ndarray, z: np.ndarray,
     with np.errstate(invalid="ignore", over="ignore"):
         finite = np.isfinite(x).all(axis=1) & np.isfinite(mu).all(axis=1)
         if balance is None:
-            balance = np.einsum("fen,fn->fe", Q.A, x) - Q.b
+            balance = Q.rows.dot(slice(None), x) - Q.b
         free = (z == 0) & ~Q.pinned  # pinned variables (lb = ub) cannot move
         premises = ((~(z < 0) | (x == Q.lb)) & (~(z > 0) | (x == Q.ub))).all(axis=1)
-        Af = Q.A * free[:, None, :]
-        S = Af @ Af.swapaxes(1, 2)
+        S = Q.rows.schur(slice(None), free.astype(float))  # A_f A_fᵀ over the free variables
         regular = regular_psd(S)  # X full row rank on the free variables
-        delta = (np.einsum("fen,fe->fn", Af, spd_solve(S, -balance)[0]) if Q.A.shape[1]
+        delta = (free * Q.rows.tdot(slice(None), spd_solve(S, -balance)[0]) if Q.A.shape[1]
                  else np.zeros_like(x))
         moved = x + delta
         inside = (~free | ((moved >= Q.lb) & (moved <= Q.ub))).all(axis=1)
-        r = Q.p * moved + Q.q + np.einsum("fen,fe->fn", Q.A, mu) + z
+        r = Q.p * moved + Q.q + Q.rows.tdot(slice(None), mu) + z
         # strong convexity over the variables that can move
         curvature = np.where(Q.pinned, np.inf, Q.p).min(axis=1, initial=np.inf)
         bound = np.abs(delta).max(axis=1, initial=0.0) + np.sqrt((r * r).sum(axis=1)) / curvature

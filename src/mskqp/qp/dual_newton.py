@@ -57,18 +57,13 @@ def _identity(m: int) -> np.ndarray:
 
 def _clipped(Q: QPBatch, idx: np.ndarray, mu: np.ndarray):
     """x(μ) and its pattern of held variables (-1 lower, +1 upper, 0 free), for frames ``idx``."""
-    grad = Q.q[idx] + np.einsum("fen,fe->fn", Q.A[idx], mu)
+    grad = Q.q[idx] + Q.rows.tdot(idx, mu)
     pinned = Q.pinned[idx]
     free_x = -grad * Q.inverse_p[idx]
     lb, ub = Q.lb[idx], Q.ub[idx]
     x = np.clip(free_x, lb, ub)
     state = np.where(pinned | (free_x < lb), -1, np.where(free_x > ub, 1, 0)).astype(np.int8)
     return x, state
-
-
-def _schur(X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """S = X W Xᵀ of frames' X (F, m, n) and free-variable weights w = 1/p (0 if held)."""
-    return (X * w[:, None, :]) @ X.swapaxes(1, 2)
 
 
 def regular_psd(S: np.ndarray) -> np.ndarray:
@@ -109,19 +104,17 @@ def spd_solve(S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _solve_guess(Q: QPBatch, idx: np.ndarray, state: np.ndarray):
     """x, μ, z of the KKT conditions with variables held as ``state`` says
     (-1 lower, +1 upper, 0 free), for frames ``idx``; ok marks a regular Schur system."""
-    q, X, y = Q.q[idx], Q.A[idx], Q.b[idx]
-    p = Q.p[idx]
+    q, y, p = Q.q[idx], Q.b[idx], Q.p[idx]
     free = state == 0
     held = np.where(state < 0, Q.lb[idx], np.where(state > 0, Q.ub[idx], 0.0))
     w = np.where(free, Q.inverse_p[idx], 0.0)
-    m = X.shape[1]
-    if m:
-        S = _schur(X, w)
-        r = np.einsum("fen,fn->fe", X, held - w * q) - y
+    if y.shape[1]:  # S = X W Xᵀ with the free-variable weights w = 1/p (0 if held)
+        S = Q.rows.schur(idx, w)
+        r = Q.rows.dot(idx, held - w * q) - y
         mu, ok = spd_solve(S, r)
     else:
         ok, mu = np.ones(len(idx), dtype=bool), np.zeros((len(idx), 0))
-    grad = q + np.einsum("fen,fe->fn", X, mu)
+    grad = q + Q.rows.tdot(idx, mu)
     x = np.where(free, -w * grad, held)
     z = np.where(free, 0.0, -(p * x + grad))
     return x, mu, z, ok
@@ -145,10 +138,10 @@ def _line_search(Q: QPBatch, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) -> 
     (Xᵀd)_i b_i = -p_i b_i² to its slope while free. Walking the sorted breakpoints
     accumulates φ' and finds its zero.
     """
-    c = np.einsum("fen,fe->fn", Q.A[idx], d)  # Xᵀ d
+    c = Q.rows.tdot(idx, d)  # Xᵀ d
     pinned, inverse_p = Q.pinned[idx], Q.inverse_p[idx]
     lb, ub = Q.lb[idx], Q.ub[idx]
-    u0 = np.where(pinned, lb, -(Q.q[idx] + np.einsum("fen,fe->fn", Q.A[idx], mu)) * inverse_p)
+    u0 = np.where(pinned, lb, -(Q.q[idx] + Q.rows.tdot(idx, mu)) * inverse_p)
     b = np.where(pinned, 0.0, -c * inverse_p)  # a pinned variable stays on its bound
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # b tiny or 0: ±inf
         t_low, t_up = (lb - u0) / b, (ub - u0) / b
@@ -229,9 +222,8 @@ def solve_frames(Q: QPBatch, max_iter: int = 50) -> FrameSolutions:
         # singular S gets a small ridge so that the direction stays defined.
         step, xc, state = todo[~warm], xc[~warm], state[~warm]
         if len(step):
-            X = Q.A[step]
-            grad = np.einsum("fen,fn->fe", X, xc) - Q.b[step]
-            S = _schur(X, np.where(state == 0, Q.inverse_p[step], 0.0))
+            grad = Q.rows.dot(step, xc) - Q.b[step]
+            S = Q.rows.schur(step, np.where(state == 0, Q.inverse_p[step], 0.0))
             ridge = 1e-10 * (1.0 + np.abs(S).max(axis=(1, 2), initial=0.0))
             d = np.linalg.solve(S + ridge[:, None, None] * _identity(m), grad[..., None])[..., 0]
             t = _line_search(Q, step, mu[step], d)

@@ -15,6 +15,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .structure import DenseRows, SparseRows, equality_rows
+
 
 @dataclass
 class QP:
@@ -141,6 +143,12 @@ class QPBatch:
         support function of the box, as the duality gap takes it)."""
         return (np.where(np.isfinite(self.ub), self.ub, 0.0),
                 np.where(np.isfinite(self.lb), self.lb, 0.0))
+
+    @cached_property
+    def rows(self) -> DenseRows | SparseRows:
+        """Products with the equality rows A over their structural nonzeros
+        (:mod:`.structure`), found once per batch."""
+        return equality_rows(self.A)
 
     @cached_property
     def inverse_p(self) -> np.ndarray:

@@ -13,6 +13,7 @@ from ..pipeline.prepare import DEFAULT_FORM
 from ..pipeline.solve import DEFAULT_SOLVER, solve
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
+from ..report.tidy import check_tidy_target, update_tidy
 from ..report.writer import write_case
 from . import progress, robustness, summary
 
@@ -60,8 +61,11 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     options = robustness.options(args)
     cases = [load_case(name) for name in case_list(args.case)]
-    for case in cases:  # refuse before computing anything, so nothing is written
-        check_target(args.out / case.name)
+    # refuse before computing anything, so nothing is written
+    if args.format == "tidy":
+        check_tidy_target(args.out, [case.name for case in cases])
+    for case in cases:
+        check_target(args.out / case.name, [m.name for m in case.model.mtus], case.model.source)
     done = []
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:
@@ -73,10 +77,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)
     if args.format == "tidy":
-        from ..report.series import series_of
-        from ..report.tidy import write_tidy
-
-        tidy = write_tidy(args.out / "tidy.csv", [series_of(r) for r, _ in done])
+        tidy = update_tidy(args.out)
     if args.json:
         print(summary.json_document(done))
     elif not args.quiet:

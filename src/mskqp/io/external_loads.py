@@ -156,7 +156,7 @@ def _force(path: Path, entry: ET.Element, data: Storage) -> ExternalForce:
                          "given: it applies nothing")
     if ids["point"] and not ids["force"]:
         raise ModelError(path, f"{where}: point_identifier", "a point is given for no force")
-    values = {part: _columns(path, where, part, prefix, data) if prefix else None
+    values = {part: identified_columns(path, where, part, prefix, data) if prefix else None
               for part, prefix in ids.items()}
     return ExternalForce(name, body, _text(entry, "force_expressed_in_body") or GROUND,
                          _text(entry, "point_expressed_in_body") or GROUND,
@@ -164,7 +164,11 @@ def _force(path: Path, entry: ET.Element, data: Storage) -> ExternalForce:
                          _text(entry, "data_source_name"), **values)
 
 
-def _columns(path: Path, where: str, part: str, prefix: str, data: Storage) -> np.ndarray:
+def identified_columns(path: Path, where: str, part: str, prefix: str,
+                       data: Storage) -> np.ndarray:
+    """The (rows, 3) values of the three columns of ``data`` whose labels start with
+    ``prefix`` (x, y, z in file order): the ``part`` (force, point or torque) of the load
+    ``where`` names; a :class:`~mskqp.errors.ModelError` unless exactly three match."""
     found = [j for j, label in enumerate(data.labels) if label.startswith(prefix)]
     if len(found) != 3:
         listed = ", ".join(data.labels[j] for j in found) or "none"

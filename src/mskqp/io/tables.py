@@ -27,11 +27,14 @@ _ANGLE_UNITS = {"deg": "deg", "degree": "deg", "degrees": "deg", "°": "deg",
                 "rad": "rad", "radian": "rad", "radians": "rad"}
 
 
-def read_csv(path: str | Path, angles: AngleUnit | None = None) -> Storage:
+def read_csv(path: str | Path, angles: AngleUnit | None = None,
+             require_units: bool = True) -> Storage:
     """Read a CSV table: a header row, then rows of numbers; columns split at commas.
 
     ``angles``: the unit of every column whose header states none (``"deg"`` or
-    ``"rad"``); ``None``: every column must state its unit. Units in the header,
+    ``"rad"``); ``None``: every column must state its unit, unless ``require_units`` is
+    false (tables of loads, in SI units), which leaves the unit of such columns empty.
+    Units in the header,
     ``name [unit]``: ``deg``/``degrees``/``°`` or ``rad``/``radians`` for angles, any
     other text (``m``, ``N``…) for a column that is not an angle. The time column is
     named ``time`` (unit ``s``, if stated) and may stand anywhere. Returns the table
@@ -57,7 +60,7 @@ def read_csv(path: str | Path, angles: AngleUnit | None = None) -> Storage:
     check_labels(path, labels[1:])
     stated = [units[j] for j in order[1:]]
     missing = [lb for lb, u in zip(labels[1:], stated) if not u]
-    if missing and angles is None:
+    if missing and angles is None and require_units:
         raise ModelError(path, f"column '{missing[0]}'",
                          f"degrees or radians not stated: write '{missing[0]} [deg]' or "
                          f"'{missing[0]} [rad]' in the header, or give the angle unit of "
@@ -65,7 +68,7 @@ def read_csv(path: str | Path, angles: AngleUnit | None = None) -> Storage:
     values = parse_rows(path, labels, [(n, [cells[j] for j in order] if len(cells) == len(head)
                                         else cells) for n, cells in rows])
     return Storage(path.stem, labels[1:], values[:, 0], values[:, 1:], source=path,
-                   units=tuple(_ANGLE_UNITS.get(u.lower(), u) if u else str(angles)
+                   units=tuple(_ANGLE_UNITS.get(u.lower(), u) if u else (angles or "")
                                for u in stated))
 
 
@@ -75,12 +78,12 @@ def _name_unit(cell: str) -> tuple[str, str]:
 
 
 def read_table(path: str | Path, angles: AngleUnit | None = None,
-               min_rows: int = 2) -> Storage:
+               min_rows: int = 2, require_units: bool = True) -> Storage:
     """Read a recorded table, ``.csv`` (:func:`read_csv`) or an OpenSim storage file
     (values as written: convert with :meth:`Storage.in_radians`), and check its samples
     (:func:`check_samples`)."""
     path = Path(path)
-    table = (read_csv(path, angles) if path.suffix.lower() == ".csv"
+    table = (read_csv(path, angles, require_units) if path.suffix.lower() == ".csv"
              else read_storage(path, to_radians=False))
     check_samples(table, min_rows)
     return table

@@ -1,2 +1,3 @@
-"""Driver motion laws: θ(t), θ̇(t), θ̈(t) of each prescribed coordinate, from a law or
-from a recorded table (:mod:`.processing`)."""
+"""How driven coordinates move and what loads act over time: analytic laws θ(t), θ̇(t),
+θ̈(t) (:mod:`.laws`), recorded tables made functions of time (:mod:`.processing`), a table
+column as a law (:mod:`.table`) and loads recorded over time (:mod:`.loads`)."""

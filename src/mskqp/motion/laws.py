@@ -1,8 +1,9 @@
 """Motion laws: the prescribed angle θ(t) of one driven coordinate, with θ̇ and θ̈.
 
 A law is any object with ``angles(t)`` (the :class:`Law` protocol); the kinematics,
-the checks and the exports ask a law for nothing else, so a new kind of motion (a
-table of recorded angles, say) is one new class. The analytic laws of model files:
+the checks and the exports ask a law for nothing else, so a new kind of motion is one
+new class (a column of recorded angles: :class:`~.table.TableLaw`). The analytic laws
+of model files:
 with A = ``amplitude``, T = ``period``, θ0 = ``offset``, φ = ``phase`` (rad, s),
 :class:`Sine` θ0 + A·sin(2πt/T + φ); :class:`HalfSine` the same for 0 ≤ t ≤ T/2 and
 θ0 outside it; :class:`Constant` θ0.
@@ -32,9 +33,9 @@ class Law(Protocol):
 
 
 class AnalyticLaw:
-    """A law that is a pure function of its parameters and the times: every layer of a
-    solve (checks, tree kinematics, constraint terms) asks for the same times, so the
-    values are kept per law and time grid."""
+    """A law that is a pure function of its parameters (or immutable data) and the times:
+    every layer of a solve (checks, tree kinematics, constraint terms) asks for the same
+    times, so the values are kept per law and time grid."""
 
     def angles(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.ascontiguousarray(t, dtype=float)

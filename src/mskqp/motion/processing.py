@@ -27,11 +27,13 @@ derivatives (:func:`process`):
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from scipy import interpolate, signal
@@ -41,6 +43,7 @@ from ..io.storage import Storage
 from ..io.tables import check_samples
 
 Method = Literal["spline", "opensim", "smoothing"]
+METHODS: tuple[Method, ...] = get_args(Method)
 
 DEGREE = 5
 MIN_ROWS = DEGREE + 1  # the not-a-knot quintic needs six samples
@@ -49,9 +52,12 @@ NATURAL = ([(3, 0.0), (4, 0.0)], [(3, 0.0), (4, 0.0)])
 FILTER_ORDER = 3  # OpenSim's Signal::LowpassIIR: a third-order Butterworth filter
 RESAMPLE_TOLERANCE = np.finfo(float).eps  # SimTK::Eps: steps closer than this are uniform
 MAX_RESAMPLE_ROWS = 100_000  # OpenSim's Storage::MAX_RESAMPLE_SIZE
+# s: a time this close to the data's ends is inside it (grids built by adding steps to a
+# start miss the last sample by rounding); the splines continue smoothly that far
+TIME_TOLERANCE = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ProcessedMotion:
     """Coordinates as functions of time, ready for the analysis.
 
@@ -59,6 +65,10 @@ class ProcessedMotion:
     OpenSim's filter grid (padding included) for ``opensim`` with a low-pass.
     ``samples``: θ at ``grid``, one column per label. ``start``/``end``: the data's time
     range (s). ``description``: one line for the report saying what was done.
+
+    Equal and hashed by content (:attr:`digest`): the same table processed the same way
+    twice gives equal motions, so the caches keyed on a case (its formulation, its tree,
+    its evaluated laws) serve both, as they do for analytic laws.
     """
 
     labels: tuple[str, ...]
@@ -71,6 +81,24 @@ class ProcessedMotion:
     end: float
     position: interpolate.BSpline = field(repr=False)
     acceleration: interpolate.BSpline = field(repr=False)  # θ̈ (θ'' of position, or OpenSim's)
+
+    @cached_property
+    def digest(self) -> bytes:
+        """A hash of what the motion is: its file, labels, processing, data range and the
+        coefficients of its splines."""
+        h = hashlib.blake2b(digest_size=20)
+        h.update(repr((str(self.source), self.labels, self.method, self.description,
+                       self.start, self.end)).encode())
+        for spline in (self.position, self.acceleration):
+            h.update(np.ascontiguousarray(spline.t).tobytes())
+            h.update(np.ascontiguousarray(spline.c).tobytes())
+        return h.digest()
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ProcessedMotion) and self.digest == other.digest
+
+    def __hash__(self) -> int:
+        return hash(self.digest)
 
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """θ, θ̇, θ̈ at times ``t`` (s), each (len(t), labels); ``t`` must lie in the data
@@ -100,11 +128,11 @@ class ProcessedMotion:
         return bool(self.grid[0] < self.start)
 
     def _check_range(self, start: float, end: float, lo: float) -> None:
-        if start < lo or end > self.end or start > end:
+        if start < lo - TIME_TOLERANCE or end > self.end + TIME_TOLERANCE or start > end:
             raise ModelError(self.source, "analysis window",
                              f"{start:.9g}–{end:.9g} s reaches outside the motion's data, "
                              f"{self.start:.9g}–{self.end:.9g} s: choose a window inside the "
-                             "data (or record a longer motion)")
+                             "data ([analysis] t_start and t_end, or --start and --end)")
 
 
 def process(table: Storage, lowpass: float | None = None,
@@ -141,7 +169,7 @@ def process(table: Storage, lowpass: float | None = None,
                                "generalized cross-validation", t, q, *span, position,
                                position.derivative(2))
     if method != "opensim":
-        raise MskqpError(f"unknown motion processing '{method}': spline, opensim or smoothing")
+        raise MskqpError(f"unknown motion processing '{method}': {', '.join(METHODS)}")
     grid, samples = (t, q) if lowpass is None else opensim_lowpass(t, q, lowpass, source)
     position = natural_quintic(grid, samples)
     speeds = natural_quintic(grid, position(grid, 1))

@@ -13,14 +13,18 @@ import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
 from ..curves import CURVE_SETS
 from ..errors import ModelError
+from ..io.tables import AngleUnit
 from ..motion.laws import Constant, HalfSine, Law, Sine
+from ..motion.loads import TabulatedLoad, table_load
+from ..motion.processing import METHODS
 from .joint_types import JOINT_TYPES
+from .recorded import MAX_FRAMES, Inputs, drive
 from .schema import (
     GROUND,
     MTU,
@@ -37,7 +41,6 @@ from .schema import (
 )
 
 _MISSING = object()
-MAX_FRAMES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -145,6 +148,7 @@ _TOP = {
     "gravity": _Key("vec3", default=(0.0, 0.0, -9.81)),
     "specific_tension": _Key("number", default=0.6e6),
     "analysis": _Key("table", default={}),
+    "motion": _Key("table"),
     "bodies": _Key("table-list", required=True),
     "joints": _Key("table-list", required=True),
     "drivers": _Key("table-list", default=[]),
@@ -195,6 +199,24 @@ _FORCE = {
     "point": _Key("vec3", required=True),
     "vector": _Key("vec3", required=True),
 }
+# a force read from a table: the prefixes of its columns, and the frames they are in
+_TABLE_FORCE = {
+    "name": _Key("string", required=True),
+    "body": _Key("string", required=True),
+    "file": _Key("string", required=True),
+    "force_identifier": _Key("string"),
+    "point_identifier": _Key("string"),
+    "torque_identifier": _Key("string"),
+    "force_expressed_in": _Key("string", default=GROUND),
+    "point_expressed_in": _Key("string", default=GROUND),
+}
+_MOTION = {
+    "file": _Key("string", required=True),
+    "lowpass": _Key("number"),
+    "processing": _Key("string"),
+    "angles": _Key("string"),
+}
+ANGLE_UNITS: tuple[AngleUnit, ...] = get_args(AngleUnit)
 _MTU = {
     "name": _Key("string", required=True),
     "F0": _Key("number", required=True),
@@ -212,8 +234,9 @@ _POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=
 LAWS = {"sine": Sine, "half_sine": HalfSine, "constant": Constant}
 
 
-def load_case_file(path: str | Path) -> Case:
-    """Read the case file at ``path``; raise :class:`ModelError` for any mistake."""
+def load_case_file(path: str | Path, inputs: Inputs | None = None) -> Case:
+    """Read the case file at ``path``, driven by recorded ``inputs`` over its own
+    ``[motion]`` (:func:`~.recorded.drive`); raise :class:`ModelError` for any mistake."""
     path = Path(path)
     source = str(path)
     try:
@@ -226,14 +249,15 @@ def load_case_file(path: str | Path) -> Case:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(source, "", f"malformed TOML: {exc}") from None
-    return parse_case(data, source=source, default_name=path.stem, path=path)
+    return parse_case(data, source=source, default_name=path.stem, path=path, inputs=inputs)
 
 
 def parse_case(
     data: dict[str, Any], source: str = "<model>", default_name: str = "model",
-    path: Path | None = None,
+    path: Path | None = None, inputs: Inputs | None = None,
 ) -> Case:
-    """Validate an already-parsed TOML document into a :class:`Case`."""
+    """Validate an already-parsed TOML document into a :class:`Case`; files it names
+    (``[motion]``, tables of ``[[forces]]``) are relative to ``path``'s folder."""
     top = _Reader(source, "", data, _TOP)
     a = _Reader(source, "analysis", top.get("analysis"), _ANALYSIS)
     analysis = Analysis(a.get("t_start"), a.get("t_end"), a.get("rate"))
@@ -267,8 +291,11 @@ def parse_case(
             raise ModelError(source, f"drivers.{drivers[i].name}",
                              f"coordinate {key[1]} of joint '{key[0]}' is driven twice")
 
-    forces = tuple(_force(source, i, t, names) for i, t in enumerate(top.get("forces")))
-    _unique(source, "forces", [f.name for f in forces])
+    folder = path.parent if path is not None else Path()
+    entries = [_force(source, i, t, names, folder) for i, t in enumerate(top.get("forces"))]
+    _unique(source, "forces", [f.name for f in entries])
+    forces = tuple(f for f in entries if isinstance(f, PointForce))
+    table_loads = tuple(f for f in entries if isinstance(f, TabulatedLoad))
     mtus = tuple(_mtu(source, i, t, names) for i, t in enumerate(top.get("mtus")))
     if not mtus:
         top.fail("mtus", "at least one MTU is needed: static optimization shares the joint "
@@ -290,7 +317,34 @@ def parse_case(
         specific_tension=sigma,
         source=path,
     )
-    return Case(model, Motion(tuple(law for _, law in prescribed), analysis))
+    own = _motion(source, top.get("motion"), folder)
+    case = Case(model, Motion(tuple(law for _, law in prescribed), analysis))
+    return drive(case, inputs.over(own) if inputs else own, frozenset(a.table), table_loads)
+
+
+def _motion(source: str, table: dict[str, Any] | None, folder: Path) -> Inputs:
+    """The recorded motion a model file's ``[motion]`` table names (empty without one)."""
+    if table is None:
+        return Inputs()
+    r = _Reader(source, "motion", table, _MOTION)
+    lowpass = r.get("lowpass")
+    if lowpass is not None and lowpass <= 0:
+        r.fail("lowpass", f"the cut-off must be a frequency above 0 Hz, got {lowpass:g}")
+    processing, angles = r.get("processing"), r.get("angles")
+    if processing is not None and processing not in METHODS:
+        r.fail("processing", f"unknown processing '{processing}'; choose one of "
+               f"{', '.join(METHODS)}")
+    if angles is not None and angles not in ANGLE_UNITS:
+        r.fail("angles", f"'{angles}': say deg or rad")
+    return Inputs(motion=_data_file(r, "file", folder), lowpass=lowpass,
+                  processing=processing, angles=angles)
+
+
+def _data_file(r: _Reader, key: str, folder: Path) -> Path:
+    path = folder / r.get(key)
+    if not path.is_file():
+        r.fail(key, f"'{r.get(key)}' not found (looked in {path.parent.resolve()})")
+    return path
 
 
 def _where(section: str, index: int, table: Any) -> str:
@@ -420,10 +474,29 @@ def _driver(source: str, index: int, table: Any,
                              offset=offset, phase=math.radians(r.get("phase_deg")))
 
 
-def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:
+def _force(source: str, index: int, table: Any, bodies: set[str],
+           folder: Path) -> PointForce | TabulatedLoad:
+    if isinstance(table, dict) and "file" in table:
+        return _table_force(source, index, table, bodies, folder)
     r = _Reader(source, _where("forces", index, table), table, _FORCE)
     return PointForce(r.get("name"), _body_ref(r, "body", bodies, allow_ground=False),
                       r.get("point"), r.get("vector"))
+
+
+def _table_force(source: str, index: int, table: dict[str, Any], bodies: set[str],
+                 folder: Path) -> TabulatedLoad:
+    r = _Reader(source, _where("forces", index, table), table, _TABLE_FORCE)
+    body = _body_ref(r, "body", bodies, allow_ground=False)
+    frames = [_body_ref(r, key, bodies) for key in ("force_expressed_in", "point_expressed_in")]
+    ids = {part: r.get(f"{part}_identifier") for part in ("force", "point", "torque")}
+    if ids["force"] is None and ids["torque"] is None:
+        r.fail("force_identifier", "give force_identifier, torque_identifier or both: the "
+               "prefixes of the three columns (x, y, z) of the force (N) and torque (N·m)")
+    if ids["point"] is not None and ids["force"] is None:
+        r.fail("point_identifier", "a point is given for no force")
+    return table_load(_data_file(r, "file", folder), r.get("name"), body,
+                      {part: prefix for part, prefix in ids.items() if prefix is not None},
+                      *frames)
 
 
 def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:

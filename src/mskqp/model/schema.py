@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..motion.laws import Law
+from ..motion.loads import TabulatedLoad
+from ..motion.table import Recording, TimeStamps
 
 GROUND = "ground"
 
@@ -180,10 +182,14 @@ class Model(_HashedOnce):
 @dataclass(frozen=True, eq=True)
 class Motion(_HashedOnce):
     """How the model moves: one law per driver (in the model's driver order) and the
-    grid of the report, ``analysis``."""
+    grid of the report, ``analysis`` (a recorded motion's own time stamps when the model
+    gives no rate). ``recording``: where recorded driver laws come from, if any;
+    ``loads``: forces and torques recorded over time (:mod:`mskqp.motion.loads`)."""
 
     laws: tuple[Law, ...]
-    analysis: Analysis = Analysis()
+    analysis: Analysis | TimeStamps = Analysis()
+    recording: Recording | None = None
+    loads: tuple[TabulatedLoad, ...] = ()
 
     __hash__ = _HashedOnce.__hash__
 

@@ -1,4 +1,5 @@
-"""Where a case comes from: a shipped case name, a model file, or a generated chain."""
+"""Where a case comes from: a shipped case name, a model file, or a generated chain, and
+the recorded data that drive it (a motion table, loads, the analysis window)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 from ..errors import ModelError
 from ..io.data import data_dir
 from ..model import Case, load_case_file
+from ..model.recorded import Inputs, drive
 
 
 def shipped_cases() -> list[str]:
@@ -14,15 +16,30 @@ def shipped_cases() -> list[str]:
     return sorted(p.stem for p in data_dir("cases").glob("*.toml"))
 
 
-def load_case(name_or_path: str | Path | Case) -> Case:
+def load_case(name_or_path: str | Path | Case, motion: str | Path | None = None,
+              lowpass: float | None = None, loads: str | Path | None = None,
+              start: float | None = None, end: float | None = None,
+              processing: str | None = None, angles: str | None = None) -> Case:
     """A case from a shipped case name (``"case3"``), a path to a case file, or a
-    generated chain (``"chain:bodies=20,mtus=10,seed=1"``, :mod:`.generate`)."""
+    generated chain (``"chain:bodies=20,mtus=10,seed=1"``, :mod:`.generate`).
+
+    Recorded data (docs/model-format.md, "Recorded motions" in the README):
+    ``motion``: a motion file (OpenSim ``.mot``/``.sto``, or ``.csv``) whose columns,
+    named after drivers, drive them (it replaces a model file's ``[motion]`` file);
+    ``lowpass``: OpenSim's low-pass cut-off (Hz) for its coordinates; ``processing``:
+    ``spline`` (default), ``opensim`` or ``smoothing``; ``angles``: ``deg``/``rad`` for
+    CSV columns that state no unit; ``loads``: an OpenSim ExternalLoads ``.xml``;
+    ``start``/``end``: the analysis window (s). Each given value overrides the model
+    file's. Columns that drive nothing are listed in ``case.motion.recording.ignored``.
+    """
+    inputs = Inputs(Path(motion) if motion is not None else None, lowpass, processing, angles,
+                    Path(loads) if loads is not None else None, start, end)
     if isinstance(name_or_path, Case):
-        return name_or_path
+        return drive(name_or_path, inputs)
     if isinstance(name_or_path, str) and name_or_path.startswith("chain:"):
         from ..generate.chains import load_spec
 
-        return load_spec(name_or_path)
+        return drive(load_spec(name_or_path), inputs)
     path = Path(name_or_path)
     if path.suffix == "" and not path.exists():
         shipped = data_dir("cases") / f"{name_or_path}.toml"
@@ -31,4 +48,4 @@ def load_case(name_or_path: str | Path | Case) -> Case:
                              f"no such file and no shipped case of that name; shipped cases: "
                              f"{', '.join(shipped_cases())}")
         path = shipped
-    return load_case_file(path)
+    return load_case_file(path, inputs)

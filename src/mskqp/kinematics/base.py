@@ -100,8 +100,10 @@ class Formulation(Protocol):
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""
 
-    def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance."""
+    def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     t: np.ndarray | None = None) -> np.ndarray:
+        """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance.
+        ``t`` (F,) s: the frames' times, which the case's recorded loads need."""
 
     def point_map(self, bodies: np.ndarray, local: np.ndarray) -> "VectorMap":
         """The body-fixed points as functions of q: values, Jacobians (constant ones

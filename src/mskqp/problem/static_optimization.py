@@ -106,7 +106,7 @@ class StaticOptimization:
         self.reserves = None if reserves is None else Reserves(
             reserves, tuple(formulation.constraints[i].name for i in self.star))
         self.bounded_star = lambda_star == "bound" and self.reserves is None  # λ* are variables
-        self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd)  # (F, n)
+        self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd, motion.t)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
         star_drivers = [formulation.driver_rows.index(i) for i in self.star]
         D = motion.driver_jacobian

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import MskqpError
-from ..export.osim import export_osim
+from ..export.osim import export_loads, export_osim
 from ..report.storage import motion_storage
 from ..io.storage import write_storage
 from ..pipeline.cases import load_case
@@ -16,8 +16,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export-osim", help="write a case as an OpenSim model (.osim)",
                        description="Write the model of a case as an OpenSim 4 model file: bodies, "
                                    "joints, drivers as coordinates, MTUs as rigid-tendon muscles, "
-                                   "external forces. What OpenSim cannot express is listed as "
-                                   "comments in the file (see docs/opensim.md).")
+                                   "external forces. Recorded loads go to an ExternalLoads file "
+                                   "beside it, OUT_loads.xml with its data OUT_loads.mot. What "
+                                   "OpenSim cannot express is listed as comments in the file "
+                                   "(see docs/opensim.md).")
     p.add_argument("case", help="a shipped case name (case1 … case5) or a case file (.toml)")
     p.add_argument("--out", required=True, type=Path, help="the .osim file to write")
     p.add_argument("--motion", type=Path, metavar="FILE.mot",
@@ -34,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
             except OSError as exc:
                 raise MskqpError(f"{path}: cannot create its folder ({exc.strerror})") from None
     print(f"wrote {export_osim(case, args.out)}")
+    loads = export_loads(case, args.out.with_name(f"{args.out.stem}_loads.xml"))
+    if loads is not None:
+        print("wrote " + " and ".join(map(str, loads)))
     if args.motion is not None:
         print(f"wrote {write_storage(args.motion, motion_storage(case, case.motion.times))}")
     return 0

@@ -7,7 +7,10 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import MskqpError
 from ..kinematics.formulations import FORMULATIONS
+from ..model.loader import ANGLE_UNITS
+from ..motion.processing import METHODS
 from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM
 from ..pipeline.solve import DEFAULT_SOLVER, solve
@@ -41,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")
     robustness.add_arguments(p)  # --reserves, --fallback, --time-limit
+    add_recorded_options(p)
     p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
                    help="report: the data report (always written); tidy: also OUT/tidy.csv, "
                         "one long table (case, time, mtu, quantity, value, unit)")
@@ -52,6 +56,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def add_recorded_options(p: argparse.ArgumentParser) -> None:
+    """--motion, --lowpass, --processing, --angles, --loads, --start, --end: recorded data
+    that drive a case (each overrides its model file's)."""
+    g = p.add_argument_group("recorded data (README: Recorded motions)")
+    g.add_argument("--motion", type=Path, metavar="FILE",
+                   help="joint angles over time (.mot, .sto or .csv) whose columns, named "
+                        "after the drivers, drive them; other drivers keep their law")
+    g.add_argument("--lowpass", type=float, metavar="HZ",
+                   help="low-pass filter the motion as OpenSim's AnalyzeTool does (zero-phase "
+                        "third-order Butterworth, cut-off HZ)")
+    g.add_argument("--processing", choices=METHODS,
+                   help="how the motion becomes θ, θ̇, θ̈: spline (quintic interpolating, the "
+                        "default), opensim (as OpenSim's AnalyzeTool; implied by --lowpass) or "
+                        "smoothing (cross-validated smoothing splines)")
+    g.add_argument("--angles", choices=ANGLE_UNITS,
+                   help="the unit of CSV columns whose header states none")
+    g.add_argument("--loads", type=Path, metavar="FILE.xml",
+                   help="OpenSim ExternalLoads file (with its data file): forces and torques "
+                        "on bodies over time")
+    g.add_argument("--start", type=float, metavar="T", help="analysis window start, s")
+    g.add_argument("--end", type=float, metavar="T", help="analysis window end, s")
+
+
+def recorded_inputs(args: argparse.Namespace) -> dict:
+    """The recorded-data options given, as :func:`load_case` keywords."""
+    keys = ("motion", "lowpass", "processing", "angles", "loads", "start", "end")
+    return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+
+
 def case_list(name: str) -> list[str]:
     return shipped_cases() if name == "all" else [name]
 
@@ -59,9 +92,16 @@ def case_list(name: str) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     options = robustness.options(args)
-    cases = [load_case(name) for name in case_list(args.case)]
+    recorded = recorded_inputs(args)
+    if recorded and args.case == "all":
+        raise MskqpError(f"--{next(iter(recorded))}: recorded data drive one case: name it "
+                         "instead of 'all'")
+    cases = [load_case(name, **recorded) for name in case_list(args.case)]
     for case in cases:  # refuse before computing anything, so nothing is written
         check_target(args.out / case.name)
+        note = case.motion.recording.note() if case.motion.recording else None
+        if note and not args.quiet:
+            print(f"mskqp: {note}", file=sys.stderr)
     done = []
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:

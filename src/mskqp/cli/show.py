@@ -9,7 +9,7 @@ from ..kinematics.fcc import FCCFormulation
 from ..kinematics.topology import muscle_driven, spanned_joints
 from ..pipeline.cases import load_case
 from ..model.joint_types import JOINT_TYPES
-from ..model.schema import Case
+from ..model.schema import Analysis, Case
 
 
 def _vec(v) -> str:
@@ -29,9 +29,12 @@ def describe(case: Case) -> str:
     if case.model.source:
         out.append(f"model file: {case.model.source}")
     a = case.motion.analysis
-    out.append(f"analysis: t = {a.t_start:g} … {a.t_end:g} s at {a.rate:g} Hz "
+    rate = f"{a.rate:g} Hz" if isinstance(a, Analysis) else a.text()
+    out.append(f"analysis: t = {a.t_start:g} … {a.t_end:g} s at {rate} "
                f"({len(a.times)} frames); gravity {_vec(case.model.gravity)} m/s²; "
                f"specific tension {case.model.specific_tension:g} Pa")
+    if case.motion.recording:
+        out.append(case.motion.recording.text())
     out.append(f"\nbodies ({len(case.model.bodies)}):")
     for b in case.model.bodies:
         size = "".join(f", {k} {v:g} m" for k, v in (("length", b.length), ("radius", b.radius))
@@ -46,9 +49,13 @@ def describe(case: Case) -> str:
     for k, d in enumerate(case.model.drivers):
         role = "muscle-driven (λ* = 0)" if muscle_driven(case.model, d) else "may supply a moment"
         out.append(f"  {d.name}: {d.joint}.{d.coordinate}, {case.law(k).text()}; {role}")
-    out.append(f"\nforces ({len(case.model.forces)}):" if case.model.forces else "\nforces: none")
+    loads = case.motion.loads
+    count = len(case.model.forces) + len(loads)
+    out.append(f"\nforces ({count}):" if count else "\nforces: none")
     for f in case.model.forces:
         out.append(f"  {f.name}: {_vec(f.vector)} N (global) at {f.body} {_vec(f.point)} m")
+    for load in loads:
+        out.append(f"  {load.text()}")
     out.append(f"\nMTUs ({len(case.model.mtus)}):")
     for m in case.model.mtus:
         out.append(f"  {m.name}: F0 {m.F0:g} N, l0 {m.l0:.6g} m, l_s {m.l_s:.6g} m, "

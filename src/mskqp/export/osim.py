@@ -13,6 +13,8 @@ Mapping (docs/opensim.md):
   MTU          Millard2012EquilibriumMuscle, rigid tendon (ignore_tendon_compliance), no
                activation dynamics, its path points as PathPoints
   point force  PrescribedForce: constant force in ground at a body-fixed point
+  recorded load  an ExternalForce of an ExternalLoads file beside the model
+               (:func:`export_loads`): OpenSim applies loads from such a file, not the model
 What OpenSim cannot express (curve set, objective, λ*) is written as comments in the
 file (:data:`DIFFERENCES`). Joints must form a tree from the ground with ``body1`` on
 the ground side, as OpenSim's parent-child joints require.
@@ -28,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ModelError
+from ..io.external_loads import ExternalForce, write_external_loads
 from ..io.files import atomic_write
 from ..io.storage import number_text
 from ..io.version import __version__
@@ -239,3 +242,25 @@ def export_osim(case: Case, path: str | Path) -> Path:
     path = Path(path)
     atomic_write(path, osim_document(case))
     return path
+
+
+def export_loads(case: Case, path: str | Path) -> tuple[Path, Path] | None:
+    """Write the recorded loads of ``case`` as an OpenSim ExternalLoads file at ``path`` and
+    its data file beside it (``<stem>.mot``); returns both paths, or None without loads.
+
+    Loads recorded at the same times keep their own samples (OpenSim's ExternalForce then
+    interpolates them as mskqp does: natural cubic splines); loads at different times are
+    written sampled at the analysis grid."""
+    loads = case.motion.loads
+    if not loads:
+        return None
+    same = all(np.array_equal(x.time, loads[0].time) for x in loads)
+    time = loads[0].time if same else case.motion.times
+    forces = []
+    for load in loads:
+        parts = {"force": load.force, "point": load.point, "torque": load.torque} if same \
+            else load.at(time)
+        forces.append(ExternalForce.tabulated(load.name, load.body, parts.get("force"),
+                                              parts.get("point"), parts.get("torque"),
+                                              load.force_frame, load.point_frame))
+    return write_external_loads(path, time, forces)

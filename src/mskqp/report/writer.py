@@ -31,6 +31,7 @@ from ..io.files import atomic_write
 from .folder import SUMMARY, staged
 
 if TYPE_CHECKING:
+    from ..model.schema import Case
     from ..pipeline.result import Result
 
 MTU_COLUMNS = (
@@ -69,6 +70,7 @@ def provenance(result: "Result") -> list[str]:
     return [
         f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
         f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
+        *recorded_data(case),
         f"solver: {result.spec} ({result.solver_version()}); options: "
         + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
         f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
@@ -84,6 +86,33 @@ def provenance(result: "Result") -> list[str]:
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
     ]
+
+
+def recorded_data(case: "Case") -> list[str]:
+    """Header lines naming the recorded motion and loads of ``case``, with their rows, time
+    ranges and processing (none for a case of analytic laws only)."""
+    motion = case.motion
+    lines = [motion.recording.text()] if motion.recording else []
+    if motion.recording or motion.loads:
+        lines.append(f"analysis grid: {len(motion.times)} frames, t = {motion.times[0]:.9g} "
+                     f"to {motion.times[-1]:.9g} s")
+    return lines + [load.text() for load in motion.loads]
+
+
+def recorded_summary(case: "Case") -> dict[str, Any]:
+    """``motion`` and ``loads`` of the summary document, when the case has them."""
+    rec, loads = case.motion.recording, case.motion.loads
+    out: dict[str, Any] = {}
+    if rec:
+        out["motion"] = {"file": str(rec.source), "rows": rec.rows, "start_s": rec.start,
+                         "end_s": rec.end, "processing": rec.processing,
+                         "drivers": list(rec.drivers), "ignored_columns": list(rec.ignored)}
+    if loads:
+        out["loads"] = [{"name": x.name, "body": x.body, "file": str(x.source),
+                         "loads_file": str(x.loads_file) if x.loads_file else None,
+                         "rows": int(x.time.shape[0]), "start_s": x.start, "end_s": x.end}
+                        for x in loads]
+    return out
 
 
 def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
@@ -170,6 +199,7 @@ def summary(result: "Result") -> dict[str, Any]:
         "case": result.case.name,
         "description": result.case.model.description,
         "model_file": str(result.case.model.source) if result.case.model.source else None,
+        **recorded_summary(result.case),
         "frames": len(result.t),
         "certified_frames": int(result.certified.sum()),
         "ok": result.ok,

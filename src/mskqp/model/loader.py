@@ -11,7 +11,7 @@ import difflib
 import math
 import tomllib
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from ..curves import CURVE_SETS
 from ..errors import ModelError
 from ..motion.laws import Constant, HalfSine, Law, Sine
 from .joint_types import JOINT_TYPES
+from .objective import DEFAULT_OBJECTIVE, parse_objective
 from .schema import (
     GROUND,
     MTU,
@@ -150,7 +151,12 @@ _TOP = {
     "drivers": _Key("table-list", default=[]),
     "forces": _Key("table-list", default=[]),
     "mtus": _Key("table-list", default=[]),
+    "objective": _Key("string", default=DEFAULT_OBJECTIVE),
+    "curves": _Key("string", default="silva2003"),
+    "weights": _Key("string"),
 }
+# the weights a model file may name for all its MTUs at once (``weights = "volume"``)
+WEIGHT_RULES = {"volume": lambda m: m.F0 * m.l0}  # F0·l0, N·m: volume-weighted criteria
 _ANALYSIS = {
     "t_start": _Key("number", default=0.0),
     "t_end": _Key("number", default=2.0),
@@ -203,7 +209,8 @@ _MTU = {
     "l_s": _Key("number"),
     "alpha0_deg": _Key("number", required=True),
     "v0": _Key("number"),
-    "curves": _Key("string", default="silva2003"),
+    "curves": _Key("string"),
+    "weight": _Key("number"),
     "points": _Key("table-list", required=True),
 }
 _POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=True)}
@@ -269,7 +276,20 @@ def parse_case(
 
     forces = tuple(_force(source, i, t, names) for i, t in enumerate(top.get("forces")))
     _unique(source, "forces", [f.name for f in forces])
-    mtus = tuple(_mtu(source, i, t, names) for i, t in enumerate(top.get("mtus")))
+    objective = top.get("objective")
+    try:
+        parse_objective(objective)
+    except ValueError as exc:
+        top.fail("objective", str(exc))
+    curves = top.get("curves")
+    if curves not in CURVE_SETS:
+        top.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    weights = top.get("weights")
+    if weights is not None and weights not in WEIGHT_RULES:
+        top.fail("weights", f"unknown weights '{weights}'; available: {', '.join(WEIGHT_RULES)} "
+                 "(or a weight key on each MTU)")
+    mtus = tuple(_mtu(source, i, t, names, curves, weights)
+                 for i, t in enumerate(top.get("mtus")))
     if not mtus:
         top.fail("mtus", "at least one MTU is needed: static optimization shares the joint "
                  "moments among muscles")
@@ -289,6 +309,7 @@ def parse_case(
         gravity=top.get("gravity"),
         specific_tension=sigma,
         source=path,
+        objective=objective,
     )
     return Case(model, Motion(tuple(law for _, law in prescribed), analysis))
 
@@ -426,7 +447,8 @@ def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:
                       r.get("point"), r.get("vector"))
 
 
-def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
+def _mtu(source: str, index: int, table: Any, bodies: set[str], default_curves: str,
+         weights: str | None) -> MTU:
     r = _Reader(source, _where("mtus", index, table), table, _MTU)
     F0 = r.get("F0")
     if F0 <= 0:
@@ -453,9 +475,15 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
         v0 = 10.0 * l0
     elif v0 <= 0:
         r.fail("v0", "must be positive (m/s)")
-    curves = r.get("curves")
+    curves = r.get("curves") or default_curves
     if curves not in CURVE_SETS:
         r.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    weight = r.get("weight")
+    if weight is not None and weights is not None:
+        r.fail("weight", f"the model gives weights = \"{weights}\" for every MTU: "
+               "give either that or a weight on each MTU")
+    if weight is not None and weight <= 0:
+        r.fail("weight", f"must be positive, got {weight}")
     raw_points = r.get("points")
     if len(raw_points) < 2:
         r.fail("points", "an MTU needs at least an origin and an insertion")
@@ -469,5 +497,8 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
         if a.body == b.body and np.allclose(a.local, b.local, rtol=0, atol=1e-12):
             r.fail(f"points[{k}]", f"coincides with points[{k - 1}] on body '{a.body}': "
                    "consecutive path points must differ")
-    return MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
-               float(v0), tuple(points), curves)
+    mtu = MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
+              float(v0), tuple(points), curves)
+    if weights is not None:
+        return replace(mtu, weight=float(WEIGHT_RULES[weights](mtu)))
+    return mtu if weight is None else replace(mtu, weight=float(weight))

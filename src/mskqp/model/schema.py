@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..motion.laws import Law
+from .objective import DEFAULT_OBJECTIVE
 
 GROUND = "ground"
 
@@ -107,7 +108,8 @@ class MTU:
     ``F0``: peak isometric force, N. ``l0``: optimal fibre length, m. ``l_s``:
     tendon slack length, m. ``alpha0``: pennation angle at optimal fibre length,
     rad. ``v0``: maximum contraction velocity, m/s. ``points``: origin, via points,
-    insertion, in order. ``curves``: name of the curve set.
+    insertion, in order. ``curves``: name of the curve set. ``weight`` (> 0): the factor
+    of the MTU's term in the objective.
     """
 
     name: str
@@ -118,6 +120,7 @@ class MTU:
     v0: float
     points: tuple[PathPoint, ...]
     curves: str = "silva2003"
+    weight: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -154,7 +157,8 @@ class Model(_HashedOnce):
     prescribe, external forces and MTUs.
 
     ``specific_tension``: σ in Pa; PCSA = F0/σ (m²) in the stress objective.
-    ``source``: the model file, None for a model built in code.
+    ``source``: the model file, None for a model built in code. ``objective``: the
+    name of what static optimization minimises (:mod:`.objective`).
     """
 
     name: str
@@ -167,6 +171,7 @@ class Model(_HashedOnce):
     gravity: Vec3 = (0.0, 0.0, -9.81)
     specific_tension: float = 0.6e6
     source: Path | None = None
+    objective: str = DEFAULT_OBJECTIVE
 
     __hash__ = _HashedOnce.__hash__
 

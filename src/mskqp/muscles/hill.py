@@ -11,6 +11,12 @@ Symbols (per frame and MTU; SI units):
   f_hat_ce maximum contractile force in the current state F0·f_l·f_v (N)
   F_ce     contractile force a·f_hat_ce (N);  F_pe passive force F0·f_pe (N)
   F_mt     MTU force (F_ce + F_pe)·cos α (N), linear in a
+
+Two run settings change the force (``muscle_state``'s ``passive`` and ``cos_alpha``):
+without passive force F_pe = 0 (OpenSim's StaticOptimization ignores it); without the
+pennation projection F_mt = F_ce + F_pe, the fibre force taken along the path, as
+OpenSim 4.6's StaticOptimization takes a DeGrooteFregly2016Muscle's (the fibre length
+and α are the same either way).
 """
 
 from __future__ import annotations
@@ -42,10 +48,13 @@ class MuscleState:
     f_hat_ce: np.ndarray
     F_pe: np.ndarray
     F0: np.ndarray
+    projected: bool = True  # F_mt has the pennation's cos α (else the fibre force along the path)
+    passive: bool = True  # the curve set's passive force is on (else F_pe = 0)
 
     @cached_property
     def cos_alpha(self) -> np.ndarray:
-        return np.cos(self.alpha)
+        """The factor from fibre force to MTU force: cos α, or 1 where not ``projected``."""
+        return np.cos(self.alpha) if self.projected else np.ones_like(self.alpha)
 
     def forces(self, a: np.ndarray) -> dict[str, np.ndarray]:
         """F_ce, F_pe and F_mt (N) for activations ``a`` (F, nm)."""
@@ -74,8 +83,11 @@ def curve_groups(model: Model) -> tuple[tuple[CurveSet, slice | list[int]], ...]
                  for name in dict.fromkeys(names))
 
 
-def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) -> MuscleState:
-    """Fibre kinematics and curve values of every MTU of ``case``.
+def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray,
+                 passive: bool = True, cos_alpha: bool = True) -> MuscleState:
+    """Fibre kinematics and curve values of every MTU of ``case``; ``passive`` False
+    drops the passive force (F_pe = 0), ``cos_alpha`` False the pennation projection
+    of the MTU force.
 
     Raises :class:`ModelError` when an MTU is at or below its tendon slack length,
     where a rigid tendon leaves the fibre length undefined.
@@ -100,8 +112,10 @@ def muscle_state(case: Case, l_mt: np.ndarray, v_mt: np.ndarray, t: np.ndarray) 
         f_l[:, cols] = curves.f_l(l_tilde[:, cols])
         f_v[:, cols] = curves.f_v(v_tilde[:, cols])
         f_pe[:, cols] = curves.f_pe(l_tilde[:, cols])
+    if not passive:
+        f_pe[:] = 0.0
     return MuscleState(
         l_mt=l_mt, v_mt=v_mt, l_m=l_m, v_m=v_m, l_tilde=l_tilde, v_tilde=v_tilde, alpha=alpha,
         f_l=f_l, f_v=f_v, f_pe=f_pe, f_hat_ce=p["F0"] * f_l * f_v, F_pe=p["F0"] * f_pe,
-        F0=np.broadcast_to(p["F0"], l_mt.shape),
+        F0=np.broadcast_to(p["F0"], l_mt.shape), projected=cos_alpha, passive=passive,
     )

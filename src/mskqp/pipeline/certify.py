@@ -13,15 +13,20 @@ per-frame view (:meth:`Checks.frame`). Checks, each against a tolerance of
   bounds       how far a leaves [0, 1] (-)
   lambda_star  max |λ*|, the moment drivers supply where only muscles may (N·m)
   dual, gap    KKT stationarity residual and duality gap of the QP, recomputed from the
-               returned duals (skipped, and said so, when a backend gives none)
-  activation   the distance to the exact optimum of the frame's reduced QP: for answers
-               that come verified (the exact backend), a rigorous a-posteriori bound
+               returned duals (skipped, and said so, when a backend gives none); for an
+               objective that is not quadratic (solved as a sequence of QPs), those of
+               the true problem: its gradient ∇f(x) in place of P x + q, and x·∇f(x) in
+               place of xᵀP x + qᵀx in the gap (the gap of the problem linearised at x)
+  activation   the distance to the exact optimum of the frame's reduced problem, the one
+               posed (:meth:`~mskqp.problem.static_optimization.StaticOptimization.
+               exact_optimum`): for answers that come verified (the exact backend) to a
+               QP with equalities and bounds only, a rigorous a-posteriori bound
                (:mod:`mskqp.qp.bound`); for every other answer max |a - a_opt|, with a_opt
                the optimum solved exactly on the active set the answer suggests and
-               verified by its KKT conditions (:mod:`mskqp.qp.exact`). Residuals alone
-               cannot bound the activation error near a bound whose multiplier is small;
-               this can.
-The verified optimum of each frame ([a; u] of the reduced QP) is kept: it is what
+               verified by its KKT conditions (:mod:`mskqp.qp.exact`,
+               :mod:`mskqp.qp.separable`). Residuals alone cannot bound the activation
+               error near a bound whose multiplier is small; this can.
+The verified optimum of each frame ([a; u; t] of the reduced problem) is kept: it is what
 mskqp reports for a certified frame.
 """
 
@@ -34,7 +39,6 @@ import numpy as np
 from ..backends.base import Answers
 from ..problem.static_optimization import StaticOptimization
 from ..qp.bound import error_bound
-from ..qp.exact import exact_solve
 from ..qp.problem import QPBatch
 
 # the measured quantities of a frame, in column order
@@ -155,6 +159,8 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
     several backends with :meth:`Checks.take`.
     """
     Q, reduced = problem.batch(form), problem.batch("reduced")
+    if not problem.objective.quadratic:
+        Q = _linearised(problem, form, Q, answers)
     F = Q.frames
     values = np.full((F, len(MEASURES)), np.inf)
     optimum = np.full((F, reduced.n), np.nan)
@@ -192,6 +198,17 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
     return Checks(values, answers.found.copy(), failures, optimum)
 
 
+def _linearised(problem: StaticOptimization, form: str, Q: QPBatch,
+                answers: Answers) -> QPBatch:
+    """The batch with the objective linearised at the answers (p = 0, q = ∇f(x) of the
+    objective posed): its residuals are those of the true problem's KKT conditions."""
+    idx = answers.frames
+    q = np.zeros_like(Q.q)
+    with np.errstate(invalid="ignore", over="ignore"):
+        q[idx] = problem.gradient(answers.x[idx], form, idx)
+    return QPBatch(np.zeros_like(Q.p), q, Q.A, Q.b, Q.lb, Q.ub, Q.G, Q.h)
+
+
 def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatch,
              answers: Answers, idx: np.ndarray, values: np.ndarray,
              optimum: np.ndarray) -> dict[int, str]:
@@ -214,16 +231,17 @@ def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatc
                                    (a - 1.0).max(axis=1, initial=0.0)), 0.0)
     primal, dual, gap = _residuals(Q, answers, rows, balance)
     unverified = {}
-    if answers.verified:  # the answer is the exact optimum of its active set: bound it
+    if answers.verified and problem.objective.quadratic and reduced.G is None:
+        # the answer is the exact optimum of its active set: bound it
         sub = reduced if every else reduced.take(idx)
         activation = error_bound(sub, x, answers.y[rows], answers.z_box[rows],
                                  balance if form == "reduced" else None)
         optimum[idx] = x
     else:  # solve each frame exactly on the active set the answer suggests
         activation = np.full(len(idx), np.inf)
+        guesses = problem.reduced_answer(x, form)
         for i, k in enumerate(map(int, idx)):
-            guess = np.concatenate([a[i], np.zeros(reduced.n - nm)])
-            best = exact_solve(reduced.frame(k), guess=guess)
+            best = problem.exact_optimum(k, guesses[i])
             if best.found:
                 optimum[k] = best.x
                 activation[i] = float(np.max(np.abs(a[i] - best.x[:nm]), initial=0.0))

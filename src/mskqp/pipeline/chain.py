@@ -29,6 +29,7 @@ from ..backends.base import Answers
 from ..errors import MskqpError
 from ..problem.static_optimization import StaticOptimization
 from .certify import Checks, Tolerances, certify
+from .sequence import SequenceSolver
 
 
 def _record(solver: FrameSolver) -> BackendInfo:
@@ -105,14 +106,28 @@ class SolverChain:
                                  f"use form '{forms[0]}' or a QP backend such as proxqp:tight "
                                  f"for the {form} form")
 
+    def check_inequalities(self, objective: str) -> None:
+        """Refuse an objective with inequality rows (``objective`` names it) if a backend of
+        the chain cannot take them on its path (its record's ``inequalities``)."""
+        takes = [name for name, info in known_backends().items() if info.inequalities]
+        for name, s in zip(self.labels, self.solvers):
+            if s.path not in _record(s).inequalities:
+                raise MskqpError(f"solver '{name}' cannot take the inequality rows objective "
+                                 f"'{objective}' needs; use a backend that takes them: "
+                                 f"{', '.join(takes)} (e.g. --solver clarabel:tight)")
+
     def solve(self, problem: StaticOptimization, form: str, tol: Tolerances) -> ChainRun:
-        """Every frame of ``problem`` in ``form`` down the chain (see the module docstring)."""
+        """Every frame of ``problem`` in ``form`` down the chain (see the module docstring);
+        an objective that is not quadratic through each backend as a sequence of QPs
+        (:mod:`.sequence`)."""
         batch = problem.batch(form)
+        solvers = self.solvers if problem.objective.quadratic else [
+            SequenceSolver(s, problem, form) for s in self.solvers]
         F = batch.frames
         todo = np.arange(F)
         warm = None  # accepted answers, the warm starts of the retries
         run = None
-        for i, (name, solver) in enumerate(zip(self.labels, self.solvers)):
+        for i, (name, solver) in enumerate(zip(self.labels, solvers)):
             answers = solver.solve_batch(batch, todo, warm)
             checks = certify(problem, form, answers, tol)
             if self.time_limit is not None:

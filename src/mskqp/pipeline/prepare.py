@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from ..curves import CURVE_SETS
+from ..errors import MskqpError
 from ..kinematics.analysis import analyse
 from ..kinematics.formulations import formulation_for
 from ..model import Case
+from ..model.objective import parse_objective
 from ..muscles import muscle_state, path_kinematics
 from ..problem.static_optimization import StaticOptimization, lambda_star_rows
 from .cases import load_case
@@ -17,14 +21,38 @@ from .checks import check_drivers, check_equations, check_motion, check_paths, l
 DEFAULT_FORM = "reduced"
 
 
+def with_curves(case: Case, curves: str | None) -> Case:
+    """``case`` with every MTU on the curve set ``curves`` (None: as the model gives)."""
+    if curves is None:
+        return case
+    if curves not in CURVE_SETS:
+        raise MskqpError(f"unknown curve set '{curves}'; known: {', '.join(CURVE_SETS)}")
+    mtus = tuple(replace(m, curves=curves) for m in case.model.mtus)
+    return replace(case, model=replace(case.model, mtus=mtus))
+
+
+def objective_name(case: Case, objective: str | None) -> str:
+    """The canonical name of the objective a run asks for (None: the model's own)."""
+    try:
+        return parse_objective(case.model.objective if objective is None else objective).name
+    except ValueError as exc:
+        raise MskqpError(str(exc)) from None
+
+
 def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str = "fcc",
-            lambda_star: str = "bound", reserves: float | None = None) -> StaticOptimization:
+            lambda_star: str = "bound", reserves: float | None = None,
+            objective: str | None = None, curves: str | None = None, passive: bool = True,
+            cos_alpha: bool = True) -> StaticOptimization:
     """Kinematics and muscle states of every frame, and the problem built over them.
 
-    Every user mistake the computation reveals raises a located :class:`MskqpError`
-    here, before any QP is solved.
+    ``objective``: its name (None: the model's); ``curves``: a curve set for every MTU
+    (None: the model's); ``passive`` False: no passive muscle force; ``cos_alpha`` False:
+    the fibre force taken along the path without the pennation's cos α
+    (:func:`mskqp.muscles.hill.muscle_state`). Every user mistake the computation
+    reveals raises a located :class:`MskqpError` here, before any QP is solved.
     """
-    case = load_case(case)
+    case = with_curves(load_case(case), curves)
+    name = objective_name(case, objective)
     with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
         check_drivers(case)
         f = formulation_for(case, formulation)
@@ -32,8 +60,10 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
         check_motion(case, motion)
         paths = path_kinematics(case, f, motion.q, motion.qd)
         check_paths(case, motion, paths)
-        muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t)
+        muscles = muscle_state(case, paths.l_mt, paths.v_mt, motion.t, passive=passive,
+                               cos_alpha=cos_alpha)
         so = StaticOptimization(case, f, motion, paths, muscles, lambda_star_rows(case, f),
-                                form=form, lambda_star=lambda_star, reserves=reserves)
+                                form=form, lambda_star=lambda_star, reserves=reserves,
+                                objective=name)
         check_equations(case, f, motion, so.Q_known, so.R)
     return so

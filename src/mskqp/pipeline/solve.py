@@ -13,25 +13,31 @@ import numpy as np
 
 from ..backends import FrameSolver, SolverSpec
 from ..model import Case
+from ..problem.objectives import objective_term
 from ..problem.static_optimization import StaticOptimization
+from .cases import load_case
 from .certify import Tolerances
 from .chain import ChainRun, SolverChain
 from .diagnose import Infeasibility, diagnose_frame
-from .prepare import DEFAULT_FORM, prepare
+from .prepare import DEFAULT_FORM, objective_name, prepare, with_curves
 from .result import Result
 from .threads import single_threaded
 
 DEFAULT_SOLVER = "exact"
+# the default for an objective with inequality rows (minmax), which the exact backend lacks
+DEFAULT_INEQUALITY_SOLVER = "clarabel:tight"
 
 
 def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
           form: str = DEFAULT_FORM, formulation: str = "fcc", lambda_star: str = "bound",
           tolerances: Tolerances | None = None, reserves: float | None = None,
           fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
-          polish: bool = True) -> Result:
+          polish: bool = True, objective: str | None = None, curves: str | None = None,
+          passive: bool = True, cos_alpha: bool = True) -> Result:
     """Muscle activations and forces of every frame of ``case``, each frame certified.
 
-    ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`) or a
+    ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`, and
+    :data:`DEFAULT_INEQUALITY_SOLVER` for ``minmax``) or a
     :class:`~mskqp.backends.FrameSolver`; ``form``: ``"full"`` (activations and
     multipliers) or ``"reduced"`` (activations only); ``formulation``: ``"fcc"`` or
     ``"euler"``; ``lambda_star``: ``"bound"`` (|λ*| ≤ 1e-15, the benchmark's setting) or
@@ -45,16 +51,25 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
     rounding and bit-reproducible); False reports the backend's own answer, whose
     last digits may vary from run to run. Either way ``metrics`` measure the
     backend's own answer.
+    ``objective``: what to minimise — ``stress``, ``activation``, ``activation:P`` or
+    ``minmax`` (:mod:`mskqp.problem.objectives`; None: the model's own, ``stress`` unless
+    its file says otherwise); ``curves``: a curve set for every MTU (``silva2003``,
+    ``degroote2016``, ``thelen2003``; None: the model's); ``passive`` False drops the
+    passive muscle force from the equations and the objective; ``cos_alpha`` False takes
+    the fibre force along the path without the pennation's cos α (as OpenSim 4.6's
+    StaticOptimization takes a DeGrooteFregly2016Muscle's).
     Frames that fail a check are kept and listed in ``Result.failures``; frames the
     muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
     with single_threaded():
-        chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
-        chain.check_form(form)
+        case = with_curves(load_case(case), curves)
+        name = objective_name(case, objective)
+        chain = solver_chain(case, name, solver, fallback, time_limit, form)
         tol = tolerances or Tolerances()
         start = time.perf_counter()
         problem = prepare(case, form=form, formulation=formulation, lambda_star=lambda_star,
-                          reserves=reserves)
+                          reserves=reserves, objective=name, passive=passive,
+                          cos_alpha=cos_alpha)
         prepared = time.perf_counter()
         run = chain.solve(problem, form, tol)
         infeasible = _diagnose(problem, run, tol)
@@ -65,6 +80,20 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
                                                         primary.profile),
                        primary.options, formulation, tol, timings, infeasible,
                        tuple(chain.labels[1:]), chain.time_limit)
+
+
+def solver_chain(case: Case, objective: str, solver: str | FrameSolver | None = None,
+                 fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
+                 form: str = DEFAULT_FORM) -> SolverChain:
+    """The solver chain :func:`solve` runs for ``case`` and its objective (its name),
+    refusing a form or an objective's inequality rows that a backend cannot take."""
+    rows = objective_term(objective, case.model).inequalities
+    default = DEFAULT_INEQUALITY_SOLVER if rows else DEFAULT_SOLVER
+    chain = SolverChain.of(solver or default, fallback, time_limit)
+    chain.check_form(form)
+    if rows:
+        chain.check_inequalities(objective)
+    return chain
 
 
 def _diagnose(problem: StaticOptimization, run: ChainRun,

@@ -7,9 +7,11 @@ activations a and the Lagrange multipliers λ:
 
 (Q_known: gravity and external forces minus inertia, from the formulation).
 λ* are the multipliers of drivers of muscle-spanned joints: they may supply no
-moment. Objective: Σ_i (F_M,i/PCSA_i)² = σ² Σ_i ((a_i f̂_i + F_PE,i)/F0_i)²; the
-QP minimises the dimensionless Σ ((a_i f̂_i + F_PE,i)/F0_i)², which has the same
-optimum; reported objective values are multiplied back by σ² (Pa²).
+moment. Objective: by default Σ_i (F_M,i/PCSA_i)² = σ² Σ_i ((a_i f̂_i + F_PE,i)/F0_i)²;
+the QP minimises the dimensionless Σ ((a_i f̂_i + F_PE,i)/F0_i)², which has the same
+optimum; reported objective values are multiplied back by σ² (Pa²). The other
+objectives (Σ w a^P, the largest activation) are terms of :mod:`.objectives`; one that
+is not quadratic poses, as its QP, the first of the sequence of QPs that solves it.
 
 Full form: x = [a; λ], with 0 ≤ a ≤ 1, |λ*| ≤ ``LAMBDA_STAR_BOUND`` (1e-15, the
 benchmark's bound) or λ* removed and fixed at 0 (``lambda_star="fixed"``), the
@@ -35,9 +37,12 @@ accuracy (ProxQP then reports feasible frames primal infeasible).
 
 The QP of every frame is assembled from terms (:mod:`.terms`): the activations with
 their bounds and the objective's curvature, the multipliers (full form) with the λ*
-rule, and the reserves; :meth:`StaticOptimization.batch` stacks them into one
+rule, the reserves, and an objective's epigraph variable with its rows G x ≤ 0 (the
+largest activation); :meth:`StaticOptimization.batch` stacks them into one
 :class:`~mskqp.qp.problem.QPBatch` per form, and :meth:`~StaticOptimization.unpack`
-reads answers back.
+reads answers back. Certification asks the problem for the gradient of the objective
+it poses (:meth:`~StaticOptimization.gradient`) and for the exact optimum of a frame
+(:meth:`~StaticOptimization.exact_optimum`).
 """
 
 from __future__ import annotations
@@ -53,8 +58,11 @@ from ..kinematics.topology import muscle_driven
 from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
-from ..qp.problem import QPBatch
-from .terms import Block, Reserves, StressObjective
+from ..qp.exact import exact_solve
+from ..qp.problem import QPBatch, QPSolution
+from ..qp.separable import active_set_solve
+from .objectives import Objective, objective_term
+from .terms import Block, Reserves
 
 LAMBDA_STAR_BOUND = 1e-15
 NO_FORCE = 1e-12  # f̂_CE/F0 at or below which an MTU is held inactive
@@ -84,12 +92,13 @@ class FrameTerms:
 
 class StaticOptimization:
     """The static-optimization problem of every frame of one case; ``form`` (``"full"`` or
-    ``"reduced"``) is the form it is solved in, and :meth:`batch` gives either."""
+    ``"reduced"``) is the form it is solved in, and :meth:`batch` gives either;
+    ``objective``: the objective's name (default: the model's, :mod:`.objectives`)."""
 
     def __init__(self, case: Case, formulation: Formulation, motion: Kinematics,
                  paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
                  form: str = "full", lambda_star: str = "bound",
-                 reserves: float | None = None):
+                 reserves: float | None = None, objective: str | None = None):
         if form not in FORMS:
             raise ValueError(f"form must be one of {FORMS}, got {form!r}")
         if lambda_star not in LAMBDA_STAR_MODES:
@@ -102,7 +111,10 @@ class StaticOptimization:
         is_star = np.zeros(self.m, dtype=bool)
         is_star[self.star] = True
         self.free = np.flatnonzero(~is_star)
-        self.objective = StressObjective(case.model.specific_tension)
+        self.objective: Objective = objective_term(objective or case.model.objective,
+                                                   case.model)
+        epigraph = self.objective.epigraph(1, 0)
+        self.ne = 0 if epigraph is None else epigraph.size  # epigraph variables, last in x
         self.reserves = None if reserves is None else Reserves(
             reserves, tuple(formulation.constraints[i].name for i in self.star))
         self.bounded_star = lambda_star == "bound" and self.reserves is None  # λ* are variables
@@ -155,7 +167,8 @@ class StaticOptimization:
     # -- the QP of every frame, from its terms -------------------------------------------
     def _activations(self, columns: np.ndarray) -> Block:
         p, q = self.objective.diagonal(self.muscles)
-        return Block("activations", p, q, np.zeros_like(self.a_max), self.a_max, columns)
+        return Block("activations", p, q, np.zeros_like(self.a_max), self.a_max, columns,
+                     self.objective.rows(self.frames))
 
     def _multiplier_block(self) -> Block:
         """The multipliers that are variables of the full form: all of them with
@@ -172,18 +185,19 @@ class StaticOptimization:
         """The variable blocks of the QP in ``form``, in order.
 
         Reduced form: the rows X* a - τ_opt u = y* (λ*(a, τ) = y* - X* a + τ = 0); full form:
-        B a + Φ_qᵀ λ + R τ_opt u = c."""
+        B a + Φ_qᵀ λ + R τ_opt u = c. An epigraph variable of the objective comes last."""
         if form == "reduced":
             blocks = [self._activations(self.X_star)]
             if self.reserves is not None:
                 unit = np.zeros((self.frames, len(self.star), self.nr))
                 unit[:, np.arange(self.nr), np.arange(self.nr)] = -1.0
                 blocks.append(self.reserves.block(unit))
-            return blocks
-        blocks = [self._activations(self.B), self._multiplier_block()]
-        if self.reserves is not None:
-            blocks.append(self.reserves.block(self._reserve_forces()))
-        return blocks
+        else:
+            blocks = [self._activations(self.B), self._multiplier_block()]
+            if self.reserves is not None:
+                blocks.append(self.reserves.block(self._reserve_forces()))
+        epigraph = self.objective.epigraph(self.frames, blocks[0].columns.shape[1])
+        return blocks + ([] if epigraph is None else [epigraph])
 
     def batch(self, form: str | None = None) -> QPBatch:
         """The QPs of every frame in ``form`` (default: this problem's own form), built once."""
@@ -197,10 +211,61 @@ class StaticOptimization:
                 return np.ascontiguousarray(np.concatenate([getattr(b, name) for b in blocks],
                                                            axis=-1))
 
+            G = h = None
+            rows = next((b.inequalities.shape[1] for b in blocks if b.inequalities is not None),
+                        0)
+            if rows:
+                G = np.ascontiguousarray(np.concatenate(
+                    [b.inequalities if b.inequalities is not None
+                     else np.zeros((self.frames, rows, b.size)) for b in blocks], axis=-1))
+                h = np.zeros((self.frames, rows))
             self._batches[form] = QPBatch(stack("p"), stack("q"), stack("columns"),
                                           self.y_star if form == "reduced" else self.c,
-                                          stack("lb"), stack("ub"))
+                                          stack("lb"), stack("ub"), G, h)
         return self._batches[form]
+
+    def gradient(self, x: np.ndarray, form: str, rows: slice | np.ndarray = slice(None)
+                 ) -> np.ndarray:
+        """∇ of the objective the problem poses (that of the QP, or the true objective of a
+        sequence of QPs) at answers x (F', n) to the frames ``rows`` of :meth:`batch`."""
+        Q = self.batch(form)
+        g = Q.p[rows] * x + Q.q[rows]
+        if not self.objective.quadratic:
+            g[:, :self.nm] = self.objective.gradient(x[:, :self.nm])
+        return g
+
+    def reduced_answer(self, x: np.ndarray, form: str) -> np.ndarray:
+        """The reduced-form variables [a; u; t] (F', n_reduced) of answers x to ``form``."""
+        if form == "reduced":
+            return x
+        return np.concatenate([x[:, :self.nm], x[:, x.shape[1] - self.nr - self.ne:]], axis=1)
+
+    def exact_optimum(self, k: int, guess: np.ndarray) -> QPSolution:
+        """The exact optimum of frame k's reduced problem, found from the active set the
+        reduced answer ``guess`` suggests and verified by the KKT conditions of the
+        objective posed (:mod:`mskqp.qp.exact` for a QP with bounds and equalities only,
+        :mod:`mskqp.qp.separable` otherwise)."""
+        qp = self.batch("reduced").frame(k)
+        if self.objective.quadratic and qp.G is None:
+            return exact_solve(qp, guess=guess)
+        p, q, nm = np.diag(qp.P), qp.q, self.nm
+        if self.objective.quadratic:
+            return active_set_solve(qp, lambda x: p * x + q, lambda x: p, guess)
+        objective = self.objective
+
+        def gradient(x: np.ndarray) -> np.ndarray:
+            g = p * x + q
+            g[:nm] = objective.gradient(x[:nm])
+            return g
+
+        def curvature(x: np.ndarray) -> np.ndarray:
+            h = p.copy()
+            h[:nm] = objective.curvature(x[:nm])
+            return h
+
+        interior = np.zeros(qp.n, dtype=bool)
+        interior[:nm] = objective.P < 2.0  # a^P's curvature is infinite at a = 0
+        return active_set_solve(qp, gradient, curvature, guess, interior)
 
     def unpack(self, x: np.ndarray, form: str | None = None
                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
@@ -212,7 +277,7 @@ class StaticOptimization:
         tau = self.reserve_moments(x)
         if form == "reduced":
             return a, None, tau
-        multipliers = x[:, self.nm:x.shape[1] - self.nr]
+        multipliers = x[:, self.nm:x.shape[1] - self.nr - self.ne]
         if self.bounded_star:
             return a, multipliers, tau
         lam = np.zeros((x.shape[0], self.m))
@@ -220,10 +285,12 @@ class StaticOptimization:
         return a, lam, tau
 
     def reserve_moments(self, x: np.ndarray) -> np.ndarray:
-        """τ (..., nr), N·m along each driven angle, of answers x (..., n) (reserves last)."""
+        """τ (..., nr), N·m along each driven angle, of answers x (..., n) (the reserves
+        after the other variables, before an epigraph variable)."""
         if self.reserves is None:
             return x[..., :0]
-        return self.reserves.moments(x[..., x.shape[-1] - self.nr:])
+        end = x.shape[-1] - self.ne
+        return self.reserves.moments(x[..., end - self.nr:end])
 
     def multipliers_of(self, a: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """λ (F, m) of every frame from activations (F, nm) and reserves (F, nr): the

@@ -3,8 +3,10 @@ variables to the QP of every frame.
 
 A QP of the batch is assembled from :class:`Block` s of variables, in order: the
 activations (always), the multipliers (full form), then the variables terms add (the
-reserves). A block carries, for every frame, its diagonal curvature ``p`` and linear
-objective ``q``, its bounds, and its columns in the equality rows.
+reserves, an objective's epigraph variable). A block carries, for every frame, its
+diagonal curvature ``p`` and linear objective ``q``, its bounds, its columns in the
+equality rows and, when the objective adds inequality rows, its columns in those. The
+objectives themselves are in :mod:`.objectives`.
 """
 
 from __future__ import annotations
@@ -13,14 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..muscles.hill import MuscleState
 from .reserves import check_weight
 
 
 @dataclass(frozen=True)
 class Block:
-    """Variables of one kind, for every frame: ``p``, ``q``, ``lb``, ``ub`` (F, k) and
-    ``columns`` (F, me, k), their columns in the equality rows."""
+    """Variables of one kind, for every frame: ``p``, ``q``, ``lb``, ``ub`` (F, k),
+    ``columns`` (F, me, k), their columns in the equality rows, and ``inequalities``
+    (F, mi, k), their columns in the rows G x ≤ h (None: none there)."""
 
     name: str
     p: np.ndarray
@@ -28,36 +30,11 @@ class Block:
     lb: np.ndarray
     ub: np.ndarray
     columns: np.ndarray
+    inequalities: np.ndarray | None = None
 
     @property
     def size(self) -> int:
         return self.q.shape[1]
-
-
-class StressObjective:
-    """Σ_i (F_M,i / PCSA_i)²: the total squared muscle stress, with the fibre force
-    F_M = a f̂_CE + F_PE (N) and PCSA = F0/σ (m²), σ the specific tension (Pa).
-
-    It equals σ² Σ_i ((a_i f̂_i + F_PE,i)/F0_i)²; the QP minimises the dimensionless sum
-    Σ ((a_i f̂_i + F_PE,i)/F0_i)², in which a muscle at its full isometric force costs 1
-    (the same optimum): ½ aᵀ diag(p) a + qᵀ a + const with p = 2 f̂²/F0², q = 2 f̂ F_PE/F0².
-    :meth:`value` gives it back in ``unit``.
-    """
-
-    name = "stress"
-    unit = "Pa^2"
-
-    def __init__(self, specific_tension: float):
-        self.sigma = specific_tension  # Pa
-
-    def diagonal(self, s: MuscleState) -> tuple[np.ndarray, np.ndarray]:
-        """p and q (F, nm) of the QP's activation block."""
-        w = 1.0 / s.F0**2
-        return 2.0 * w * s.f_hat_ce**2, 2.0 * w * s.f_hat_ce * s.F_pe
-
-    def value(self, s: MuscleState, a: np.ndarray) -> np.ndarray:
-        """The objective (``unit``) of activations a (F, nm) in every frame (F,)."""
-        return self.sigma**2 * np.sum(((a * s.f_hat_ce + s.F_pe) / s.F0) ** 2, axis=1)
 
 
 class Reserves:

@@ -10,11 +10,15 @@ Mapping (docs/opensim.md):
                axis1 and axis2 driver angles
   spherical    BallJoint, frames parallel to the body frames
   driver       the joint coordinate it drives, named after the driver
-  MTU          Millard2012EquilibriumMuscle, rigid tendon (ignore_tendon_compliance), no
-               activation dynamics, its path points as PathPoints
+  MTU          the OpenSim muscle of its curve set (:attr:`~mskqp.curves.CurveSet.opensim`:
+               DeGrooteFregly2016Muscle for degroote2016, Thelen2003Muscle for thelen2003)
+               with the properties that reproduce its curves; silva2003, which no OpenSim
+               muscle has, as a Millard2012EquilibriumMuscle with its default curves; rigid
+               tendon (ignore_tendon_compliance) and no activation dynamics where the class
+               allows them; its path points as PathPoints
   point force  PrescribedForce: constant force in ground at a body-fixed point
 What OpenSim cannot express (curve set, objective, λ*) is written as comments in the
-file (:data:`DIFFERENCES`). Joints must form a tree from the ground with ``body1`` on
+file (:func:`differences`). Joints must form a tree from the ground with ``body1`` on
 the ground side, as OpenSim's parent-child joints require.
 """
 
@@ -27,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..curves import CURVE_SETS
+from ..curves.base import mtu_properties
 from ..errors import ModelError
 from ..io.files import atomic_write
 from ..io.storage import number_text
@@ -38,22 +44,41 @@ from ..motion.laws import Law
 
 OSIM_DOCUMENT_VERSION = "40600"  # OpenSim 4.6
 
-DIFFERENCES = (
-    "Differences from the mskqp model that OpenSim cannot express:",
-    "- Curves: mskqp uses the 'Silva 2003' active force-length, force-velocity and passive "
-    "curves; OpenSim's Millard2012EquilibriumMuscle uses its own curve shapes (defaults here). "
-    "Forces and activations computed by OpenSim will therefore differ.",
+HEADING = "Differences from the mskqp model that OpenSim cannot express:"
+CURVE_NOTES = {
+    "silva2003": "- Curves: mskqp uses the 'Silva 2003' active force-length, force-velocity and "
+    "passive curves; OpenSim's Millard2012EquilibriumMuscle uses its own curve shapes (defaults "
+    "here). Forces and activations computed by OpenSim will therefore differ.",
+    "degroote2016": "- Curves: DeGrooteFregly2016Muscle has mskqp's 'De Groote 2016' curves. "
+    "OpenSim's StaticOptimization takes its rigid-tendon active fibre force a*F0*f_l*f_v as the "
+    "force along the path, without the cos(alpha) of the pennation that mskqp's MTU force "
+    "(F_CE + F_PE)*cos(alpha) and the muscle's own tendon force have (mskqp's option cos-alpha "
+    "off solves that problem).",
+    "thelen2003": "- Curves: Thelen2003Muscle has mskqp's 'Thelen 2003' curves at full "
+    "activation; OpenSim refuses a rigid tendon for this class, so its tendon stays compliant "
+    "(its StaticOptimization uses the rigid-tendon force, with cos(alpha), as mskqp), and its "
+    "activations are at least 0.01.",
+}
+COMMON_NOTES = (
     "- Fibre damping is set to 0 (mskqp's Hill model has none).",
     "- v0: max_contraction_velocity is v0/l0 in optimal fibre lengths per second "
     "(mskqp: v0 in m/s).",
-    "- Objective: mskqp minimises the total squared muscle stress sum (F_M/PCSA)^2 with "
-    "PCSA = F0/specific_tension, F_M = F_CE + F_PE; OpenSim's StaticOptimization minimises "
-    "sum a^activation_exponent.",
+    "- Objective: mskqp minimises the objective the run names (by default the total squared "
+    "muscle stress sum (F_M/PCSA)^2 with PCSA = F0/specific_tension, F_M = F_CE + F_PE); "
+    "OpenSim's StaticOptimization minimises sum a^activation_exponent, passive forces "
+    "ignored (mskqp's options objective activation, passive off).",
     "- Muscle-driven joints: mskqp bounds the driver multipliers (lambda*) of muscle-spanned "
     "joints to +-1e-15; in OpenSim give those coordinates no reserve (or coordinate) actuator.",
     "- Geometry, masses, joints, path points, gravity and the external forces are the same; "
     "path lengths and moment arms agree with mskqp's to rounding error.",
 )
+
+
+def differences(case: Case) -> tuple[str, ...]:
+    """The comment lines of the exported file: what OpenSim cannot express of ``case``
+    (XML comments: no '--' in them)."""
+    used = dict.fromkeys(m.curves for m in case.model.mtus)
+    return (HEADING, *(CURVE_NOTES[name] for name in used), *COMMON_NOTES)
 
 
 @dataclass(frozen=True)
@@ -168,18 +193,34 @@ def _body(parent: ET.Element, body) -> None:
 
 
 def _muscle(parent: ET.Element, mtu) -> None:
-    e = _sub(parent, "Millard2012EquilibriumMuscle", name=mtu.name)
-    _sub(e, "min_control", "0")
-    _sub(e, "max_control", "1")
-    path = _sub(e, "GeometryPath", name="path")
+    spec = CURVE_SETS[mtu.curves].opensim
+    if spec is None:
+        _millard(parent, mtu)
+        return
+    muscle = spec(mtu)
+    e = _sub(parent, muscle.class_name, name=mtu.name)
+    _path_points(e, mtu)
+    for tag, value in muscle.properties.items():
+        _sub(e, tag, ("true" if value else "false") if isinstance(value, bool)
+             else number_text(value))
+
+
+def _path_points(muscle: ET.Element, mtu) -> None:
+    path = _sub(muscle, "GeometryPath", name="path")
     points = _sub(_sub(path, "PathPointSet"), "objects")
     for k, p in enumerate(mtu.points):
         pe = _sub(points, "PathPoint", name=f"{mtu.name}-P{k + 1}")
         _sub(pe, "socket_parent_frame", _path(p.body))
         _sub(pe, "location", _vec(p.local))
-    for tag, value in (("max_isometric_force", mtu.F0), ("optimal_fiber_length", mtu.l0),
-                       ("tendon_slack_length", mtu.l_s), ("pennation_angle_at_optimal", mtu.alpha0),
-                       ("max_contraction_velocity", mtu.v0 / mtu.l0)):
+
+
+def _millard(parent: ET.Element, mtu) -> None:
+    """A Millard2012EquilibriumMuscle with its default curves, rigid tendon."""
+    e = _sub(parent, "Millard2012EquilibriumMuscle", name=mtu.name)
+    _sub(e, "min_control", "0")
+    _sub(e, "max_control", "1")
+    _path_points(e, mtu)
+    for tag, value in mtu_properties(mtu).items():
         _sub(e, tag, number_text(value))
     _sub(e, "ignore_tendon_compliance", "true")
     _sub(e, "ignore_activation_dynamics", "true")
@@ -210,7 +251,7 @@ def osim_document(case: Case) -> str:
     root = ET.Element("OpenSimDocument", Version=OSIM_DOCUMENT_VERSION)
     root.append(ET.Comment(f" Written by mskqp {__version__} from case '{case.name}'"
                            + (f" ({case.model.source})" if case.model.source else "") + ". "))
-    for line in DIFFERENCES:
+    for line in differences(case):
         root.append(ET.Comment(f" {line} "))
     model = _sub(root, "Model", name=case.name)
     _sub(model, "credits", f"mskqp {__version__}")

@@ -7,10 +7,12 @@ import sys
 import time
 from pathlib import Path
 
+from ..curves import CURVE_SETS
 from ..kinematics.formulations import FORMULATIONS
+from ..model.objective import NAMES as OBJECTIVE_NAMES
 from ..pipeline.cases import load_case, shipped_cases
-from ..pipeline.prepare import DEFAULT_FORM
-from ..pipeline.solve import DEFAULT_SOLVER, solve
+from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
+from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
 from ..report.writer import write_case
@@ -19,10 +21,11 @@ from . import progress, robustness, summary
 OUTPUT_FORMATS = ("report", "tidy")
 
 
-def add_solver_options(p: argparse.ArgumentParser) -> None:
+def add_solver_options(p: argparse.ArgumentParser, default: str | None = DEFAULT_SOLVER,
+                       hint: str = "") -> None:
     """--solver and --form, as every solving command takes them."""
-    p.add_argument("--solver", default=DEFAULT_SOLVER,
-                   help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
+    p.add_argument("--solver", default=default,
+                   help=f"backend[/path][:profile] (default: {hint or default})")
     p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
                    help="reduced: activations only, multipliers from the equations of motion; "
                         f"full: activations and multipliers (default: {DEFAULT_FORM})")
@@ -36,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
                                 "or 'all' for every shipped case")
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
-    add_solver_options(p)
+    add_solver_options(p, None, f"{DEFAULT_SOLVER}; {DEFAULT_INEQUALITY_SOLVER} for minmax")
+    add_model_options(p)
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")
@@ -52,16 +56,42 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    """--objective, --curves, --passive and --cos-alpha: what is minimised, and the muscles."""
+    p.add_argument("--objective", metavar="NAME",
+                   help=f"what to minimise: {OBJECTIVE_NAMES} (default: the model file's "
+                        "objective, else stress)")
+    p.add_argument("--curves", metavar="NAME",
+                   help=f"muscle curve set of every MTU: {', '.join(CURVE_SETS)} (default: "
+                        "the model file's)")
+    p.add_argument("--passive", choices=("on", "off"), default="on",
+                   help="passive muscle force in the equations and the objective (default: on; "
+                        "off as OpenSim's StaticOptimization)")
+    p.add_argument("--cos-alpha", choices=("on", "off"), default="on",
+                   help="on: the MTU force is the fibre force times the pennation's cos α "
+                        "(default); off: the fibre force along the path, as OpenSim 4.6's "
+                        "StaticOptimization takes a DeGrooteFregly2016Muscle's")
+
+
+def model_options(args: argparse.Namespace) -> dict[str, object]:
+    """Keyword arguments of :func:`mskqp.solve` from --objective, --curves, --passive and
+    --cos-alpha."""
+    return {"objective": args.objective, "curves": args.curves,
+            "passive": args.passive == "on", "cos_alpha": args.cos_alpha == "on"}
+
+
 def case_list(name: str) -> list[str]:
     return shipped_cases() if name == "all" else [name]
 
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
-    options = robustness.options(args)
+    options = robustness.options(args) | model_options(args)
     cases = [load_case(name) for name in case_list(args.case)]
     for case in cases:  # refuse before computing anything, so nothing is written
         check_target(args.out / case.name)
+        solver_chain(case, objective_name(with_curves(case, args.curves), args.objective),
+                     args.solver, options["fallback"], options["time_limit"], args.form)
     done = []
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:

@@ -23,7 +23,8 @@ def test_run_writes_the_data_report(tmp_path, capsys):
     assert main(["run", "case5", "--out", str(tmp_path)]) == 0
     folder = tmp_path / "case5"
     names = {"F1", "E1", "F2", "E2", "E12"}
-    assert {p.stem for p in folder.glob("*.txt")} == names | {"optimization"}
+    assert {p.stem for p in folder.glob("*.txt")} == names | {
+        "optimization", "reactions", "joint_moments", "moment_arms"}
     header, rows = _read(folder / "E12.txt")
     assert rows.shape == (201, len(MTU_COLUMNS) + 3 * len(BODY_COLUMNS))
     columns = header[-1].lstrip("# ").split("\t")

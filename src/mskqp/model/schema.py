@@ -21,7 +21,7 @@ GROUND = "ground"
 Vec3 = tuple[float, float, float]
 
 # MTU names become <name>.txt in the data report: these stems are the report's own files.
-RESERVED_MTU_NAMES = ("optimization", "reserves")
+RESERVED_MTU_NAMES = ("optimization", "reserves", "reactions", "joint_moments", "moment_arms")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..backends.base import SolverSpec, known_backends
+from ..kinematics.reactions import Reactions, joint_reactions
+from ..muscles.moment_arms import moment_arms
 from ..problem.reserves import flags
 from ..problem.static_optimization import StaticOptimization
 from .certify import MEASURES, FrameCheck, Tolerances
@@ -166,6 +168,32 @@ class Result:
         """CoM positions (m) and velocities (m/s) of every body, (F, nb, 3) each."""
         m = self.problem.motion
         return self.problem.formulation.com(m.q, m.qd)
+
+    @cached_property
+    def reactions(self) -> Reactions:
+        """The load (force N, moment N·m, at the joint point, ground components) each
+        joint's parent exerts on its child, from the multipliers (NaN on failed frames)."""
+        so, m = self.problem, self.problem.motion
+        return joint_reactions(self.case.model, so.formulation, m.q, m.qd, m.phi_q,
+                               self.multipliers)
+
+    @property
+    def driver_names(self) -> list[str]:
+        """The driven coordinates, in driver order (the columns of :attr:`joint_moments`)."""
+        return [d.name for d in self.case.model.drivers]
+
+    @property
+    def joint_moments(self) -> np.ndarray:
+        """(F, nd) the net moment about each driven coordinate, N·m (inverse dynamics: what
+        muscles, reserves and drivers supply together; independent of the solution)."""
+        return self.problem.net_moments
+
+    @cached_property
+    def moment_arms(self) -> np.ndarray:
+        """(F, nm, nd) moment arm of every MTU about every driven coordinate, m (positive
+        when the MTU's tension turns the coordinate positive)."""
+        so = self.problem
+        return moment_arms(so.formulation, so.motion, so.paths.L)[1]
 
     @property
     def kinematic_violation(self) -> np.ndarray:

@@ -154,6 +154,13 @@ class StaticOptimization:
     def frames(self) -> int:
         return self.motion.t.shape[0]
 
+    @cached_property
+    def net_moments(self) -> np.ndarray:
+        """(F, nd): the net moment (N·m, along each driven angle, in driver order) the motion
+        needs from muscles, reserves and drivers together — the inverse dynamics of the
+        coordinate, −Dᵀ Q_known (D = ∂q/∂θ)."""
+        return -np.einsum("fn,fnd->fd", self.Q_known, self.motion.driver_jacobian)
+
     def terms(self, k: int) -> FrameTerms:
         s = self.muscles
         return FrameTerms(self.B[k], self.c[k], self.motion.phi_q[k], s.f_hat_ce[k],

@@ -5,6 +5,9 @@
 ``<case>_coordinates.mot``                    the prescribed joint angles (degrees), with
                                               the coordinate names of the exported model
                                               (:mod:`.osim`), so it drives that model
+``<case>_JointReaction_ReactionLoads.sto``    the joint reactions (:mod:`.loads`), named and
+                                              laid out as OpenSim's JointReaction analysis
+                                              writes them (N, N·m, m)
 Rows of frames that failed certification hold ``nan``, as in the data report.
 """
 
@@ -18,6 +21,7 @@ import numpy as np
 from ..model.schema import Case
 from ..export.osim import coordinate_values
 from ..io.storage import Storage, write_storage
+from .loads import reaction_labels, reaction_values
 
 if TYPE_CHECKING:
     from ..pipeline.result import Result
@@ -27,7 +31,8 @@ def storage_names(case: str) -> dict[str, str]:
     """File names of the storage files of case ``case``, by kind."""
     return {"activation": f"{case}_StaticOptimization_activation.sto",
             "force": f"{case}_StaticOptimization_force.sto",
-            "coordinates": f"{case}_coordinates.mot"}
+            "coordinates": f"{case}_coordinates.mot",
+            "reactions": f"{case}_JointReaction_ReactionLoads.sto"}
 
 
 def motion_storage(case: Case, t: np.ndarray) -> Storage:
@@ -38,7 +43,7 @@ def motion_storage(case: Case, t: np.ndarray) -> Storage:
 
 
 def write_result_storage(result: "Result", folder: Path, comments: list[str] = ()) -> list[Path]:
-    """Write the three storage files of ``result`` into ``folder``; returns their paths."""
+    """Write the storage files of ``result`` into ``folder``; returns their paths."""
     name = result.case.name
     files = storage_names(name)
     note = ["This file contains static optimization results.", *comments]
@@ -49,5 +54,11 @@ def write_result_storage(result: "Result", folder: Path, comments: list[str] = (
     ]
     motion_note = [f"The prescribed coordinates of case {name} in degrees, named as in the "
                    f"model 'mskqp export-osim {name}' writes."]
-    return [write_storage(folder / fname, table, note if fname.endswith(".sto") else motion_note)
-            for fname, table in tables]
+    paths = [write_storage(folder / fname, table, note if fname.endswith(".sto") else motion_note)
+             for fname, table in tables]
+    reactions = Storage("Joint Reaction Loads", reaction_labels(result), result.t,
+                        reaction_values(result))
+    reaction_note = ["This file contains the reaction forces and moments applied to the child "
+                     "body of each joint, expressed in ground, at the joint point.",
+                     "Units are S.I. units (seconds, meters, Newtons, ...)", *comments]
+    return paths + [write_storage(folder / files["reactions"], reactions, reaction_note)]

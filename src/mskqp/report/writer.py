@@ -7,6 +7,9 @@ and settings, certification, then the column names with units), one row per fram
 ``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
 the same results as OpenSim storage files (:mod:`.storage`).
 ``<dir>/<case>/reserves.txt``: with reserves, their moments per frame (N·m).
+``<dir>/<case>/reactions.txt``, ``joint_moments.txt``, ``moment_arms.txt``: joint
+reactions, net joint moments and moment arms per frame (:mod:`.loads`), and the
+reactions as ``<case>_JointReaction_ReactionLoads.sto``.
 
 Determinism: ``optimization.txt`` is the run record, the one file that holds what
 was measured while solving: wall times, and the residuals of each backend's own
@@ -29,6 +32,7 @@ from ..io.version import __version__
 from .storage import storage_names, write_result_storage
 from ..io.files import atomic_write
 from .folder import SUMMARY, staged
+from .loads import TABLES
 
 if TYPE_CHECKING:
     from ..pipeline.result import Result
@@ -79,11 +83,31 @@ def provenance(result: "Result") -> list[str]:
            else "") + "; reported: "
         + _answer(result) + "; reserves: "
         + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
-           f"{', '.join(result.reserve_names)}" if result.problem.nr else "none"),
+           f"{', '.join(result.reserve_names)}" if result.problem.nr else "none")
+        + "".join(f"; {key}: {value}" for key, value in settings(result).items()),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
     ]
+
+
+def settings(result: "Result") -> dict[str, str]:
+    """The objective and muscle settings of the run that differ from the defaults (stress,
+    unit weights, silva2003 curves, passive force on, cos α on), as text: the header and
+    ``summary.json`` name them only then."""
+    so, mtus = result.problem, result.case.model.mtus
+    out = {}
+    if so.objective.name != "stress":
+        out["objective"] = so.objective.name
+    if any(m.weight != 1.0 for m in mtus):
+        out["weights"] = ", ".join(f"{m.name} {m.weight:g}" for m in mtus)
+    if any(m.curves != "silva2003" for m in mtus):
+        out["curves"] = ", ".join(f"{m.name} {m.curves}" for m in mtus)
+    if not so.muscles.passive:
+        out["passive force"] = "off"
+    if not so.muscles.projected:
+        out["cos alpha"] = "off (fibre force along the path)"
+    return out
 
 
 def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
@@ -195,6 +219,7 @@ def summary(result: "Result") -> dict[str, Any]:
             "coordinates": flags,
             "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },
+        **({"settings": settings(result)} if settings(result) else {}),
         "form": result.form,
         "formulation": result.formulation,
         "lambda_star": result.problem.lambda_star,
@@ -226,7 +251,7 @@ def _nanmax(values: np.ndarray) -> float:
 def report_files(result: "Result") -> list[str]:
     """Every file of the case's folder, summary included."""
     return sorted([f"{n}.txt" for n in result.mtu_names] + [OPTIMIZATION, SUMMARY]
-                  + list(storage_names(result.case.name).values())
+                  + list(TABLES) + list(storage_names(result.case.name).values())
                   + ([RESERVES] if result.problem.nr else []))
 
 
@@ -248,6 +273,9 @@ def write_case(result: "Result", directory: str | Path) -> Path:
             atomic_write(stage / RESERVES, _header(
                 head + ["reserve moments, positive along each driven angle; nan on failed frames"],
                 columns) + _table_text(rows))
+        for name, (table, what) in TABLES.items():
+            columns, rows = table(result)
+            atomic_write(stage / name, _header(head + [what], columns) + _table_text(rows))
         write_result_storage(result, stage, head)
         # summary.json last: a folder with it is a complete report
         atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import tempfile
 from functools import cache
 from pathlib import Path
+
+import numpy as np
 
 import mskqp
 
@@ -106,3 +109,29 @@ def case1_mtu_by_hand(name: str, t: float) -> dict[str, float]:
     l_m, alpha = math.hypot(l_mt - l_s, h), math.atan2(h, l_mt - l_s)
     return {"l_mt": l_mt, "v_mt": v_mt, "dl_dtheta": arm, "l_m": l_m, "alpha": alpha,
             "l_tilde": l_m / l0, "v_tilde": v_mt * math.cos(alpha) / v0}
+
+
+def enumerated_optimum(X: np.ndarray, y: np.ndarray, ub: np.ndarray,
+                       w: np.ndarray | None = None) -> np.ndarray:
+    """argmin Σ w a² subject to X a = y, 0 ≤ a ≤ ub, by enumerating active sets: on each,
+    the free activations are the w-weighted least-norm solution of the equations; the
+    optimum is the feasible candidate of least cost (it is one of them)."""
+    nm = X.shape[1]
+    w = np.ones(nm) if w is None else w
+    best, cost = None, np.inf
+    for state in itertools.product((0, -1, 1), repeat=nm):
+        state = np.array(state)
+        if np.any((state == 1) & (ub == 0)):
+            continue
+        a = np.where(state == 1, ub, 0.0)
+        free = state == 0
+        if free.any():
+            s = 1.0 / np.sqrt(w[free])  # a_f = s·b, b the least-norm solution
+            b = np.linalg.lstsq(X[:, free] * s, y - X @ a, rcond=None)[0]
+            a[free] = s * b
+        if np.abs(X @ a - y).max() > 1e-9 or a.min() < -1e-12 or np.any(a > ub + 1e-12):
+            continue
+        c = float(np.sum(w * a * a))
+        if c < cost - 1e-15:
+            best, cost = a, c
+    return best

@@ -42,10 +42,16 @@ def _newton(qp: QP, gradient: Vector, curvature: Vector, x: np.ndarray, state: n
     above their lower bound: a step is shortened to keep at least a tenth of their
     distance to it."""
     free = np.flatnonzero(state == 0)
-    me, G = qp.A.shape[0], qp.G[active] if qp.G is not None else np.zeros((0, qp.n))
-    h = qp.h[active] if qp.G is not None else np.zeros(0)
     x = x.copy()
     x[state < 0], x[state > 0] = qp.lb[state < 0], qp.ub[state > 0]
+    me, G = qp.A.shape[0], qp.G[active] if qp.G is not None else np.zeros((0, qp.n))
+    h = qp.h[active] if qp.G is not None else np.zeros(0)
+    # an active row on held variables only is no equation: it holds there (multiplier 0),
+    # or the active set is infeasible
+    idle = ~np.any(G[:, free] != 0, axis=1)
+    if np.any(np.abs(G[idle] @ x - h[idle]) > _FEAS * (1.0 + np.abs(h[idle]))):
+        return None
+    G, h = G[~idle], h[~idle]
     C = np.vstack([qp.A, G])  # the equations that hold: A x = b, G_active x = h_active
     d = np.concatenate([qp.b, h])
     nf, mc = len(free), C.shape[0]
@@ -53,20 +59,25 @@ def _newton(qp: QP, gradient: Vector, curvature: Vector, x: np.ndarray, state: n
     for _ in range(MAX_NEWTON):
         g = gradient(x)
         residual = np.concatenate([g[free] + C[:, free].T @ y, C @ x - d])
-        # converged: every equation holds to rounding of its own terms
-        size = np.concatenate([np.abs(g[free]) + np.abs(C[:, free]).T @ np.abs(y),
-                               np.abs(C) @ np.abs(x) + np.abs(d)])
+        # converged: the stationarity and the constraint equations hold to rounding of the
+        # largest of their terms
+        stationarity = np.abs(g[free]) + np.abs(C[:, free]).T @ np.abs(y)
+        feasibility = np.abs(C) @ np.abs(x) + np.abs(d)
+        size = np.concatenate([np.full(nf, stationarity.max(initial=0.0)),
+                               np.full(mc, feasibility.max(initial=0.0))])
         if np.all(np.abs(residual) <= _ROUNDING * size):
-            return x, y[:me], y[me:]
+            z = np.zeros(len(idle))
+            z[~idle] = y[me:]
+            return x, y[:me], z
         # the system in scaled variables, x_free = s·x̃ with s = 1/√f'' (1 where f'' = 0: a
         # linear term) and rows of unit size: its condition measures the geometry, not the
         # objective's scale
-        h = curvature(x)[free]
-        s = np.where(h > 0, 1.0 / np.sqrt(np.where(h > 0, h, 1.0)), 1.0)
+        f2 = curvature(x)[free]
+        s = np.where(f2 > 0, 1.0 / np.sqrt(np.where(f2 > 0, f2, 1.0)), 1.0)
         Cs = C[:, free] * s
         r = 1.0 / np.maximum(np.abs(Cs).max(axis=1, initial=0.0), np.finfo(float).tiny)
         K = np.zeros((nf + mc, nf + mc))
-        K[np.arange(nf), np.arange(nf)] = (h > 0).astype(float)
+        K[np.arange(nf), np.arange(nf)] = (f2 > 0).astype(float)
         K[:nf, nf:], K[nf:, :nf] = (Cs * r[:, None]).T, Cs * r[:, None]
         try:
             scaled = np.linalg.solve(K, -residual * np.concatenate([s, r]))

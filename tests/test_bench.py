@@ -18,7 +18,7 @@ from mskqp.bench.files import update_readme
 from mskqp.bench.report import README_END, README_START, readme_block, shifted_geometric_mean
 from mskqp.backends import FrameLoop
 from mskqp.qp.exact import exact_solve
-from mskqp.bench.store import RESULT_COLUMNS, Store
+from mskqp.bench.store import RESULT_COLUMNS, Store, row_key
 from support import weak_path
 
 pytest.importorskip("matplotlib")
@@ -124,8 +124,7 @@ def test_an_interrupted_bench_keeps_its_rows_and_resumes(bench, tmp_path):
     (out / "frames").mkdir()
     store = Store(bench)
     for row in store.rows()[:2]:
-        key = ("case", "solver", "path", "profile", "form")
-        name = "__".join(str(row[k]) for k in key) + ".csv"
+        name = row_key(row) + ".csv"
         (out / "frames" / name).write_text((bench / "frames" / name).read_text())
     kept = (out / "results.csv").read_text().splitlines()[1:3]
     assert main(["bench", "solvers", "--cases", "case1", "--solvers", "daqp/native",
@@ -187,3 +186,20 @@ def test_bench_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
     assert "mskqp bench" in capsys.readouterr().err
     assert main([*args, "--out", str(tmp_path / "c"), "--no-progress"]) == 0
     assert "mskqp bench" not in capsys.readouterr().err
+
+
+def test_objectives_are_a_dimension_for_the_backends_that_take_them(tmp_path):
+    out = tmp_path / "o"
+    assert main(["bench", "--cases", "case1", "--solvers", "exact", "clarabel/native",
+                 "--profiles", "high", "--forms", "reduced", "--objectives", "activation:3",
+                 "minmax", "--out", str(out), "--no-progress"]) == 0
+    rows = Store(out).rows()
+    # the exact backend takes no rows G x ≤ h: no minmax run for it
+    assert sorted((r["solver"], r["objective"]) for r in rows) == [
+        ("clarabel", "activation:3"), ("clarabel", "minmax"), ("exact", "activation:3")]
+    exact = next(r for r in rows if r["solver"] == "exact")
+    assert exact["failed_frames"] == 0  # the sequence of QPs, certified by Σ a³'s own KKT
+    report = (out / "report.md").read_text()
+    assert "objective `minmax`" in report and "objective `activation:3`" in report
+    assert main(["bench", "--cases", "case1", "--objectives", "activation:0", "--out",
+                 str(tmp_path / "bad"), "--no-progress"]) == 2

@@ -189,13 +189,17 @@ def build_report(store: Store) -> str:
         lines.append(f"| {case} | {int(ref['frames'])} | {_e(ref['max_error_bound'])} | "
                      f"{_e(ref['median_error_bound'])} |")
     lines += ["", "## Profiles", ""] + profile_table(rows) + [""]
-    for profile in profiles_in(rows):
-        sub = [r for r in rows if r["profile"] == profile]
-        tol = sorted({r["tolerance"] for r in sub})
-        lines += [f"## Profile `{profile}` (judged at {', '.join(f'{t:g}' for t in tol)})", ""]
-        lines += main_table(sub) + ["", "Residual percentiles over every frame (p50 · p99 · max):",
-                                    ""]
-        lines += accuracy_table(store, sub) + [""]
+    objectives = objectives_in(rows)
+    for objective in objectives:
+        named = f", objective `{objective}`" if objectives != ["stress"] else ""
+        for profile in profiles_in([r for r in rows if r["objective"] == objective]):
+            sub = [r for r in rows if r["profile"] == profile and r["objective"] == objective]
+            tol = sorted({r["tolerance"] for r in sub})
+            lines += [f"## Profile `{profile}`{named} (judged at "
+                      f"{', '.join(f'{t:g}' for t in tol)})", ""]
+            lines += main_table(sub) + ["", "Residual percentiles over every frame "
+                                            "(p50 · p99 · max):", ""]
+            lines += accuracy_table(store, sub) + [""]
     lines += ["## Native path vs qpsolvers path", "",
               "Median over cases of the median µs per frame, both paths in the same run.", ""]
     lines += native_vs_qpsolvers(rows) + ["", "## Failed frames", ""] + failures(store, rows)
@@ -203,9 +207,16 @@ def build_report(store: Store) -> str:
     return "\n".join(lines)
 
 
+def objectives_in(rows: list[dict[str, Any]]) -> list[str]:
+    """The objectives of ``rows``, ``stress`` (mskqp's default) first."""
+    names = {r["objective"] for r in rows}
+    return (["stress"] if "stress" in names else []) + sorted(names - {"stress"})
+
+
 def readme_block(store: Store, profile: str = README_PROFILE) -> str:
-    """The README's results table: success and median µs per frame at one profile."""
-    rows = [r for r in store.rows() if r["profile"] == profile]
+    """The README's results table: success and median µs per frame at one profile, of
+    the default objective."""
+    rows = [r for r in store.rows() if r["profile"] == profile and r["objective"] == "stress"]
     sessions = store.sessions()
     forms = sorted({r["form"] for r in rows})
     cases = sorted({r["case"] for r in rows})

@@ -1,4 +1,5 @@
-"""Solve and judge: one run is a case's 201 frames through one solver, path, profile, form.
+"""Solve and judge: one run is a case's 201 frames through one solver, path, profile, form
+and objective.
 
 Kinematics, muscle states and every frame's QP are computed once per case and
 form, before any timing. Each pass hands the whole batch to a fresh solver, as
@@ -7,7 +8,10 @@ of a frame is that of its backend call, the solver's data handling included (a
 batched call's time shared evenly), the median over ``repeat`` passes. Every frame of
 the first pass is judged by :func:`~mskqp.pipeline.certify.certify` with every check at
 the profile's tolerance; a frame succeeds only if the solver claims success *and* every
-check passes, so a solver that claims success wrongly is counted as such.
+check passes, so a solver that claims success wrongly is counted as such. An objective
+that is not quadratic runs as :func:`mskqp.solve` runs it, a sequence of QPs through the
+solver (:mod:`mskqp.pipeline.sequence`); a backend runs only the objectives it can take
+(rows G x ≤ h on one of its ``inequalities`` paths).
 """
 
 from __future__ import annotations
@@ -28,7 +32,10 @@ from ..backends.base import Answers
 from ..pipeline.certify import Tolerances, certify
 from ..qp.bound import error_bound
 from ..qp.exact import exact_solve
+from ..model.objective import parse_objective
 from ..pipeline.prepare import prepare
+from ..pipeline.sequence import SequenceSolver
+from ..problem.objectives import adds_inequalities
 from . import machine
 from .store import Store, row_key
 
@@ -47,6 +54,7 @@ class Config:
     path: str
     profile: str
     form: str
+    objective: str = "stress"
 
     @property
     def fields(self) -> dict[str, str]:
@@ -68,18 +76,26 @@ def default_solvers() -> list[str]:
 
 def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = None,
            profiles: Iterable[str] | None = None,
-           forms: Iterable[str] | None = None) -> list[Config]:
-    """Every run of the comparison, ordered case, form, solver, path, profile.
+           forms: Iterable[str] | None = None,
+           objectives: Iterable[str] | None = None) -> list[Config]:
+    """Every run of the comparison, ordered case, form, objective, solver, path, profile.
 
     ``solvers``: backend names (every path it has here) or ``backend/path``;
     default every installed backend but the references. ``profiles``: default
-    every profile of each backend.
+    every profile of each backend. ``objectives``: names (default ``stress``); a run is
+    made only where the backend's path takes the objective's inequality rows, if any.
     """
     cases = list(cases or shipped_cases())
     forms = list(forms or FORMS)
     for form in forms:
         if form not in FORMS:
             raise MskqpError(f"unknown form '{form}'; forms: {', '.join(FORMS)}")
+    names = []
+    for objective in objectives or ["stress"]:
+        try:
+            names.append(parse_objective(objective).name)
+        except ValueError as exc:
+            raise MskqpError(str(exc)) from None
     runs = []
     for item in solvers or default_solvers():
         name, _, path = item.partition("/")
@@ -89,17 +105,20 @@ def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = N
             for one in paths:
                 parse_spec(f"{name}/{one}:{p}")
                 runs.append((name, one, p))
-    return [Config(case, name, path, profile, form)
-            for case in cases for form in forms for name, path, profile in runs
-            if form in known_backends()[name].forms]
+    return [Config(case, name, path, profile, form, objective)
+            for case in cases for form in forms for objective in names
+            for name, path, profile in runs
+            if form in known_backends()[name].forms
+            and (path in known_backends()[name].inequalities or not adds_inequalities(objective))]
 
 
 class CaseData:
-    """A case's frames in one form, built once: the batch of QPs the backends get."""
+    """A case's frames in one form and objective, built once: the batch of QPs the
+    backends get."""
 
-    def __init__(self, case: str, form: str):
+    def __init__(self, case: str, form: str, objective: str = "stress"):
         self.form = form
-        self.so = prepare(case, form=form)
+        self.so = prepare(case, form=form, objective=objective)
         self.batch = self.so.batch(form)
 
     @cached_property
@@ -122,7 +141,9 @@ def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
     """One pass through every frame with a fresh solver, as :func:`mskqp.solve` runs it: the
     answers (with each frame's time) and the number of solver setups."""
     solver = make_solver(config.spec)
-    answers = solver.solve_batch(data.batch, np.arange(data.batch.frames))
+    driver = solver if data.so.objective.quadratic else SequenceSolver(solver, data.so,
+                                                                        config.form)
+    answers = driver.solve_batch(data.batch, np.arange(data.batch.frames))
     # a native path counts its setups; a batch is set up once, the qpsolvers path every frame
     if solver.setups is not None:
         return answers, solver.setups
@@ -199,12 +220,12 @@ def run_bench(out: str, configs: list[Config], repeat: int = 1,
             if progress:
                 progress(config)
             continue
-        case_form = (config.case, config.form)
+        case_form = (config.case, config.form, config.objective)
         if case_form not in data:
-            data.clear()  # configs come ordered by case and form: keep one in memory
+            data.clear()  # configs come ordered by case, form, objective: keep one in memory
             data[case_form] = CaseData(*case_form)
             label = case_label(config.case)
-            if label not in references:
+            if label not in references and config.objective == "stress":
                 references[label] = {**data[case_form].reference, "case": label}
                 store.add_reference(references[label])
         row, frames = run_config(config, data[case_form], repeat)

@@ -1,6 +1,6 @@
 """The comparison's data files in one folder; every report is generated from them.
 
-``results.csv``  one row per run (case × solver × path × profile × form), appended as
+``results.csv``  one row per run (case × solver × path × profile × form × objective), appended as
                  each run finishes, so an interrupted bench keeps its finished rows;
 ``frames/<key>.csv``  the judged frames of that run (written before its row);
 ``reference.csv``  per case, the accuracy of the reference optimum (exact active set);
@@ -17,7 +17,8 @@ from ..io.files import atomic_write
 from .files import csv_text, read_rows
 
 RESULT_COLUMNS = (
-    "case", "solver", "path", "profile", "form", "tolerance", "frames", "success_rate",
+    "case", "solver", "path", "profile", "form", "objective", "tolerance", "frames",
+    "success_rate",
     "claimed_but_failed", "failed_frames", "max_activation_error", "max_primal_residual",
     "max_dual_residual", "max_duality_gap", "median_solve_us", "p95_solve_us", "total_s",
     "median_iterations", "setups", "repeat",
@@ -28,8 +29,8 @@ FRAME_COLUMNS = (
     "activation_error", "success", "failures",
 )
 REFERENCE_COLUMNS = ("case", "frames", "max_error_bound", "median_error_bound")
-TEXT = {"case", "solver", "path", "profile", "form", "status", "failures"}
-KEY = ("case", "solver", "path", "profile", "form")
+TEXT = {"case", "solver", "path", "profile", "form", "objective", "status", "failures"}
+KEY = ("case", "solver", "path", "profile", "form", "objective")
 
 
 def row_key(row: dict[str, Any]) -> str:

@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import MskqpError
+from ..model.objective import NAMES as OBJECTIVE_NAMES
 from ..problem.static_optimization import FORMS
 from . import progress
 
@@ -73,7 +74,8 @@ def _progress(total: int, unit: str, args: argparse.Namespace) -> Iterator[Calla
 def register_solvers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solvers", help="compare QP backends on the cases (default mode)",
-        description="Solve every case × solver × path × profile × form, judge every frame, "
+        description="Solve every case × solver × path × profile × form × objective, judge "
+                    "every frame, "
                     "write OUT/results.csv, OUT/frames/, OUT/report.md and the plots. "
                     "Resumable: runs already in OUT/results.csv are kept and skipped.")
     _cases_option(p)
@@ -83,6 +85,9 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--profiles", nargs="+", metavar="PROFILE",
                    help="default, low, mid, high, tight (default: all)")
     p.add_argument("--forms", nargs="+", metavar="FORM", help=f"{', '.join(FORMS)} (default: both)")
+    p.add_argument("--objectives", nargs="+", metavar="OBJECTIVE",
+                   help=f"{OBJECTIVE_NAMES} (default: stress); each runs on the backends that "
+                        "can take it")
     p.add_argument("--repeat", type=int, default=1,
                    help="passes through each sequence; times are per-frame medians (default 1)")
     _output_options(p, "results")
@@ -95,7 +100,7 @@ def run_solvers(args: argparse.Namespace) -> int:
 
     _needs("matplotlib")
     configs = expand(_names(args.cases), _names(args.solvers), _names(args.profiles),
-                     _names(args.forms))
+                     _names(args.forms), _names(args.objectives))
     with _progress(len(configs), "run", args) as step:
         store = run_bench(args.out, configs, args.repeat, lambda config: step(config.key),
                           command=_command())

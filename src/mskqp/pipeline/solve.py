@@ -13,7 +13,7 @@ import numpy as np
 
 from ..backends import FrameSolver, SolverSpec
 from ..model import Case
-from ..problem.objectives import objective_term
+from ..problem.objectives import adds_inequalities
 from ..problem.static_optimization import StaticOptimization
 from .cases import load_case
 from .certify import Tolerances
@@ -87,7 +87,7 @@ def solver_chain(case: Case, objective: str, solver: str | FrameSolver | None = 
                  form: str = DEFAULT_FORM) -> SolverChain:
     """The solver chain :func:`solve` runs for ``case`` and its objective (its name),
     refusing a form or an objective's inequality rows that a backend cannot take."""
-    rows = objective_term(objective, case.model).inequalities
+    rows = adds_inequalities(objective)
     default = DEFAULT_INEQUALITY_SOLVER if rows else DEFAULT_SOLVER
     chain = SolverChain.of(solver or default, fallback, time_limit)
     chain.check_form(form)

@@ -181,6 +181,15 @@ def mtu_weights(model: Model) -> np.ndarray:
     return np.array([m.weight for m in model.mtus], dtype=float)
 
 
+TERMS = {"stress": StressObjective, "activation": ActivationObjective,
+         "minmax": MinMaxObjective}
+
+
+def adds_inequalities(name: str) -> bool:
+    """Whether the objective a name gives adds rows G x ≤ h (which a backend must take)."""
+    return TERMS[parse_objective(name).kind].inequalities
+
+
 def objective_term(name: str, model: Model) -> Objective:
     """The objective term a name gives (:func:`mskqp.model.objective.parse_objective`) for
     ``model``'s MTUs (their weights; its specific tension σ for ``stress``)."""

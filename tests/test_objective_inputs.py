@@ -96,7 +96,7 @@ def test_cli_objective_curves_and_muscle_switches(tmp_path):
                            "off; cos alpha: off (fibre force along the path)")
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["settings"]["objective"] == "minmax"
-    assert summary["solver"]["spec"] == "clarabel/qpsolvers:tight"
+    assert summary["solver"]["spec"] == "clarabel/native:tight"
     rows = np.loadtxt(folder / "E12.txt")
     assert np.all(rows[:, 4] == 0.0)  # F_PE
     opt = (folder / "optimization.txt").read_text().splitlines()

@@ -8,8 +8,6 @@ against the enumeration restricted to the linear program's optimal face.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from scipy.optimize import linprog, minimize
@@ -22,9 +20,13 @@ from mskqp.problem.objectives import TIE_BREAK
 from support import CASES, case_text, enumerated_optimum
 
 SLSQP_FTOL = 1e-14
-# SLSQP stops when its objective changes by less than ftol: near a smooth optimum its
-# activations are then good to about √ftol (the objective is flat to second order there)
-SLSQP_BOUND = 10.0 * math.sqrt(SLSQP_FTOL)
+
+
+def slsqp_bound(P: float) -> float:
+    """How far SLSQP's activations may be from the optimum when it stops (its objective
+    changes by less than ftol): Σ a^P rises from its optimum at least like |δ|² (P ≤ 2) or,
+    along an activation near 0, like |δ|^P (P > 2), so |δ| ≲ ftol^(1/max(2, P)); ×10."""
+    return 10.0 * SLSQP_FTOL ** (1.0 / max(2.0, P))
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -69,7 +71,7 @@ def test_activation_power_matches_slsqp(name, P):
                                      "jac": lambda a: X}],
                        options={"ftol": SLSQP_FTOL, "maxiter": 1000})
         assert res.success, res.message
-        assert np.abs(r.a[k] - res.x).max() <= SLSQP_BOUND
+        assert np.abs(r.a[k] - res.x).max() <= slsqp_bound(P)
         # mskqp's answer is at least as good as SLSQP's, to SLSQP's tolerance
         assert np.sum(r.a[k] ** P) <= res.fun + SLSQP_FTOL
 
@@ -108,7 +110,7 @@ def _largest_activation_lp(Q, k, nm):
 
 @pytest.mark.parametrize("name", CASES)
 def test_minmax_matches_linprog_and_breaks_ties_by_least_squares(name):
-    r = mskqp.solve(name, objective="minmax")  # the default for minmax: clarabel:tight
+    r = mskqp.solve(name, objective="minmax")  # the default for minmax: clarabel/native:tight
     assert r.ok, r.failures[:3]
     assert r.spec.backend == "clarabel"
     so = r.problem

@@ -28,7 +28,7 @@ from mskqp.report.writer import write_case
 from support import CASES, enumerated_optimum, opensim_or_skip
 
 PAD = 0.3  # s of motion on either side of the case's window
-CRITERION = 1e-8  # OpenSim's optimizer_convergence_criterion (its default 1e-4 is too loose)
+CRITERION = 1e-12  # OpenSim's optimizer_convergence_criterion (its default 1e-4 is too loose)
 PARITY = 1e-4  # activations, OpenSim against mskqp
 EXACT = 1e-6  # mskqp's certified optimum against the exact optimum of the same problem
 

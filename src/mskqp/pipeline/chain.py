@@ -114,7 +114,7 @@ class SolverChain:
             if s.path not in _record(s).inequalities:
                 raise MskqpError(f"solver '{name}' cannot take the inequality rows objective "
                                  f"'{objective}' needs; use a backend that takes them: "
-                                 f"{', '.join(takes)} (e.g. --solver clarabel:tight)")
+                                 f"{', '.join(takes)} (e.g. --solver clarabel/native:tight)")
 
     def solve(self, problem: StaticOptimization, form: str, tol: Tolerances) -> ChainRun:
         """Every frame of ``problem`` in ``form`` down the chain (see the module docstring);

@@ -25,7 +25,7 @@ from .threads import single_threaded
 
 DEFAULT_SOLVER = "exact"
 # the default for an objective with inequality rows (minmax), which the exact backend lacks
-DEFAULT_INEQUALITY_SOLVER = "clarabel:tight"
+DEFAULT_INEQUALITY_SOLVER = "clarabel/native:tight"
 
 
 def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,

@@ -118,6 +118,7 @@ def test_opensim_agrees_on_paths_and_moment_arms(name, tmp_path):
     assert labels == drivers
     assert np.max(np.abs(l_mt - paths.l_mt)) <= AGREEMENT
     assert np.max(np.abs(arms - ours)) <= AGREEMENT
+    assert np.max(np.abs(arms - solved(name).moment_arms)) <= AGREEMENT  # moment_arms.txt
     # the muscle parameters map too: same rigid-tendon fibre length and pennation
     assert np.max(np.abs(l_m - so.muscles.l_m)) <= AGREEMENT
     assert np.max(np.abs(alpha - so.muscles.alpha)) <= AGREEMENT
@@ -182,7 +183,8 @@ def test_opensim_inverse_dynamics_needs_the_moments_of_mskqps_muscle_forces(name
         model.realizeVelocity(state)
         tau = solver.solve(state, udot)
         needed = np.array([tau.get(j) for j in range(tau.size())])  # N·m
-        worst = max(worst, float(np.max(np.abs(needed - arms[k].T @ r.F_mt[k]))))
+        worst = max(worst, float(np.max(np.abs(needed - arms[k].T @ r.F_mt[k]))),
+                    float(np.max(np.abs(needed - r.joint_moments[k]))))  # joint_moments.txt
     assert worst <= 1e-8  # N·m: mskqp certifies its equations of motion to 1e-8
 
 

@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 
 import mskqp
+from mskqp.bench import opensim_peer
+from mskqp.bench.opensim_peer import OpenSimFiles
 from mskqp.export.osim import coordinates, export_osim
 from mskqp.io.storage import Storage, read_storage, write_storage
 from mskqp.motion.laws import HalfSine, Sine
@@ -42,29 +44,13 @@ def smooth_motion(case: mskqp.Case) -> mskqp.Case:
 
 def static_optimization(osim, case: mskqp.Case, folder: Path) -> np.ndarray:
     """OpenSim's activations (F, nm) on the case's frames, from the exported model."""
-    model_path = export_osim(case, folder / f"{case.name}.osim")
     t = case.motion.times
     dt = t[1] - t[0]
     n = int(round(PAD / dt))
     padded = np.concatenate([t[0] - dt * np.arange(n, 0, -1), t, t[-1] + dt * np.arange(1, n + 1)])
-    mot = write_storage(folder / f"{case.name}.mot", motion_storage(smooth_motion(case), padded))
-    model = osim.Model(str(model_path))
-    state = model.initSystem()
-    tool = osim.AnalyzeTool(model)
-    tool.setName(case.name)
-    tool.setStatesFromMotion(state, osim.Storage(str(mot)), True)
-    tool.setCoordinatesFileName(str(mot))
-    tool.setLowpassCutoffFrequency(-1)
-    tool.setInitialTime(float(t[0]))
-    tool.setFinalTime(float(t[-1]))
-    so = osim.StaticOptimization()
-    so.setStartTime(float(t[0]))
-    so.setEndTime(float(t[-1]))
-    so.setConvergenceCriterion(CRITERION)
-    so.setMaxIterations(1000)
-    model.addAnalysis(so)
-    tool.setResultsDir(str(folder / "so"))
-    assert tool.run()
+    files = OpenSimFiles(export_osim(case, folder / f"{case.name}.osim"), write_storage(
+        folder / f"{case.name}.mot", motion_storage(smooth_motion(case), padded)))
+    assert opensim_peer.static_optimization(osim, case, files, folder / "so", CRITERION).ok
     table = read_storage(folder / "so" / f"{case.name}_StaticOptimization_activation.sto")
     assert np.abs(table.time - t).max() < 1e-12
     return table.data[:, :len(case.model.mtus)]
@@ -133,38 +119,3 @@ def test_joint_reactions_match_opensim(name, tmp_path):
     # OpenSim writes 8 decimals: its file is good to 5e-9 (N, N·m, m)
     assert np.max(np.abs(theirs.data - ours.data)) <= 1e-6
     assert np.max(np.abs(r.reactions.force)) > 1.0  # loads, not zeros
-
-
-@pytest.mark.parametrize("name", CASES)
-def test_joint_moments_and_moment_arms_match_opensim(name, tmp_path):
-    # OpenSim's inverse dynamics (muscles off) needs the reported net joint moments; its
-    # moment arms are the reported ones
-    osim = opensim_or_skip()
-    r = mskqp.solve(name)
-    model = osim.Model(str(export_osim(r.case, tmp_path / f"{name}.osim")))
-    state = model.initSystem()
-    for i in range(model.getMuscles().getSize()):
-        model.getMuscles().get(i).setAppliesForce(state, False)
-    coords = model.getCoordinateSet()
-    muscles = [model.getMuscles().get(m.name) for m in r.case.model.mtus]
-    solver = osim.InverseDynamicsSolver(model)
-    motion = {d.name: r.case.law(k).angles(r.t) for k, d in enumerate(r.case.model.drivers)}
-    names = r.driver_names
-    moments, arms = np.zeros_like(r.joint_moments), np.zeros_like(r.moment_arms)
-    for k in range(r.t.size):
-        udot = osim.Vector(len(names), 0.0)
-        for j, name_j in enumerate(names):
-            angle, rate, accel = (x[k] for x in motion[name_j])
-            coords.get(name_j).setValue(state, angle, False)
-            coords.get(name_j).setSpeedValue(state, rate)
-            udot.set(j, accel)
-        model.assemble(state)
-        model.realizeVelocity(state)
-        tau = solver.solve(state, udot)
-        moments[k] = [tau.get(j) for j in range(tau.size())]
-        arms[k] = [[mu.computeMomentArm(state, coords.get(d)) for d in names] for mu in muscles]
-    assert np.max(np.abs(moments - r.joint_moments)) <= 1e-8  # N·m
-    assert np.max(np.abs(arms - r.moment_arms)) <= 1e-9  # m
-    # the muscles supply those moments
-    assert np.max(np.abs(np.einsum("fid,fi->fd", r.moment_arms, r.F_mt) - r.joint_moments)) \
-        <= 1e-8

@@ -64,8 +64,9 @@ class OpenSimRun:
 
 
 def static_optimization(osim: ModuleType, case: Case, files: OpenSimFiles,
-                        results: Path) -> OpenSimRun:
-    """Run OpenSim's StaticOptimization on the exported case, writing into ``results``."""
+                        results: Path, criterion: float | None = None) -> OpenSimRun:
+    """Run OpenSim's StaticOptimization on the exported case, writing into ``results``;
+    ``criterion``: its optimizer_convergence_criterion (None: OpenSim's default, 1e-4)."""
     t = case.motion.analysis.times
     results.mkdir(parents=True, exist_ok=True)  # OpenSim makes one missing level only
     sink, error = osim.StringLogSink(), ""
@@ -85,6 +86,9 @@ def static_optimization(osim: ModuleType, case: Case, files: OpenSimFiles,
         so = osim.StaticOptimization()
         so.setStartTime(float(t[0]))
         so.setEndTime(float(t[-1]))
+        if criterion is not None:
+            so.setConvergenceCriterion(criterion)
+            so.setMaxIterations(1000)
         model.addAnalysis(so)
         tool.setResultsDir(str(results))
         ready = time.perf_counter()

@@ -281,9 +281,7 @@ def parse_case(
         parse_objective(objective)
     except ValueError as exc:
         top.fail("objective", str(exc))
-    curves = top.get("curves")
-    if curves not in CURVE_SETS:
-        top.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    curves = _curve_set(top, top.get("curves"))
     weights = top.get("weights")
     if weights is not None and weights not in WEIGHT_RULES:
         top.fail("weights", f"unknown weights '{weights}'; available: {', '.join(WEIGHT_RULES)} "
@@ -447,6 +445,13 @@ def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:
                       r.get("point"), r.get("vector"))
 
 
+def _curve_set(r: _Reader, name: str) -> str:
+    """``name`` if it is a curve set's, else the table's ``curves`` key fails."""
+    if name not in CURVE_SETS:
+        r.fail("curves", f"unknown curve set '{name}'; available: {', '.join(CURVE_SETS)}")
+    return name
+
+
 def _mtu(source: str, index: int, table: Any, bodies: set[str], default_curves: str,
          weights: str | None) -> MTU:
     r = _Reader(source, _where("mtus", index, table), table, _MTU)
@@ -475,9 +480,7 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str], default_curves: 
         v0 = 10.0 * l0
     elif v0 <= 0:
         r.fail("v0", "must be positive (m/s)")
-    curves = r.get("curves") or default_curves
-    if curves not in CURVE_SETS:
-        r.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    curves = _curve_set(r, r.get("curves") or default_curves)
     weight = r.get("weight")
     if weight is not None and weights is not None:
         r.fail("weight", f"the model gives weights = \"{weights}\" for every MTU: "

@@ -87,6 +87,37 @@ def states_storage(r: mskqp.Result) -> Storage:
     return Storage("states", labels, r.t, np.column_stack(columns))
 
 
+def opensim_reactions(osim, r: mskqp.Result, folder: Path, forces: Path) -> Storage:
+    """OpenSim's JointReaction analysis on the exported model of ``r`` (with a
+    CoordinateActuator of optimal force 1 N·m per reserve), the actuators' forces from the
+    storage file ``forces`` and the exact states."""
+    model = osim.Model(str(export_osim(r.case, folder / f"{r.case.name}.osim")))
+    for name in r.reserve_names:
+        reserve = osim.CoordinateActuator(name)
+        reserve.setName(f"reserve_{name}")
+        reserve.setOptimalForce(1.0)
+        model.addForce(reserve)
+    model.finalizeConnections()
+    model.initSystem()
+    states = osim.Storage(str(write_storage(folder / "states.sto", states_storage(r))))
+    tool = osim.AnalyzeTool(model)
+    tool.setName(r.case.name)
+    tool.setStatesStorage(states)
+    tool.setInitialTime(float(r.t[0]))
+    tool.setFinalTime(float(r.t[-1]))
+    analysis = osim.JointReaction()
+    analysis.setName("JointReaction")
+    analysis.setForcesFileName(str(forces))
+    analysis.setStartTime(float(r.t[0]))
+    analysis.setEndTime(float(r.t[-1]))
+    model.addAnalysis(analysis)
+    tool.setResultsDir(str(folder / "jr"))
+    assert tool.run()
+    theirs = read_storage(folder / "jr" / f"{r.case.name}_JointReaction_ReactionLoads.sto")
+    assert np.abs(theirs.time - r.t).max() < 1e-12
+    return theirs
+
+
 @pytest.mark.parametrize("name", CASES)
 def test_joint_reactions_match_opensim(name, tmp_path):
     # OpenSim's JointReaction analysis with mskqp's MTU forces as the actuator forces and
@@ -95,27 +126,23 @@ def test_joint_reactions_match_opensim(name, tmp_path):
     osim = opensim_or_skip()
     r = mskqp.solve(name)
     folder = write_case(r, tmp_path)
-    model = osim.Model(str(export_osim(r.case, tmp_path / f"{name}.osim")))
-    model.initSystem()
-    states = osim.Storage(str(write_storage(tmp_path / "states.sto", states_storage(r))))
-    tool = osim.AnalyzeTool(model)
-    tool.setName(name)
-    tool.setStatesStorage(states)
-    tool.setInitialTime(float(r.t[0]))
-    tool.setFinalTime(float(r.t[-1]))
-    analysis = osim.JointReaction()
-    analysis.setName("JointReaction")
-    analysis.setForcesFileName(str(folder / f"{name}_StaticOptimization_force.sto"))
-    analysis.setStartTime(float(r.t[0]))
-    analysis.setEndTime(float(r.t[-1]))
-    model.addAnalysis(analysis)
-    tool.setResultsDir(str(tmp_path / "jr"))
-    assert tool.run()
-    theirs = read_storage(tmp_path / "jr" / f"{name}_JointReaction_ReactionLoads.sto")
+    theirs = opensim_reactions(osim, r, tmp_path, folder / f"{name}_StaticOptimization_force.sto")
     ours = read_storage(folder / f"{name}_JointReaction_ReactionLoads.sto")
     assert theirs.labels == ours.labels == reaction_labels(r)
-    assert np.abs(theirs.time - r.t).max() < 1e-12
     assert np.array_equal(ours.data, reaction_values(r))
     # OpenSim writes 8 decimals: its file is good to 5e-9 (N, N·m, m)
     assert np.max(np.abs(theirs.data - ours.data)) <= 1e-6
     assert np.max(np.abs(r.reactions.force)) > 1.0  # loads, not zeros
+
+
+def test_joint_reactions_carry_the_reserve_moments_as_opensim_does(tmp_path):
+    # a reserve acts across the joint of its angle: OpenSim counts a CoordinateActuator's
+    # moment in the joint's reaction, and so does mskqp
+    osim = opensim_or_skip()
+    r = mskqp.solve("case5", reserves=1e-2)
+    assert r.ok and np.abs(r.reserves).max() > 1.0  # N·m: reserves that matter
+    forces = write_storage(tmp_path / "forces.sto", Storage(
+        "forces", r.mtu_names + [f"reserve_{n}" for n in r.reserve_names], r.t,
+        np.column_stack([r.F_mt, r.reserves])))
+    theirs = opensim_reactions(osim, r, tmp_path, forces)
+    assert np.max(np.abs(theirs.data - reaction_values(r))) <= 1e-6

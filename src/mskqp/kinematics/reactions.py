@@ -16,8 +16,10 @@ expressed in ground, at the joint's child frame origin".
 
 The child is the joint's ``body2`` (the parent, ``body1``, is on the ground side in a
 model OpenSim can read); a joint whose body2 is the ground reports the reaction on the
-ground, the opposite of the load it applies to body1, at the same point. Actuators
-(muscles, reserve moments) are applied forces, not reactions: only multipliers count.
+ground, the opposite of the load it applies to body1, at the same point. Muscles pull on
+the bodies at their path points and are not part of a joint's load; a moment applied along
+a joint's angle (a reserve) is, as OpenSim's JointReaction counts a CoordinateActuator's:
+the caller adds it to the multiplier of that angle's driver.
 """
 
 from __future__ import annotations

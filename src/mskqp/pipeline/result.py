@@ -172,10 +172,13 @@ class Result:
     @cached_property
     def reactions(self) -> Reactions:
         """The load (force N, moment N·m, at the joint point, ground components) each
-        joint's parent exerts on its child, from the multipliers (NaN on failed frames)."""
+        joint's parent exerts on its child, from the multipliers and the reserve moments,
+        which act across the joints of their angles (NaN on failed frames)."""
         so, m = self.problem, self.problem.motion
-        return joint_reactions(self.case.model, so.formulation, m.q, m.qd, m.phi_q,
-                               self.multipliers)
+        # a reserve τ about θ* applies Φ_q*ᵀ τ: the constraint force of a multiplier −τ
+        across = self.multipliers.copy()
+        across[:, so.star[:so.nr]] -= self.reserves
+        return joint_reactions(self.case.model, so.formulation, m.q, m.qd, m.phi_q, across)
 
     @property
     def driver_names(self) -> list[str]:

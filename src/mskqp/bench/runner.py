@@ -141,8 +141,7 @@ def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
     """One pass through every frame with a fresh solver, as :func:`mskqp.solve` runs it: the
     answers (with each frame's time) and the number of solver setups."""
     solver = make_solver(config.spec)
-    driver = solver if data.so.objective.quadratic else SequenceSolver(solver, data.so,
-                                                                        config.form)
+    driver = solver if data.so.objective.quadratic else SequenceSolver(solver, data.so)
     answers = driver.solve_batch(data.batch, np.arange(data.batch.frames))
     # a native path counts its setups; a batch is set up once, the qpsolvers path every frame
     if solver.setups is not None:

@@ -122,7 +122,7 @@ class SolverChain:
         (:mod:`.sequence`)."""
         batch = problem.batch(form)
         solvers = self.solvers if problem.objective.quadratic else [
-            SequenceSolver(s, problem, form) for s in self.solvers]
+            SequenceSolver(s, problem) for s in self.solvers]
         F = batch.frames
         todo = np.arange(F)
         warm = None  # accepted answers, the warm starts of the retries

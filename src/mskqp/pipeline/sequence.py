@@ -33,10 +33,10 @@ LINE_SEARCH_STEPS = 60  # bisections of the step length in [0, 1]
 
 class SequenceSolver:
     """``inner`` (any frame solver) driven through the sequence of QPs of ``problem``'s
-    objective in ``form``; answers the batch as a frame solver does."""
+    objective; answers a batch of the problem (in either form) as a frame solver does."""
 
-    def __init__(self, inner: FrameSolver, problem: StaticOptimization, form: str):
-        self.inner, self.problem, self.form = inner, problem, form
+    def __init__(self, inner: FrameSolver, problem: StaticOptimization):
+        self.inner, self.problem = inner, problem
         self.backend, self.path, self.profile = inner.backend, inner.path, inner.profile
         self.tolerance = inner.tolerance
 
@@ -46,7 +46,7 @@ class SequenceSolver:
 
     def solve_batch(self, batch: QPBatch, frames: np.ndarray,
                     warm: np.ndarray | None = None) -> Answers:
-        """The frames ``frames`` of ``batch`` (the problem's own, in ``form``)."""
+        """The frames ``frames`` of ``batch`` (the problem's own, in one of its forms)."""
         objective, nm = self.problem.objective, self.problem.nm
         answers = self.inner.solve_batch(batch, frames, warm)
         out = Answers.empty(batch, answers.frames)

@@ -16,13 +16,14 @@ import numpy as np
 from ..motion.laws import Law
 from ..motion.loads import TabulatedLoad
 from ..motion.table import Recording, TimeStamps
+from .objective import DEFAULT_OBJECTIVE
 
 GROUND = "ground"
 
 Vec3 = tuple[float, float, float]
 
 # MTU names become <name>.txt in the data report: these stems are the report's own files.
-RESERVED_MTU_NAMES = ("optimization", "reserves")
+RESERVED_MTU_NAMES = ("optimization", "reserves", "reactions", "joint_moments", "moment_arms")
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,8 @@ class MTU:
     ``F0``: peak isometric force, N. ``l0``: optimal fibre length, m. ``l_s``:
     tendon slack length, m. ``alpha0``: pennation angle at optimal fibre length,
     rad. ``v0``: maximum contraction velocity, m/s. ``points``: origin, via points,
-    insertion, in order. ``curves``: name of the curve set.
+    insertion, in order. ``curves``: name of the curve set. ``weight`` (> 0): the factor
+    of the MTU's term in the objective.
     """
 
     name: str
@@ -120,6 +122,7 @@ class MTU:
     v0: float
     points: tuple[PathPoint, ...]
     curves: str = "silva2003"
+    weight: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -156,7 +159,8 @@ class Model(_HashedOnce):
     prescribe, external forces and MTUs.
 
     ``specific_tension``: σ in Pa; PCSA = F0/σ (m²) in the stress objective.
-    ``source``: the model file, None for a model built in code.
+    ``source``: the model file, None for a model built in code. ``objective``: the
+    name of what static optimization minimises (:mod:`.objective`).
     """
 
     name: str
@@ -169,6 +173,7 @@ class Model(_HashedOnce):
     gravity: Vec3 = (0.0, 0.0, -9.81)
     specific_tension: float = 0.6e6
     source: Path | None = None
+    objective: str = DEFAULT_OBJECTIVE
 
     __hash__ = _HashedOnce.__hash__
 

@@ -7,22 +7,29 @@ import sys
 import time
 from pathlib import Path
 
+from ..curves import CURVE_SETS
+from ..errors import MskqpError
 from ..kinematics.formulations import FORMULATIONS
+from ..model.loader import ANGLE_UNITS
+from ..model.objective import NAMES as OBJECTIVE_NAMES
+from ..motion.processing import METHODS
 from ..pipeline.cases import load_case, shipped_cases
-from ..pipeline.prepare import DEFAULT_FORM
-from ..pipeline.solve import DEFAULT_SOLVER, solve
+from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
+from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
+from ..report.tidy import check_tidy_target, update_tidy
 from ..report.writer import write_case
 from . import progress, robustness, summary
 
 OUTPUT_FORMATS = ("report", "tidy")
 
 
-def add_solver_options(p: argparse.ArgumentParser) -> None:
+def add_solver_options(p: argparse.ArgumentParser, default: str | None = DEFAULT_SOLVER,
+                       hint: str = "") -> None:
     """--solver and --form, as every solving command takes them."""
-    p.add_argument("--solver", default=DEFAULT_SOLVER,
-                   help=f"backend[/path][:profile] (default: {DEFAULT_SOLVER})")
+    p.add_argument("--solver", default=default,
+                   help=f"backend[/path][:profile] (default: {hint or default})")
     p.add_argument("--form", choices=FORMS, default=DEFAULT_FORM,
                    help="reduced: activations only, multipliers from the equations of motion; "
                         f"full: activations and multipliers (default: {DEFAULT_FORM})")
@@ -36,11 +43,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
                                 "or 'all' for every shipped case")
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
-    add_solver_options(p)
+    add_solver_options(p, None, f"{DEFAULT_SOLVER}; {DEFAULT_INEQUALITY_SOLVER} for minmax")
+    add_model_options(p)
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "
                         "coordinates with Euler parameters)")
     robustness.add_arguments(p)  # --reserves, --fallback, --time-limit
+    add_recorded_options(p)
     p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
                    help="report: the data report (always written); tidy: also OUT/tidy.csv, "
                         "one long table (case, time, mtu, quantity, value, unit)")
@@ -52,16 +61,81 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def add_recorded_options(p: argparse.ArgumentParser) -> None:
+    """--motion, --lowpass, --processing, --angles, --loads, --start, --end: recorded data
+    that drive a case (each overrides its model file's)."""
+    g = p.add_argument_group("recorded data (README: Recorded motions)")
+    g.add_argument("--motion", type=Path, metavar="FILE",
+                   help="joint angles over time (.mot, .sto or .csv) whose columns, named "
+                        "after the drivers, drive them; other drivers keep their law")
+    g.add_argument("--lowpass", type=float, metavar="HZ",
+                   help="low-pass filter the motion as OpenSim's AnalyzeTool does (zero-phase "
+                        "third-order Butterworth, cut-off HZ)")
+    g.add_argument("--processing", choices=METHODS,
+                   help="how the motion becomes θ, θ̇, θ̈: spline (quintic interpolating, the "
+                        "default), opensim (as OpenSim's AnalyzeTool; implied by --lowpass) or "
+                        "smoothing (cross-validated smoothing splines)")
+    g.add_argument("--angles", choices=ANGLE_UNITS,
+                   help="the unit of CSV columns whose header states none")
+    g.add_argument("--loads", type=Path, metavar="FILE.xml",
+                   help="OpenSim ExternalLoads file (with its data file): forces and torques "
+                        "on bodies over time")
+    g.add_argument("--start", type=float, metavar="T", help="analysis window start, s")
+    g.add_argument("--end", type=float, metavar="T", help="analysis window end, s")
+
+
+def recorded_inputs(args: argparse.Namespace) -> dict:
+    """The recorded-data options given, as :func:`load_case` keywords."""
+    keys = ("motion", "lowpass", "processing", "angles", "loads", "start", "end")
+    return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    """--objective, --curves, --passive and --cos-alpha: what is minimised, and the muscles."""
+    p.add_argument("--objective", metavar="NAME",
+                   help=f"what to minimise: {OBJECTIVE_NAMES} (default: the model file's "
+                        "objective, else stress)")
+    p.add_argument("--curves", metavar="NAME",
+                   help=f"muscle curve set of every MTU: {', '.join(CURVE_SETS)} (default: "
+                        "the model file's)")
+    p.add_argument("--passive", choices=("on", "off"), default="on",
+                   help="passive muscle force in the equations and the objective (default: on; "
+                        "off as OpenSim's StaticOptimization)")
+    p.add_argument("--cos-alpha", choices=("on", "off"), default="on",
+                   help="on: the MTU force is the fibre force times the pennation's cos α "
+                        "(default); off: the fibre force along the path, as OpenSim 4.6's "
+                        "StaticOptimization takes a DeGrooteFregly2016Muscle's")
+
+
+def model_options(args: argparse.Namespace) -> dict[str, object]:
+    """Keyword arguments of :func:`mskqp.solve` from --objective, --curves, --passive and
+    --cos-alpha."""
+    return {"objective": args.objective, "curves": args.curves,
+            "passive": args.passive == "on", "cos_alpha": args.cos_alpha == "on"}
+
+
 def case_list(name: str) -> list[str]:
     return shipped_cases() if name == "all" else [name]
 
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
-    options = robustness.options(args)
-    cases = [load_case(name) for name in case_list(args.case)]
-    for case in cases:  # refuse before computing anything, so nothing is written
-        check_target(args.out / case.name)
+    options = robustness.options(args) | model_options(args)
+    recorded = recorded_inputs(args)
+    if recorded and args.case == "all":
+        raise MskqpError(f"--{next(iter(recorded))}: recorded data drive one case: name it "
+                         "instead of 'all'")
+    cases = [load_case(name, **recorded) for name in case_list(args.case)]
+    # refuse before computing anything, so nothing is written
+    if args.format == "tidy":
+        check_tidy_target(args.out, [case.name for case in cases])
+    for case in cases:
+        check_target(args.out / case.name, [m.name for m in case.model.mtus], case.model.source)
+        solver_chain(case, objective_name(with_curves(case, args.curves), args.objective),
+                     args.solver, options["fallback"], options["time_limit"], args.form)
+        note = case.motion.recording.note() if case.motion.recording else None
+        if note and not args.quiet:
+            print(f"mskqp: {note}", file=sys.stderr)
     done = []
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:
@@ -73,10 +147,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)
     if args.format == "tidy":
-        from ..report.series import series_of
-        from ..report.tidy import write_tidy
-
-        tidy = write_tidy(args.out / "tidy.csv", [series_of(r) for r, _ in done])
+        tidy = update_tidy(args.out)
     if args.json:
         print(summary.json_document(done))
     elif not args.quiet:

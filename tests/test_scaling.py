@@ -90,5 +90,5 @@ def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
     text = readme.read_text()
     assert text.startswith("a\n") and text.endswith("b\n") and "old" not in text
     assert "Target point (20 bodies, 200 MTUs) not in the grid" in text
-    assert re.search(r"most own time: \S+ \d+ ms", text)
+    assert re.search(r"most own time: [^;]+ \d+ ms", text)  # names may be built-ins
     assert "| 2 | 4 |" in text  # 2 bodies, 4 MTUs

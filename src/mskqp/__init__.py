@@ -11,16 +11,49 @@ Library entry points::
 
 from __future__ import annotations
 
+from importlib import import_module
+from typing import TYPE_CHECKING
+
 from .errors import KinematicsError, ModelError, MskqpError, SolverUnavailable
 from .io.version import __version__
-from .model import Case
-from .pipeline.cases import load_case, shipped_cases
-from .pipeline.certify import Tolerances
-from .pipeline.prepare import DEFAULT_FORM, prepare
-from .pipeline.result import Result
-from .pipeline.solve import DEFAULT_SOLVER, solve
-from .report.tidy import to_frame
-from .report.writer import write_case as write_report
+
+# the library's entry points load on first use, so that ``mskqp --version`` and commands
+# that need only part of the library import only that part
+_LAZY = {
+    "Case": ("model", "Case"), "load_case": ("pipeline.cases", "load_case"),
+    "shipped_cases": ("pipeline.cases", "shipped_cases"),
+    "Tolerances": ("pipeline.certify", "Tolerances"),
+    "DEFAULT_FORM": ("pipeline.prepare", "DEFAULT_FORM"),
+    "prepare": ("pipeline.prepare", "prepare"),
+    "Result": ("pipeline.result", "Result"),
+    "DEFAULT_SOLVER": ("pipeline.solve", "DEFAULT_SOLVER"), "solve": ("pipeline.solve", "solve"),
+    "to_frame": ("report.tidy", "to_frame"), "write_report": ("report.writer", "write_case"),
+}
+
+if TYPE_CHECKING:
+    from .model import Case
+    from .pipeline.cases import load_case, shipped_cases
+    from .pipeline.certify import Tolerances
+    from .pipeline.prepare import DEFAULT_FORM, prepare
+    from .pipeline.result import Result
+    from .pipeline.solve import DEFAULT_SOLVER, solve
+    from .report.tidy import to_frame
+    from .report.writer import write_case as write_report
+
+
+def __getattr__(name: str):
+    try:
+        module, attribute = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'mskqp' has no attribute {name!r}") from None
+    value = getattr(import_module(f"{__name__}.{module}"), attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",

@@ -3,9 +3,7 @@ every frame from the returned vectors, store the results as data, report from th
 
 :mod:`.runner` solves and judges (results first, in ``results.csv`` and one frame
 file per run), :mod:`.store` reads and writes those files, :mod:`.machine` records
-where they were measured, :mod:`.report` and :mod:`.plots` are generated from them.
+where they were measured, :mod:`.report` and :mod:`.plots` are generated from them;
+:mod:`.defaults` names the peers and the default grid, which the command line reads
+without importing the runners.
 """
-
-from .runner import Config, expand, run_bench
-
-__all__ = ["Config", "expand", "run_bench"]

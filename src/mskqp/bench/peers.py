@@ -35,9 +35,9 @@ from ..model.schema import Analysis, Case
 from ..problem.static_optimization import StaticOptimization
 from ..io.files import atomic_write
 from . import machine, nlp, opensim_peer
+from .defaults import PEERS
 from .files import ACCURACY_COLUMNS, TIME_COLUMNS, csv_text
 
-PEERS = ("mskqp", "slsqp", "opensim")
 # (peer, stage) of every timed measurement
 STAGES = {"mskqp": ("solve", "load+solve"), "slsqp": ("optimize",),
           "opensim": ("load", "setup", "run")}

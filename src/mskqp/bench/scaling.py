@@ -36,13 +36,10 @@ from .. import load_case, solve
 from ..errors import MskqpError
 from ..io.files import atomic_write
 from . import machine
+from .defaults import (DEFAULT_BODIES, DEFAULT_FRAMES, DEFAULT_FRAMES_MODEL, DEFAULT_PER_JOINT,
+                       DEFAULT_SIZE_FRAMES)
 from .files import SCALING_COLUMNS, STAGE_COLUMNS, TARGET, csv_text
 
-DEFAULT_BODIES = (2, 5, 10, 20, 50)
-DEFAULT_PER_JOINT = (2, 10)
-DEFAULT_SIZE_FRAMES = 201
-DEFAULT_FRAMES = (100, 1000, 10000, 100000)
-DEFAULT_FRAMES_MODEL = "chain:bodies=2,mtus=4"
 @dataclass(frozen=True)
 class Point:
     series: str  # "size" or "frames"

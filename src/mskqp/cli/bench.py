@@ -95,7 +95,7 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
 
 
 def run_solvers(args: argparse.Namespace) -> int:
-    from ..bench import expand, run_bench
+    from ..bench.runner import expand, run_bench
     from ..bench.report import write_report
 
     _needs("matplotlib")
@@ -112,7 +112,7 @@ def run_solvers(args: argparse.Namespace) -> int:
 
 
 def register_peers(sub: argparse._SubParsersAction) -> None:
-    from ..bench.peers import PEERS
+    from ..bench.defaults import PEERS
 
     p = sub.add_parser(
         "peers", help="frames per second of mskqp, the classical NLP (SLSQP) and OpenSim",
@@ -159,7 +159,7 @@ def run_peers(args: argparse.Namespace) -> int:
 
 
 def register_scaling(sub: argparse._SubParsersAction) -> None:
-    from ..bench import scaling as sc
+    from ..bench import defaults as sc
 
     p = sub.add_parser(
         "scaling", help="µs per frame and peak memory against model size and frames",

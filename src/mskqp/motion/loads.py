@@ -20,9 +20,12 @@ import hashlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import interpolate
+
+if TYPE_CHECKING:
+    from scipy import interpolate
 
 from ..errors import ModelError
 from ..io.external_loads import GROUND, PARTS, identified_columns, read_external_loads
@@ -57,6 +60,8 @@ class TabulatedLoad:
     _splines: dict[str, interpolate.BSpline] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        from scipy import interpolate  # loads only when a case has recorded loads
+
         rows = self.time.shape[0]
         splines = {}
         for part in PARTS:

@@ -33,10 +33,14 @@ import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
-from scipy import interpolate, signal
+
+# scipy's splines and filters are imported where used: a run without a recorded motion
+# starts without them
+if TYPE_CHECKING:
+    from scipy import interpolate
 
 from ..errors import ModelError, MskqpError
 from ..io.storage import Storage
@@ -153,6 +157,8 @@ def process(table: Storage, lowpass: float | None = None,
     if rows < MIN_ROWS:
         raise ModelError(table.source, "rows", f"{rows} data rows, but the quintic spline "
                          f"needs at least {MIN_ROWS}: record a longer motion")
+    from scipy import interpolate
+
     check_samples(table, MIN_ROWS)
     t, q = np.asarray(table.time, float), np.asarray(table.data, float)
     labels, source = tuple(table.labels), table.source
@@ -189,12 +195,16 @@ def natural_quintic(t: np.ndarray, values: np.ndarray) -> interpolate.BSpline:
     at both ends. OpenSim's ``GCVSpline`` of degree 5 with error variance 0, as its
     ``GCVSplineSet(5, storage)`` builds it, is this spline (GCVSPL's smoothing parameter
     goes to 0 and its natural splines to the interpolant)."""
+    from scipy import interpolate
+
     return interpolate.make_interp_spline(t, values, k=DEGREE, bc_type=NATURAL, axis=0)
 
 
 def smoothing_spline(t: np.ndarray, values: np.ndarray) -> interpolate.BSpline:
     """Cubic smoothing splines of the columns of ``values`` at ``t``, each with the
     smoothing factor generalized cross-validation picks, as one spline over all columns."""
+    from scipy import interpolate
+
     fits = [interpolate.make_smoothing_spline(t, column) for column in values.T]
     coefficients = np.column_stack([fit.c for fit in fits])
     return interpolate.BSpline(fits[0].t, coefficients, 3, axis=0)  # knots: the samples
@@ -233,6 +243,8 @@ def opensim_lowpass(t: np.ndarray, values: np.ndarray, cutoff: float,
                          f"the cut-off {cutoff:g} Hz is at or above the Nyquist frequency "
                          f"{nyquist:.6g} Hz of the motion (sampled every {step:.6g} s): "
                          f"choose a cut-off below {nyquist:.6g} Hz")
+    from scipy import signal
+
     b, a = signal.butter(FILTER_ORDER, cutoff, fs=1.0 / step)
     columns = values.reshape(t.shape[0], -1).T
     filtered = [_recursion(b, a, _recursion(b, a, c)[::-1])[::-1] for c in columns]
@@ -249,6 +261,8 @@ def _reflect(x: np.ndarray, pad: int) -> np.ndarray:
 def _recursion(b: np.ndarray, a: np.ndarray, x: np.ndarray) -> np.ndarray:
     """One pass of the filter (b, a) over ``x``, its first ``order`` outputs set to the
     inputs (OpenSim's start, instead of a zero or steady state)."""
+    from scipy import signal
+
     order = len(a) - 1
     y = np.empty_like(x)
     y[:order] = x[:order]

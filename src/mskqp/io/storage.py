@@ -218,9 +218,10 @@ def storage_text(table: Storage, comments: Sequence[str] = ()) -> str:
     lines = [table.name, "version=1", f"nRows={rows}", f"nColumns={cols + 1}",
              f"inDegrees={'yes' if table.in_degrees else 'no'}", *comments, "endheader",
              "\t".join(["time", *table.labels])]
-    body = np.column_stack([table.time, table.data])
-    lines += ["\t".join(number_text(v) for v in row) for row in body]
-    return "\n".join(lines) + "\n"
+    # every number as number_text writes it, the whole table by one % operation
+    body = np.column_stack([table.time, table.data]).astype(float) + 0.0  # + 0.0: no "-0.0"
+    row = "\t".join(["%r"] * (cols + 1)) + "\n"
+    return "\n".join(lines) + "\n" + (row * rows) % tuple(body.ravel().tolist())
 
 
 def write_storage(path: str | Path, table: Storage, comments: Sequence[str] = ()) -> Path:

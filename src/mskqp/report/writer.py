@@ -165,7 +165,13 @@ def mtu_tables(result: "Result") -> tuple[list[tuple[str, str]], list[np.ndarray
 
 
 def _table_text(rows: np.ndarray) -> str:
-    return "".join("\t".join(_fmt(v) for v in row) + "\n" for row in rows)
+    """Rows of numbers as tab-separated lines, each number as :func:`_fmt` writes it, the
+    whole table formatted by one ``%`` operation."""
+    rows = np.asarray(rows, dtype=float)
+    with np.errstate(invalid="ignore"):
+        values = np.where(np.isfinite(rows), rows + 0.0, np.nan)  # + 0.0: no "-0"
+    line = "\t".join(["%.15g"] * rows.shape[1]) + "\n"
+    return (line * rows.shape[0]) % tuple(values.ravel().tolist())
 
 
 def optimization_rows(result: "Result") -> list[list[str]]:

@@ -271,7 +271,9 @@ def test_point_values_by_body_equal_the_dense_point_jacobian(name, form):
     q, qd, _ = _random_state(f)
     X = points.jacobians(q[None])[0]
     levels = points.levels(q[None], qd[None])[..., 0]  # (np, 3, 2)
-    assert np.allclose(levels[:, :, 0], points.values(q[None])[0], rtol=0, atol=0)
+    # x = Σ_j w_j (its body's r, u, v, w)_j: 4 products and 3 sums, each rounded
+    rounding = 8 * np.finfo(float).eps * np.abs(q).max() * (1 + np.abs(local).sum(axis=1).max())
+    assert np.allclose(levels[:, :, 0], points.values(q[None])[0], rtol=0, atol=rounding)
     assert np.allclose(levels[:, :, 1], X @ qd, rtol=0, atol=1e-13)
     if form == "fcc":
         g = np.where(bodies[:, None] >= 0, 0.0, local)

@@ -60,10 +60,8 @@ class LinearVectors:
         from its body's four 3-vectors r, u, v, w (rows of qT, contiguous in K)."""
         K = qT.shape[1]
         per_body = np.ascontiguousarray(qT).reshape(-1, 4, 3 * K)
-        w = self.weights
-        out = per_body[self.body, 0] * w[:, :1]
-        for j in range(1, 4):
-            out += per_body[self.body, j] * w[:, j:j + 1]
+        # per vector its weights (1, 4) times its body's (4, 3K): one stacked product
+        out = np.matmul(self.weights[:, None, :], per_body[self.body])
         return out.reshape(len(self.body), 3, K)
 
     def levels(self, q, qd, qdd=None):

@@ -1,10 +1,4 @@
-"""The installed version of mskqp, for the files it writes."""
+"""The version of mskqp, for the files it writes (the package's metadata reads it from
+here at build time, so that starting mskqp needs no metadata look-up)."""
 
-from __future__ import annotations
-
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("mskqp")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+source"
+__version__ = "0.1.0"

@@ -165,6 +165,11 @@ def main() -> None:
         lines.append(_row(f"{LARGE}, peak traced MiB", *peak, "MiB"))
         lines.append(_row(f"{LARGE}, µs per frame", *per_frame, "µs"))
     if "process" in only:
+        for v in venvs:  # both start from compiled bytecode (an editable install may not)
+            subprocess.run([_python(v), "-c", "import compileall, pathlib, mskqp; "
+                            "compileall.compile_dir(pathlib.Path(mskqp.__file__).parent, "
+                            "quiet=1)"], check=True, cwd="/tmp",
+                           env=dict(os.environ, PYTHONDONTWRITEBYTECODE=""))
         with tempfile.TemporaryDirectory() as tmp:
             for label, cmd in (("mskqp --version", ["--version"]),
                                ("mskqp run all", ["run", "all", "--quiet", "--out",

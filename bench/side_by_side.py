@@ -7,9 +7,9 @@ Every measurement runs in a fresh process of each installation in turn, round af
 installation and the ratio before/after:
 
 - ``five``: ms per solve of the five shipped cases together (warm process, one BLAS thread);
-- ``chain``: µs per frame of ``chain:bodies=20,mtus=200`` (warm process);
+- ``chain``: µs per frame of ``chain:bodies=20,mtus=10`` (20 bodies, 200 MTUs; warm process);
 - ``stages``: the same two workloads under cProfile, cumulative µs per frame of each stage;
-- ``memory``: peak traced memory (MiB, tracemalloc) of one solve of ``chain:bodies=50,mtus=500``
+- ``memory``: peak traced memory (MiB, tracemalloc) of one solve of ``chain:bodies=50,mtus=10``
   and its µs per frame;
 - ``process``: wall and CPU seconds of ``mskqp --version`` and ``mskqp run all``;
 - ``same``: the largest activation difference between the two on the five cases and on
@@ -31,10 +31,10 @@ import tempfile
 import time
 from pathlib import Path
 
-CHAIN = "chain:bodies=20,mtus=200"
-LARGE = "chain:bodies=50,mtus=500"
-SAME = ("case1", "case2", "case3", "case4", "case5", "chain:bodies=5,mtus=20",
-        "chain:bodies=20,mtus=200", "chain:bodies=10,mtus=50,seed=3")
+CHAIN = "chain:bodies=20,mtus=10"  # 20 bodies, 200 MTUs (mtus: per joint)
+LARGE = "chain:bodies=50,mtus=10"  # 50 bodies, 500 MTUs
+SAME = ("case1", "case2", "case3", "case4", "case5", "chain:bodies=5,mtus=4", CHAIN,
+        "chain:bodies=10,mtus=5,seed=3", "chain:bodies=6,mtus=4,seed=2,universal=2")
 # the stages, as functions both versions name alike
 STAGES = (("kinematics", "analyse"), ("paths", "path_kinematics"),
           ("curves", "muscle_state"), ("QP terms", "__init__ (static_optimization.py)"),

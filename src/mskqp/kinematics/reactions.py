@@ -6,13 +6,11 @@ angles, whose multipliers are the moments the drivers supply) give the generaliz
 force Q_j = −Φ_q,jᵀ λ_j that the joint applies to the bodies it connects. Its part on
 one body is a force f and a moment n_C about the body's centre of mass C, which the
 power of a rigid motion of that body alone (CoM velocity v, angular velocity ω, every
-other body still) reads off: Q_jᵀ q̇(v, ω) = f·v + n_C·ω. The coordinate rates q̇ of such
-a motion come from the formulation's own point Jacobians X = ∂r_P/∂q of four points of
-the body (its CoM and the tips of its three unit axes), whose velocities v + ω × (P − C)
-the rigid motion fixes: q̇ = X⁺ Ṗ (exact, the system is consistent). Reported at the joint point P
-fixed in the child: n_P = n_C + (r_C − r_P) × f. Every component is in the ground frame
-(N, N·m), as OpenSim's JointReaction analysis gives "the reaction on the child,
-expressed in ground, at the joint's child frame origin".
+other body still) reads off: Q_jᵀ q̇(v, ω) = f·v + n_C·ω, which is the formulation's
+adjoint of its velocity coordinates (:meth:`~.base.Formulation.body_wrenches`). Reported
+at the joint point P fixed in the child: n_P = n_C + (r_C − r_P) × f. Every component is
+in the ground frame (N, N·m), as OpenSim's JointReaction analysis gives "the reaction on
+the child, expressed in ground, at the joint's child frame origin".
 
 The child is the joint's ``body2`` (the parent, ``body1``, is on the ground side in a
 model OpenSim can read); a joint whose body2 is the ground reports the reaction on the
@@ -59,19 +57,6 @@ def joint_rows(model: Model, f: Formulation) -> list[np.ndarray]:
             for j in model.joints]
 
 
-def _rigid_rates(f: Formulation, q: np.ndarray, A: np.ndarray, body: int) -> np.ndarray:
-    """q̇ (F, n, 6) of the six unit rigid motions of ``body`` alone (CoM velocities e_x, e_y,
-    e_z, then angular velocities e_x, e_y, e_z, global axes)."""
-    local = np.vstack([np.zeros(3), np.eye(3)])  # the CoM and the tips of the unit axes
-    X = f.point_map(np.full(4, body), local).jacobians(q)  # (F, 4, 3, n)
-    offsets = np.einsum("fij,kj->fki", A[:, body], local)  # P − C, (F, 4, 3)
-    eye = np.eye(3)
-    translation = np.broadcast_to(eye, (q.shape[0], 4, 3, 3))  # [f, point, xyz, motion]
-    rotation = np.stack([cross(eye[i], offsets) for i in range(3)], axis=-1)
-    rates = np.concatenate([translation, rotation], axis=-1).reshape(q.shape[0], 12, 6)
-    return np.linalg.pinv(X.reshape(q.shape[0], 12, -1)) @ rates
-
-
 def joint_reactions(model: Model, f: Formulation, q: np.ndarray, qd: np.ndarray,
                     phi_q: np.ndarray, lam: np.ndarray) -> Reactions:
     """The reactions of every joint at coordinates q (F, n) with constraint Jacobians
@@ -86,7 +71,8 @@ def joint_reactions(model: Model, f: Formulation, q: np.ndarray, qd: np.ndarray,
         body = model.body_index(joint.body1 if on_ground else joint.body2)
         local = joint.point1 if on_ground else joint.point2
         Q = -np.einsum("fin,fi->fn", phi_q[:, rows[j]], lam[:, rows[j]])
-        load = np.einsum("fn,fnk->fk", Q, _rigid_rates(f, q, A, body))  # [f; n_C] on body
+        on_bodies = f.body_wrenches(A, Q)
+        load = np.concatenate([w[:, body] for w in on_bodies], axis=1)  # [f; n_C] on body
         P = f.point_map(np.array([body]), np.asarray(local, dtype=float)[None]).values(q)[:, 0]
         sign = -1.0 if on_ground else 1.0
         force[:, j] = sign * load[:, :3]

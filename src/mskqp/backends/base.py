@@ -24,7 +24,6 @@ solved) and, when its package is installed, its native path in :data:`NATIVE`.
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
 import importlib.util
 import time
 import tomllib
@@ -37,6 +36,7 @@ import numpy as np
 
 from ..errors import ProfileError, SolverUnavailable
 from ..io.data import data_dir
+from ..io.version import __version__
 from ..qp.problem import QP, QPBatch, QPSolution
 
 
@@ -135,6 +135,10 @@ def one_line(exc: BaseException, limit: int = 200) -> str:
 
 def distribution_version(name: str) -> str:
     """The installed version of a PyPI distribution, or ``"not installed"``."""
+    if name == "mskqp":  # its own, without a metadata look-up
+        return __version__
+    import importlib.metadata  # the metadata machinery loads only for other packages
+
     try:
         return importlib.metadata.version(name)
     except importlib.metadata.PackageNotFoundError:

@@ -24,6 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from ..motion.laws import Law
+from ..sums import GroupSums
 from .base import ConstraintInfo, VectorMap
 
 
@@ -118,8 +119,8 @@ class VectorConstraints:
         self.l_vector, self.l_component = lin[:, 1].astype(int), lin[:, 2].astype(int)
         self.l_s = lin[:, 3]
         # each constraint sums its own few terms
-        self._dot_groups = _Groups(d[:, 0].astype(int))
-        self._lin_groups = _Groups(lin[:, 0].astype(int))
+        self._dot_groups = GroupSums(d[:, 0].astype(int))
+        self._lin_groups = GroupSums(lin[:, 0].astype(int))
         # the dot terms carrying cos θ_d and sin θ_d of each driver d
         self._cos, self._sin = ([np.flatnonzero((self.t_drv == d) & (self.t_kind == kind))
                                  for d in range(len(laws))] for kind in (1, 2))
@@ -141,9 +142,9 @@ class VectorConstraints:
         """Per constraint, the sum of its dot-term values ``dots`` (nt, ...) and linear-term
         values ``lins`` (nl, ...; None: zero): (m, ...)."""
         out = np.zeros((len(self.info),) + dots.shape[1:])
-        self._dot_groups.add_to(out, dots)
+        out[self._dot_groups.keys] += self._dot_groups(dots)
         if lins is not None:
-            self._lin_groups.add_to(out, lins)
+            out[self._lin_groups.keys] += self._lin_groups(lins)
         return out
 
     def _linear_terms(self, x: np.ndarray) -> np.ndarray:
@@ -220,19 +221,3 @@ class VectorConstraints:
 def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """x·y over the component axis of (nt, 3, ...) arrays: (nt, ...)."""
     return x[:, 0] * y[:, 0] + x[:, 1] * y[:, 1] + x[:, 2] * y[:, 2]
-
-
-class _Groups:
-    """Terms summed per owner (a constraint): the sums of index groups, by one reduceat."""
-
-    def __init__(self, owner: np.ndarray):
-        self.order = np.argsort(owner, kind="stable")
-        grouped = owner[self.order]
-        self.starts = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]]) \
-            if grouped.size else np.zeros(0, dtype=int)
-        self.owners = grouped[self.starts]
-
-    def add_to(self, out: np.ndarray, values: np.ndarray) -> None:
-        """out[owner] += the sum of the ``values`` (terms first) of each owner's terms."""
-        if len(self.starts):
-            out[self.owners] += np.add.reduceat(values[self.order], self.starts, axis=0)

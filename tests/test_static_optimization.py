@@ -180,7 +180,7 @@ def test_case4_antagonists_coactivate_to_cancel_the_frontal_moment():
 
 
 def test_case5_biarticular_extensor_carries_the_largest_extensor_peak():
-    peaks = solved("case5").peak_activation()
+    peaks = solved("case5").peak_activation
     assert peaks["E12"] > peaks["E1"] and peaks["E12"] > peaks["E2"]
     assert peaks["E12"] == max(peaks.values())
 

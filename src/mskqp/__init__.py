@@ -9,8 +9,6 @@ Library entry points::
     mskqp.write_report(result, "results")    # the data report, results/case5/…
 """
 
-from __future__ import annotations
-
 from .errors import KinematicsError, ModelError, MskqpError, SolverUnavailable
 from .io.version import __version__
 from .model import Case
@@ -27,3 +25,7 @@ __all__ = [
     "Result", "SolverUnavailable", "Tolerances", "__version__", "load_case", "prepare",
     "shipped_cases", "solve", "to_frame", "write_report",
 ]
+
+
+def __dir__() -> list[str]:  # the public names, not the subpackages imported on the way
+    return sorted(__all__)

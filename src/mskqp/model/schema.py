@@ -210,3 +210,19 @@ class Case(_HashedOnce):
     def law(self, driver: int) -> Law:
         """The motion law of the model's driver number ``driver``."""
         return self.motion.laws[driver]
+
+    def __repr__(self) -> str:
+        m, grid = self.model, self.motion.analysis
+
+        def named(items, what: str, detail=lambda item: "") -> str:
+            return f"{len(items)} {what} ({', '.join(i.name + detail(i) for i in items)})"
+
+        source = f" from {m.source}" if m.source else ""
+        return (f"<mskqp.Case {self.name}{source}: "
+                + "; ".join((named(m.bodies, "bodies"),
+                             named(m.joints, "joints",
+                                   lambda j: f" {j.type} {j.body1}-{j.body2}"),
+                             named(m.drivers, "drivers", lambda d: f" on {d.joint}"),
+                             named(m.mtus, "MTUs")))
+                + f"; {len(self.motion.times)} frames, t = {grid.t_start:g} to {grid.t_end:g} s "
+                  f"at {grid.rate:g} Hz>")

@@ -15,7 +15,7 @@ Symbols (per frame and MTU; SI units):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -46,6 +46,11 @@ class MuscleState:
     @cached_property
     def cos_alpha(self) -> np.ndarray:
         return np.cos(self.alpha)
+
+    def __repr__(self) -> str:  # the arrays' names and shape, not their values
+        names = ", ".join(f.name for f in fields(self))
+        frames, mtus = self.l_mt.shape
+        return f"<MuscleState: {frames} frames x {mtus} MTUs; (F, nm) arrays {names}>"
 
     def forces(self, a: np.ndarray) -> dict[str, np.ndarray]:
         """F_ce, F_pe and F_mt (N) for activations ``a`` (F, nm)."""

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..backends.base import SolverSpec, known_backends
+from ..muscles.hill import MuscleState
 from ..problem.reserves import flags
 from ..problem.static_optimization import StaticOptimization
 from .certify import MEASURES, FrameCheck, Tolerances
@@ -88,6 +89,7 @@ class Result:
 
     @property
     def mtu_names(self) -> list[str]:
+        """The MTUs' names in model order: the column order of every (F, nm) array."""
         return [m.name for m in self.case.model.mtus]
 
     @property
@@ -112,6 +114,7 @@ class Result:
     # -- per-frame arrays ------------------------------------------------------------
     @property
     def t(self) -> np.ndarray:
+        """(F,) the frames' time stamps, s."""
         return self.problem.motion.t
 
     @cached_property
@@ -146,19 +149,27 @@ class Result:
         return flags(self.reserves, required_moments(self.problem), self.reserve_names)
 
     @property
-    def muscles(self):
+    def muscles(self) -> MuscleState:
+        """The activation-independent MTU state, (F, nm) arrays: ``l_mt`` (m), ``v_mt``
+        (m/s), ``l_tilde`` = l_M/l0, ``alpha`` (rad), ``f_l``, ``f_v``, ``f_hat_ce`` (N),
+        ``F_pe`` (N), … (:class:`~mskqp.muscles.hill.MuscleState`)."""
         return self.problem.muscles
 
     @property
     def F_ce(self) -> np.ndarray:
+        """(F, nm) contractile-element force a·f̂_CE, N; NaN on failed frames."""
         return self.a * self.muscles.f_hat_ce
 
     @property
     def F_pe(self) -> np.ndarray:
+        """(F, nm) passive-element force F0·f_PE(l_M/l0), N; it depends on the motion only,
+        so it is given on failed frames too."""
         return self.muscles.F_pe
 
     @property
     def F_mt(self) -> np.ndarray:
+        """(F, nm) musculotendon force (F_CE + F_PE)·cos α along the path, N; NaN on failed
+        frames."""
         return (self.F_ce + self.F_pe) * self.muscles.cos_alpha
 
     @property
@@ -185,6 +196,8 @@ class Result:
 
     @property
     def failures(self) -> list[Failure]:
+        """The frames that failed certification, in frame order, each with the checks it
+        failed (and the earlier backends of the chain that failed it)."""
         failures, t = self.run.checks.failures, self.t
         return [Failure(k, float(t[k]), tuple(failures[k])
                         + tuple(f"earlier {a}" for a in self.run.rejected.get(k, ())))
@@ -192,6 +205,7 @@ class Result:
 
     @property
     def ok(self) -> bool:
+        """True when every frame passed certification."""
         return bool(self.certified.all())
 
     def max_metric(self, name: str) -> float:
@@ -200,6 +214,73 @@ class Result:
         values = self.run.checks.values[:, MEASURES.index(name)]
         return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
 
+    @property
     def peak_activation(self) -> dict[str, float]:
+        """The largest activation of each MTU over the certified frames; nan when none is."""
         return {n: float(np.nanmax(self.a[:, i])) if self.certified.any() else float("nan")
                 for i, n in enumerate(self.mtu_names)}
+
+    # -- in a notebook ---------------------------------------------------------------
+    def summary(self) -> "Any":
+        """Per MTU (rows, model order): peak activation and when, peak F_MT, F_CE and F_PE
+        (N) over the certified frames. A pandas DataFrame when pandas is installed, else a
+        :class:`Table` (printed as text)."""
+        rows = []
+        for i in range(len(self.mtu_names)):
+            a = self.a[:, i]
+            k = int(np.nanargmax(a)) if self.certified.any() else None
+            rows.append((float("nan") if k is None else float(a[k]),
+                         float("nan") if k is None else float(self.t[k]),
+                         *(_peak(x[:, i]) for x in (self.F_mt, self.F_ce, self.F_pe))))
+        return Table(("peak_a", "t_peak_a_s", "peak_F_MT_N", "peak_F_CE_N", "peak_F_PE_N"),
+                     tuple(self.mtu_names), tuple(rows), index_name="mtu").to_pandas_if_any()
+
+    def __repr__(self) -> str:
+        frames = len(self.t)
+        ok = int(self.certified.sum())
+        state = "all certified" if ok == frames else f"{frames - ok} FAILED"
+        chain = " -> ".join((str(self.spec), *self.fallback))
+        peaks = ", ".join(f"{n} {v:.4g}" for n, v in self.peak_activation.items())
+        reserves = f", reserves on {', '.join(self.reserve_names)}" if self.problem.nr else ""
+        return (f"<mskqp.Result {self.case.name}: {frames} frames, {state}; solver {chain}, "
+                f"{self.form} form, {self.formulation}{reserves}; peak activation: {peaks}>")
+
+
+def _peak(x: np.ndarray) -> float:
+    return float(np.nanmax(x)) if np.any(np.isfinite(x)) else float("nan")
+
+
+@dataclass(frozen=True)
+class Table:
+    """A small table of numbers: ``columns`` names, one row of ``rows`` per ``index`` label.
+    Printed as aligned text; :meth:`to_pandas` gives a DataFrame (the [pandas] extra)."""
+
+    columns: tuple[str, ...]
+    index: tuple[str, ...]
+    rows: tuple[tuple[float, ...], ...]
+    index_name: str = ""
+
+    def to_pandas(self) -> Any:
+        import pandas
+
+        frame = pandas.DataFrame(list(self.rows), index=list(self.index),
+                                 columns=list(self.columns))
+        frame.index.name = self.index_name or None
+        return frame
+
+    def to_pandas_if_any(self) -> Any:
+        """A DataFrame when pandas is installed, else this table."""
+        try:
+            return self.to_pandas()
+        except ImportError:
+            return self
+
+    def __str__(self) -> str:
+        cells = [[self.index_name, *self.columns]]
+        cells += [[name, *(f"{v:.6g}" for v in row)] for name, row in zip(self.index, self.rows)]
+        widths = [max(len(row[j]) for row in cells) for j in range(len(cells[0]))]
+        return "\n".join("  ".join(c.ljust(w) if j == 0 else c.rjust(w)
+                                   for j, (c, w) in enumerate(zip(row, widths)))
+                         for row in cells)
+
+    __repr__ = __str__

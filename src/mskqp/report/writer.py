@@ -199,7 +199,7 @@ def summary(result: "Result") -> dict[str, Any]:
         "formulation": result.formulation,
         "lambda_star": result.problem.lambda_star,
         "tolerances": vars(result.tolerances),
-        "peak_activation": {k: num(v) for k, v in result.peak_activation().items()},
+        "peak_activation": {k: num(v) for k, v in result.peak_activation.items()},
         "max": {  # of the reported answer; the backends' own residuals: optimization.txt
             "eom_residual_N": num(_nanmax(result.eom_residual)),
             "abs_lambda_star_Nm": num(_nanmax(np.abs(result.lambda_star))),

@@ -131,7 +131,7 @@ def test_run_summary_table_quiet_and_json(tmp_path, capsys):
     assert main(["run", "case5", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     r = solved("case5")
-    assert "case5: 201 frames, 0 failed" in out and "max residuals: EOM" in out
+    assert "case5: 201 frames, 0 failed" in out and "largest, reported answer" in out
     # the table's E12 row: its peak activation (4 decimals) and when it occurs (0.01 s)
     i = r.mtu_names.index("E12")
     k = int(np.argmax(r.a[:, i]))

@@ -13,14 +13,23 @@ from ..report.writer import summary
 if TYPE_CHECKING:
     from ..pipeline.result import Result
 
-# (label, FrameCheck field, unit) of the residual line: the backends' own answers
-_RESIDUALS = (("EOM", "eom_residual", " N"), ("|λ*|", "lambda_star_max", " N·m"),
-              ("dual", "dual_residual", ""), ("gap", "duality_gap", ""),
-              ("|a - a_opt|", "activation_error", ""))
+# (label, FrameCheck field, unit) of the backends' own answers, after the EOM check (whose
+# label depends on the form)
+_BACKEND = (("|λ*|", "lambda_star_max", " N·m"), ("dual", "dual_residual", ""),
+            ("gap", "duality_gap", ""), ("|a - a_opt|", "activation_error", ""))
+# (label, summary.json "max" key, unit) of the reported answer
+_REPORTED = (("EOM residual", "eom_residual_N", " N"), ("|λ*|", "abs_lambda_star_Nm", " N·m"),
+             ("bound violation", "bound_violation", ""))
 
 
-def _g(v: float) -> str:
-    return "n/a" if np.isnan(v) else f"{v:.1e}"
+def _g(v: float | None) -> str:
+    return "n/a" if v is None or np.isnan(v) else f"{v:.1e}"
+
+
+def _eom_label(form: str) -> tuple[str, str]:
+    """What the EOM check measures in a form: the reduced form checks the moment balance of
+    each muscle-driven angle (N·m), the full form every equation of motion (N; N·m rows)."""
+    return ("moment balance", " N·m") if form == "reduced" else ("EOM residual", " N")
 
 
 def case_table(result: "Result", folder: Path) -> str:
@@ -38,8 +47,12 @@ def case_table(result: "Result", folder: Path) -> str:
             continue
         k = int(np.nanargmax(a))
         lines.append(f"  {name:<{width}}  {a[k]:6.4f}  {result.t[k]:8.2f}")
-    lines.append("  max residuals: " + ", ".join(
-        f"{label} {_g(result.max_metric(key))}{unit}" for label, key, unit in _RESIDUALS))
+    eom, eom_unit = _eom_label(result.form)
+    lines.append("  largest, backend answers (optimization.txt): " + ", ".join(
+        f"{label} {_g(result.max_metric(key))}{unit}"
+        for label, key, unit in (((eom, "eom_residual", eom_unit),) + _BACKEND)))
+    lines.append("  largest, reported answer (summary.json max): " + ", ".join(
+        f"{label} {_g(s['max'][key])}{unit}" for label, key, unit in _REPORTED))
     return "\n".join(lines)
 
 

@@ -41,3 +41,25 @@ def test_summary_names_the_backends_and_the_reported_residuals_apart(tmp_path, c
         float(f"{summary['max']['eom_residual_N']:.1e}"))
     if form == "reduced":
         assert "EOM residual" not in backend
+
+
+def test_run_takes_several_cases(tmp_path, capsys):
+    assert main(["run", "case1", "case3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "case1: 201 frames, 0 failed" in out and "case3: 201 frames, 0 failed" in out
+    for name in ("case1", "case3"):
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert summary["case"] == name and summary["certified_frames"] == 201
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case1", "case3"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["case1", "nosuch"], "nosuch: no such file and no shipped case of that name"),
+    (["case1", "all"], "case1: case case1 is named twice"),
+])
+def test_several_cases_are_all_checked_before_any_is_solved(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    assert main(["run", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()  # nothing solved, nothing written

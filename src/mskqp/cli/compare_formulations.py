@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     comparisons = [compare_formulations(name, solver=args.solver, form=args.form)
-                   for name in case_list(args.case)]
+                   for name in case_list([args.case])]
     a, b = comparisons[0].formulations
     print(f"largest |{a} - {b}| over all frames (and MTUs), solver {args.solver}, "
           f"form {args.form}")

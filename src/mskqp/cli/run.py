@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import MskqpError
 from ..kinematics.formulations import FORMULATIONS
 from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM
@@ -33,8 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Solve every frame of one or more cases and write the data "
                                    "report into OUT/<case>/. Exit code 1 if any frame fails "
                                    "certification, 2 for a usage or model error.")
-    p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
-                                "or 'all' for every shipped case")
+    p.add_argument("cases", nargs="+", metavar="case",
+                   help="one or more cases: a case file (.toml), a shipped case name "
+                        "(case1 … case5) or 'all' for every shipped case")
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
     add_solver_options(p)
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
@@ -52,16 +54,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def case_list(name: str) -> list[str]:
-    return shipped_cases() if name == "all" else [name]
+def case_list(names: list[str]) -> list[str]:
+    """The cases named on the command line, 'all' standing for every shipped case."""
+    return [c for name in names for c in (shipped_cases() if name == "all" else [name])]
+
+
+def load_cases(names: list[str], out: Path) -> list:
+    """Every case loaded and its report folder checked, before anything is solved or written:
+    a mistake in the last case stops the run before the first is written."""
+    cases: list = []
+    for name in case_list(names):
+        case = load_case(name)
+        if any(c.name == case.name for c in cases):
+            raise MskqpError(f"{name}: case {case.name} is named twice; its report "
+                             f"{out / case.name} is written once: give it once")
+        cases.append(case)
+    for case in cases:
+        check_target(out / case.name)
+    return cases
 
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     options = robustness.options(args)
-    cases = [load_case(name) for name in case_list(args.case)]
-    for case in cases:  # refuse before computing anything, so nothing is written
-        check_target(args.out / case.name)
+    cases = load_cases(args.cases, args.out)
     done = []
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:

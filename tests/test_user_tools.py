@@ -233,15 +233,21 @@ def test_show_reads_a_model_file(capsys):
     assert "theta_J1: J1.axis2, sine: 0° - 30°·sin(2πt/2 s)" in out
 
 
-def test_plot_show_without_a_display_is_a_one_line_error(reports, monkeypatch, capsys):
+def test_plot_show_without_a_display_writes_the_figures_then_says_so(reports, monkeypatch,
+                                                                      capsys, tmp_path):
     pytest.importorskip("matplotlib", reason="figures need the [plot] extra")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     import matplotlib
 
     monkeypatch.setitem(matplotlib.rcParams, "backend", "Agg")
-    assert main(["plot", str(reports / "case5"), "--show"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--show needs a display" in err
+    target = tmp_path / "fig.png"
+    assert main(["plot", str(reports / "case5"), "--show", "--out", str(target)]) == 0
+    out, err = capsys.readouterr()
+    assert _png_size(target)[0] > 600 and _png_size(tmp_path / "fig-kinematics.png")[0] > 600
+    assert f"wrote {target}" in out
+    err = err.strip()
+    assert len(err.splitlines()) == 1 and "--show: matplotlib's backend 'agg' draws no window" \
+        in err.replace("Agg", "agg") and "the figures are written" in err
 
 
 def test_plot_of_failed_frames_leaves_them_blank(tmp_path, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..errors import MskqpError
@@ -21,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the forces figure (FILE-kinematics.png beside it; with several cases "
                         "FILE-<case>.png …); default: <case folder>/<case>-forces.png and "
                         "<case>-kinematics.png")
-    p.add_argument("--show", action="store_true", help="also show the figures in a window")
+    p.add_argument("--show", action="store_true",
+                   help="also show the figures in a window (they are written either way)")
     p.set_defaults(func=run)
 
 
@@ -39,28 +41,50 @@ def run(args: argparse.Namespace) -> int:
     from ..report.reader import case_folders, read_case
 
     folders = case_folders(args.results)
-    pyplot = _pyplot() if args.show else None
+    window = _Window() if args.show else None
     for folder in folders:
         series = read_case(folder)
         for target, make in zip(_targets(folder, series.case, args.out, len(folders) > 1),
                                 (forces_figure, kinematics_figure)):
-            fig = make(series, fig=pyplot.figure() if pyplot else None)
+            fig = make(series, fig=window.figure() if window else None)
             try:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 fig.savefig(target, dpi=150)
             except (OSError, ValueError) as exc:
                 raise MskqpError(f"{target}: cannot write the figure ({exc})") from None
             print(f"wrote {target}")
-    if pyplot:
-        pyplot.show()
+    if window:
+        window.show()
     return 0
 
 
-def _pyplot():
-    import matplotlib.pyplot as pyplot
+_FILE_BACKENDS = ("agg", "pdf", "ps", "svg", "pgf", "cairo", "template")
 
-    if pyplot.get_backend().lower() in ("agg", "pdf", "ps", "svg", "pgf", "cairo", "template"):
-        raise MskqpError("--show needs a display and an interactive matplotlib backend "
-                         f"(this one is '{pyplot.get_backend()}'); the figures are written "
-                         "without --show")
-    return pyplot
+
+class _Window:
+    """Figures for --show: pyplot's where an interactive backend can open a window, else
+    plain figures (written all the same) and, at the end, a line saying why none opened."""
+
+    def __init__(self) -> None:
+        import matplotlib.pyplot as pyplot
+
+        self.pyplot, self.failed = pyplot, None
+        backend = pyplot.get_backend()
+        if backend.lower() in _FILE_BACKENDS:
+            self.failed = (f"matplotlib's backend '{backend}' draws no window: no display "
+                           "here, or MPLBACKEND names a file backend")
+
+    def figure(self):
+        if self.failed is None:
+            try:
+                return self.pyplot.figure()
+            except Exception as exc:  # a GUI toolkit without a display raises its own error
+                self.failed = f"matplotlib could not open a window ({exc})"
+        return None  # a figure without pyplot: written, never shown
+
+    def show(self) -> None:
+        if self.failed is None:
+            self.pyplot.show()
+        else:
+            print(f"mskqp: --show: {self.failed}; the figures are written (above)",
+                  file=sys.stderr)

@@ -63,3 +63,32 @@ def test_several_cases_are_all_checked_before_any_is_solved(tmp_path, capsys, ar
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()  # nothing solved, nothing written
+
+
+def test_bench_report_of_a_folder_without_bench_data_says_what_is_missing(tmp_path, capsys):
+    assert main(["bench", "report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{tmp_path}: no mskqp bench data here" in err
+    assert "results.csv (mskqp bench solvers)" in err and "times.csv (mskqp bench peers)" in err
+    assert "no finished runs" not in err and not (tmp_path / "report.md").exists()
+
+
+@pytest.mark.parametrize("option, name, message", [
+    ("--out", "case5.txt", "--out must name a .osim file"),
+    ("--motion", "case5.csv", "--motion must name a .mot or .sto file")])
+def test_export_osim_refuses_a_file_opensim_would_not_read(tmp_path, capsys, option, name,
+                                                             message):
+    argv = ["export-osim", "case5", "--out", str(tmp_path / "case5.osim")]
+    argv += [option, str(tmp_path / name)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{tmp_path / name}: {message}" in err
+    assert list(tmp_path.iterdir()) == []  # refused before anything is written
+
+
+def test_export_osim_writes_osim_and_mot(tmp_path, capsys):
+    argv = ["export-osim", "case5", "--out", str(tmp_path / "m.OSIM"),
+            "--motion", str(tmp_path / "m.mot")]
+    assert main(argv) == 0
+    assert (tmp_path / "m.OSIM").read_text().lstrip().startswith("<?xml")
+    assert (tmp_path / "m.mot").stat().st_size > 1000

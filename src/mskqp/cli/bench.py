@@ -222,9 +222,15 @@ def run_report(args: argparse.Namespace) -> int:
     from ..bench.scaling_report import write_scaling_report
 
     _needs("matplotlib")
-    writers = {"times.csv": write_peers_report, "scaling.csv": write_scaling_report,
-               "results.csv": write_report}
-    writer = next((w for name, w in writers.items() if (args.dir / name).exists()), write_report)
+    writers = {"times.csv": (write_peers_report, "peers"),
+               "scaling.csv": (write_scaling_report, "scaling"),
+               "results.csv": (write_report, "solvers")}
+    writer = next((w for name, (w, _) in writers.items() if (args.dir / name).exists()), None)
+    if writer is None:
+        raise MskqpError(f"{args.dir}: no mskqp bench data here: none of "
+                         + ", ".join(f"{name} (mskqp bench {mode})"
+                                     for name, (_, mode) in writers.items())
+                         + "; give the --out folder of a bench run")
     try:
         print(writer(args.dir, args.readme))
     except ValueError as exc:

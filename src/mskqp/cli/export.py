@@ -25,7 +25,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+# what OpenSim expects of each file, by suffix: a model, and a motion (storage file)
+SUFFIXES = {"--out": (".osim",), "--motion": (".mot", ".sto")}
+
+
 def run(args: argparse.Namespace) -> int:
+    for option, path in (("--out", args.out), ("--motion", args.motion)):
+        if path is not None and path.suffix.lower() not in SUFFIXES[option]:
+            raise MskqpError(f"{path}: {option} must name a {' or '.join(SUFFIXES[option])} "
+                             f"file (OpenSim tells its files by their suffix), e.g. "
+                             f"{path.with_suffix(SUFFIXES[option][0])}")
     case = load_case(args.case)
     for path in (args.out, args.motion):
         if path is not None:

@@ -92,3 +92,40 @@ def test_export_osim_writes_osim_and_mot(tmp_path, capsys):
     assert main(argv) == 0
     assert (tmp_path / "m.OSIM").read_text().lstrip().startswith("<?xml")
     assert (tmp_path / "m.mot").stat().st_size > 1000
+
+
+def test_failed_certification_says_which_option_helps(tmp_path, capsys):
+    # OSQP at its own loose defaults fails every frame of case 1
+    assert main(["run", "case1", "--solver", "osqp", "--out", str(tmp_path)]) == 1
+    hint = _line(capsys.readouterr().err, "hint case1:")
+    assert "201 frame(s) failed" in hint
+    suggested = ["--fallback exact", "--solver osqp:tight", "--solver exact"]
+    assert all(s in hint for s in suggested)
+    for option in suggested:  # each one, taken as given, certifies every frame
+        argv = ["run", "case1", "--solver", "osqp", "--out", str(tmp_path), "--quiet"]
+        assert main(argv + option.split()[:2] if option.startswith("--fallback")
+                    else argv[:2] + option.split() + argv[4:]) == 0, option
+        assert "hint" not in capsys.readouterr().err
+
+
+def test_infeasible_frames_get_no_solver_hint(tmp_path, capsys):
+    from support import weak_path
+
+    assert main(["run", str(weak_path()), "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "INFEASIBLE" in err and "hint" not in err
+
+
+def test_the_readme_command_line_examples_succeed(tmp_path, monkeypatch, capsys):
+    import re
+    import shlex
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    block = re.search(r"Command line:\n\n```bash\n(.*?)```", readme, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    lines = [ln.split("#", 1)[0].strip() for ln in block.strip().splitlines()]
+    assert len(lines) >= 5 and all(ln.startswith("mskqp ") for ln in lines)
+    for line in lines:
+        assert main(shlex.split(line)[1:]) == 0, line
+    capsys.readouterr()

@@ -8,6 +8,7 @@ import math
 import sys
 from typing import Any
 
+from ..backends.base import known_backends
 from ..errors import MskqpError
 from ..problem.reserves import NEGLIGIBLE_SHARE
 from ..pipeline.result import Result
@@ -62,6 +63,9 @@ def report(result: Result) -> None:
                   "motion needs in "
                   f"{f['frames_above']} frame(s): the muscles alone do not produce this "
                   "motion (see reserves.txt)", file=sys.stderr)
+    advice = hint(result)
+    if advice:
+        print(f"  hint {name}: {advice}", file=sys.stderr)
     rescued = [m for m in result.metrics if m.rejected and m.check.ok]
     if rescued:
         by = {}
@@ -70,3 +74,31 @@ def report(result: Result) -> None:
         print(f"  fallback {name}: {len(rescued)} frame(s) solved after an earlier backend "
               f"failed: " + ", ".join(f"{n} by {s}" for s, n in sorted(by.items())),
               file=sys.stderr)
+
+
+def hint(result: Result) -> str | None:
+    """What helps with frames that failed certification although the muscles can produce
+    them (the infeasible ones have their own line): the exact solve as a fallback, a
+    tighter profile of the same backend, or the exact solve itself."""
+    infeasible = {d.frame for d in result.infeasible}
+    failed = [f for f in result.failures if f.frame not in infeasible]
+    if not failed:
+        return None
+    spec, reduced = result.spec, result.form == "reduced"
+    chain = (spec.backend, *(label.split("/")[0].split(":")[0] for label in result.fallback))
+    helps = []
+    if reduced and "exact" not in chain:
+        helps.append("--fallback exact (re-solves only those frames with mskqp's exact solve)")
+    profiles = known_backends()[spec.backend].profiles
+    tightest = min(profiles.values(), key=lambda p: p.tolerance)
+    if tightest.tolerance < profiles[spec.profile].tolerance:
+        path = "" if spec.path == "qpsolvers" else f"/{spec.path}"
+        helps.append(f"its tightest profile (--solver {spec.backend}{path}:{tightest.name})")
+    if reduced and spec.backend != "exact":
+        helps.append("--solver exact (the default)")
+    if not reduced and "proxqp" not in chain:
+        helps.append("--fallback proxqp:tight (a full-form backend)")
+    if not helps:
+        return None
+    return (f"{len(failed)} frame(s) failed the checks of the backends' answers; "
+            "what may help: " + ", or ".join(helps))

@@ -124,9 +124,10 @@ def _fd_columns(fun, x: np.ndarray) -> np.ndarray:
 
 
 @settings(FAST, max_examples=30)
-# Reserve weights of OpenSim reserves with optimal forces of 10 to 100 N·m (w = 1/τ_opt²).
-@given(text=chain_models(), weight=st.floats(1e-4, 1e-2), seed=st.integers(0, 2**32 - 1))
-def test_random_chains_certify_and_their_derivatives_match(text, weight, seed):
+# Reserves of optimal forces 10 to 100 N·m: cheap, they take a large share of the moments.
+@given(text=chain_models(), optimal_force=st.floats(10.0, 100.0),
+       seed=st.integers(0, 2**32 - 1))
+def test_random_chains_certify_and_their_derivatives_match(text, optimal_force, seed):
     case = parse_case(tomllib.loads(text))
     f = FCCFormulation(case)
     rng = np.random.default_rng(seed)
@@ -141,7 +142,7 @@ def test_random_chains_certify_and_their_derivatives_match(text, weight, seed):
     answers = {}
     for form in ("full", "reduced"):
         r = mskqp.solve(case, solver=solver_for(form), form=form,
-                        reserves=weight, polish=False, fallback=CHAIN)
+                        reserves=optimal_force, polish=False, fallback=CHAIN)
         assert r.ok, r.failures[:2]
         assert np.max(r.kinematic_violation) < 1e-10
         answers[form] = (r.a, r.reserves)

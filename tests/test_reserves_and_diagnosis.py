@@ -69,10 +69,12 @@ def test_reserves_make_every_frame_certify_and_balance_the_motion(form):
 
 
 def test_reserve_optimum_matches_an_independent_optimizer():
-    # With τ = T - μ(a) eliminated, the frame is min Σ((a f̂ + F_PE)/F0)² + w (T - μ(a))²
-    # over 0 ≤ a ≤ 1: solved here by L-BFGS-B, knowing nothing of mskqp's QP.
-    w = 1.0
-    r = weak(w)
+    # With τ = T - μ(a) eliminated, the frame is min Σ((a f̂ + F_PE)/F0)² + ((T - μ(a))/τ_opt)²
+    # over 0 ≤ a ≤ 1 for reserves of optimal force τ_opt (N·m): solved here by L-BFGS-B,
+    # knowing nothing of mskqp's QP.
+    tau_opt = 2.0
+    w = 1.0 / tau_opt**2
+    r = weak(tau_opt)
     for k in (20, 60, 140):
         s, cos = r.muscles, np.cos(r.muscles.alpha[k])
         T, _, _, _ = joint_space(r, k)
@@ -97,7 +99,7 @@ def test_reserve_flags_follow_the_share_of_the_needed_moment():
     assert weak_flags["non_negligible"] and weak_flags["frames_above"] > 150
     T = np.array([joint_space(weak(1.0), k)[0] for k in range(201)])
     assert weak_flags["peak_required_Nm"] == pytest.approx(np.max(np.abs(T)), abs=1e-8)
-    strong = mskqp.solve("case1", reserves=100.0)
+    strong = mskqp.solve("case1", reserves=0.1)  # optimal force 0.1 N·m: dear reserves
     flags = strong.reserve_flags()["theta_J1"]
     assert not flags["non_negligible"] and flags["max_abs_Nm"] < flags["negligible_below_Nm"]
     # expensive reserves leave the muscles' answer nearly as without them
@@ -110,7 +112,7 @@ def test_cli_reports_infeasibility_and_reserves(tmp_path, capsys):
     line = next(ln for ln in err.splitlines() if ln.startswith("  INFEASIBLE"))
     n = len(weak().infeasible)
     assert f"INFEASIBLE case1: {n} frame(s) need more moment than the muscles can give" in line
-    assert "theta_J1 (J1) lacks" in line and "--reserves WEIGHT" in line
+    assert "theta_J1 (J1) lacks" in line and "--reserves TAU_OPT" in line
     summary = json.loads((tmp_path / "plain" / "case1" / "summary.json").read_text())
     assert len(summary["infeasible_frames"]) == n
     first = summary["infeasible_frames"][0]
@@ -135,7 +137,61 @@ def test_an_mtu_without_active_force_is_held_inactive():
     text = case_text("case1").replace("alpha0_deg = 10.0", "alpha0_deg = 10.0\nv0 = 0.05")
     path = weak_path().parent / "slow.toml"
     path.write_text(text)
-    r = mskqp.solve(path, reserves=1e-2)
+    r = mskqp.solve(path, reserves=10.0)
     no_force = r.muscles.f_hat_ce == 0.0
     assert no_force.sum() > 50 and np.all(r.muscles.v_tilde[no_force] < -1.0)
     assert r.ok and np.all(r.a[no_force] == 0.0)
+
+
+def test_a_reserve_of_its_optimal_force_costs_as_much_as_a_muscle_at_full_force():
+    # The optimality conditions by hand, on frames of the weak case 1 with a free activation:
+    # the muscles cost Σ((a f̂ + F_PE)/F0)², the reserve (τ/τ_opt)², so at the optimum the
+    # marginal cost of a moment, 2 τ/τ_opt² from the reserve, equals the muscle's
+    # 2 (F_M/F0)(f̂/F0) per N·m of its moment per unit activation.
+    for tau_opt in (0.5, 1.0, 4.0):
+        r = weak(tau_opt)
+        s = r.muscles
+        free = (r.a > 1e-6) & (r.a < 1 - 1e-6)
+        frames = np.flatnonzero(free.any(axis=1))
+        assert len(frames) > 20
+        for k in frames[::10]:
+            i = int(np.flatnonzero(free[k])[0])
+            arm = muscle_moment(r.case, "case1", float(r.t[k]),
+                                np.where(np.arange(2) == i, s.f_hat_ce[k] * np.cos(s.alpha[k]),
+                                         0.0), 1)[1]
+            stress = (r.a[k, i] * s.f_hat_ce[k, i] + s.F_pe[k, i]) / s.F0[k, i]
+            marginal = 2 * stress * s.f_hat_ce[k, i] / s.F0[k, i] / arm
+            assert 2 * r.reserves[k, 0] / tau_opt**2 == pytest.approx(marginal, rel=1e-6)
+
+
+def test_reserve_warning_claims_infeasibility_only_when_established(tmp_path, capsys):
+    # case 5: its muscles produce the motion alone (every frame certifies without reserves)
+    assert mskqp.solve("case5").ok
+    assert main(["run", "case5", "--reserves", "10", "--out", str(tmp_path / "cheap")]) == 0
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("  RESERVE case5")]
+    assert len(lines) == 2  # both angles take a share of up to 2.6 N·m ...
+    assert "theta_J1 supplies up to 2.628 N·m" in lines[0]
+    for line in lines:  # ... and the line says why, not that the muscles cannot do it
+        assert "although the muscles alone can produce the motion in every frame" in line
+        assert "optimal force 10 N·m" in line and "cannot produce" not in line
+    summary = json.loads((tmp_path / "cheap" / "case5" / "summary.json").read_text())
+    assert summary["reserves"]["optimal_force_Nm"] == 10.0
+    flags = summary["reserves"]["coordinates"]["theta_J1"]
+    assert flags["frames_above"] == 201 and flags["frames_above_infeasible_without"] == 0
+    # OpenSim's usual reserve of 1 N·m: dear enough to stay below 1 % (0.04 N·m, README)
+    dear = mskqp.solve("case5", reserves=1.0)
+    assert np.nanmax(np.abs(dear.reserves)) < 0.04
+    assert not any(f["non_negligible"] for f in dear.reserve_flags().values())
+    # the share falls about as τ_opt² (README): τ/τ_opt² varies by less than a factor 1.5
+    # while τ_opt² falls by 10⁴, and settles as τ_opt → 0 (the muscles' marginal cost)
+    ratio = [np.nanmax(np.abs(mskqp.solve("case5", reserves=t).reserves[:, 0])) / t**2
+             for t in (10.0, 1.0, 0.1)]
+    assert max(ratio) / min(ratio) < 1.5 and ratio[1] == pytest.approx(ratio[2], rel=0.02)
+
+    # the weak case 1: most frames cannot be produced without reserves, and the line says so
+    assert main(["run", str(weak_path()), "--reserves", "1", "--out", str(tmp_path / "w")]) == 0
+    line = next(ln for ln in capsys.readouterr().err.splitlines() if "RESERVE" in ln)
+    n = len(weak().infeasible)
+    assert f"in {n} of them the muscles alone cannot produce the motion" in line
+    assert weak(1.0).reserve_flags()["theta_J1"]["frames_above_infeasible_without"] == n

@@ -15,10 +15,12 @@ from ..pipeline.result import Result
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--reserves", metavar="WEIGHT",
-                   help="add one reserve moment per muscle-driven angle, penalised by "
-                        "WEIGHT·τ² (τ in N·m; WEIGHT = 1/τ_opt² for an OpenSim reserve of "
-                        "optimal force τ_opt)")
+    p.add_argument("--reserves", metavar="TAU_OPT",
+                   help="add one reserve moment τ per muscle-driven angle, of optimal force "
+                        "TAU_OPT (N·m) as an OpenSim reserve actuator: penalised by "
+                        "(τ/TAU_OPT)², so that a reserve of TAU_OPT costs as much as one "
+                        "muscle at full isometric force (smaller: dearer reserves; OpenSim's "
+                        "usual is 1)")
     p.add_argument("--fallback", metavar="SOLVERS",
                    help="comma-separated backend[/path][:profile] list, tried in order on "
                         "a frame the solver fails")
@@ -55,14 +57,25 @@ def report(result: Result) -> None:
               f"the muscles can give; first frame {first.frame} (t = {first.t:.2f} s): "
               f"{'; '.join(map(str, first.shortfalls))}; largest at frame {worst.frame} "
               f"(t = {worst.t:.2f} s): {'; '.join(map(str, worst.shortfalls))}; add reserve "
-              "moments with --reserves WEIGHT", file=sys.stderr)
+              "moments with --reserves TAU_OPT (their optimal force, N·m; e.g. 1)",
+              file=sys.stderr)
+    tau_opt = result.problem.reserves.tau_opt if result.problem.nr else None
     for coordinate, f in result.reserve_flags().items():
-        if f["non_negligible"]:
-            print(f"  RESERVE {name}: {coordinate} supplies up to {f['max_abs_Nm']:.4g} N·m, "
-                  f"above {NEGLIGIBLE_SHARE:.0%} of the {f['peak_required_Nm']:.4g} N·m the "
-                  "motion needs in "
-                  f"{f['frames_above']} frame(s): the muscles alone do not produce this "
-                  "motion (see reserves.txt)", file=sys.stderr)
+        if not f["non_negligible"]:
+            continue
+        head = (f"  RESERVE {name}: {coordinate} supplies up to {f['max_abs_Nm']:.4g} N·m, above "
+                f"{NEGLIGIBLE_SHARE:.0%} of the {f['peak_required_Nm']:.4g} N·m the motion needs, "
+                f"in {f['frames_above']} frame(s)")
+        short = f["frames_above_infeasible_without"]
+        if short:
+            why = (f"; in {short} of them the muscles alone cannot produce the motion (without "
+                   "reserves those frames are infeasible)")
+        else:
+            why = (", although the muscles alone can produce the motion in every frame: the "
+                   f"optimum shares the moment with reserves of optimal force {tau_opt:g} N·m, "
+                   "which are cheap next to these muscles; a smaller --reserves makes them "
+                   "dearer (the share falls about as its square)")
+        print(f"{head}{why} (see reserves.txt)", file=sys.stderr)
     advice = hint(result)
     if advice:
         print(f"  hint {name}: {advice}", file=sys.stderr)

@@ -17,11 +17,11 @@ import numpy as np
 
 from ..backends.base import SolverSpec, known_backends
 from ..muscles.hill import MuscleState
-from ..problem.reserves import flags
+from ..problem.reserves import above_negligible, flags
 from ..problem.static_optimization import StaticOptimization
 from .certify import MEASURES, FrameCheck, Tolerances
 from .chain import Attempt, ChainRun
-from .diagnose import Infeasibility, required_moments
+from .diagnose import Infeasibility, diagnose_frame, required_moments
 
 
 @dataclass(frozen=True)
@@ -142,11 +142,30 @@ class Result:
         """The drivers whose angles carry reserves, in column order of :attr:`reserves`."""
         return self.problem.reserve_names
 
-    def reserve_flags(self) -> dict[str, dict]:
-        """Per reserve: peak |τ|, the negligible level and whether it is exceeded."""
+    @cached_property
+    def without_reserves(self) -> tuple[Infeasibility, ...]:
+        """With reserves: the frames where a reserve is above its negligible level and the
+        muscles alone cannot produce the motion (the diagnosis of those frames without
+        reserves, :func:`~mskqp.pipeline.diagnose.diagnose_frame`); () without reserves."""
         if not self.problem.nr:
-            return {}
-        return flags(self.reserves, required_moments(self.problem), self.reserve_names)
+            return ()
+        above = above_negligible(self.reserves, required_moments(self.problem))
+        found = (diagnose_frame(self.problem, int(k), self.tolerances.eom)
+                 for k in np.flatnonzero(above))
+        return tuple(d for d in found if d is not None)
+
+    @cached_property
+    def _reserve_flags(self) -> dict[str, dict]:
+        infeasible = np.zeros(len(self.t), dtype=bool)
+        infeasible[[d.frame for d in self.without_reserves]] = True
+        return flags(self.reserves, required_moments(self.problem), self.reserve_names,
+                     infeasible)
+
+    def reserve_flags(self) -> dict[str, dict]:
+        """Per reserve: peak |τ| (N·m), the negligible level, the frames above it and how
+        many of those the muscles alone cannot produce (:func:`mskqp.problem.reserves.flags`);
+        {} without reserves."""
+        return self._reserve_flags if self.problem.nr else {}
 
     @property
     def muscles(self) -> MuscleState:

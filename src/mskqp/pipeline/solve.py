@@ -36,8 +36,10 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
     multipliers) or ``"reduced"`` (activations only); ``formulation``: ``"fcc"`` or
     ``"euler"``; ``lambda_star``: ``"bound"`` (|λ*| ≤ 1e-15, the benchmark's setting) or
     ``"fixed"`` (λ* removed, fixed at 0).
-    ``reserves``: WEIGHT of one reserve moment per muscle-driven angle, penalised by
-    WEIGHT·τ² (τ in N·m; :class:`mskqp.problem.terms.Reserves`); None for none.
+    ``reserves``: the optimal force τ_opt (N·m) of one reserve moment τ per muscle-driven
+    angle, penalised by (τ/τ_opt)², as an OpenSim reserve actuator: a reserve of τ_opt costs
+    as much as one muscle at full isometric force (:mod:`mskqp.problem.reserves`; OpenSim's
+    usual reserve is 1 N·m); None for none.
     ``fallback``: backends tried in order on the frames the previous ones fail;
     ``time_limit``: wall seconds per backend call, slower answers are rejected
     (:mod:`mskqp.pipeline.chain`). ``polish``: report each certified frame's exact optimum

@@ -3,18 +3,25 @@
 When the muscles cannot produce a frame's motion, static optimization has no
 solution. Reserves (as OpenSim's reserve actuators and biorbd's residual torques)
 make every frame feasible: each muscle-driven angle θ_d gets a moment τ_d (N·m,
-positive along θ_d), free in sign and size, and the objective gains
+positive along θ_d), free in sign and size. A reserve is set by its optimal force
+τ_opt (N·m), as an OpenSim CoordinateActuator is: the objective gains
 
-    WEIGHT · Σ_d τ_d²      (τ in N·m; WEIGHT in 1/(N·m)²)
+    Σ_d (τ_d / τ_opt)²
 
-next to the dimensionless muscle term Σ ((a f̂ + F_PE)/F0)², where a muscle at
-its full isometric force costs 1. WEIGHT = 1/τ_opt² matches an OpenSim reserve
-of optimal force τ_opt. In the QP a reserve is OpenSim's control u = τ/τ_opt,
-penalised u²: the same objective, with variables of the activations' scale (a
-reserve of hundreds of N·m would otherwise sit beside activations of order 1 and
-cost solvers their accuracy; the term itself is :class:`~.terms.Reserves`). A
-quadratic penalty always shares a little moment with the reserves; :func:`flags`
-says when that share stops being negligible.
+next to the muscle term Σ ((a f̂ + F_PE)/F0)², so that a reserve moment of τ_opt
+costs as much as one muscle at its full isometric force F0 — OpenSim's static
+optimization weighs a reserve control u = τ/τ_opt against the muscles'
+activations the same way. A small τ_opt makes reserves dear (OpenSim's usual
+reserve is 1 N·m): they then take over only what the muscles cannot do. In the
+QP a reserve is that control u, penalised u², a variable of the activations' scale
+(:class:`~.terms.Reserves`).
+
+A quadratic penalty always shares a little moment with the reserves, even where the
+muscles alone could do all of it: at the optimum a further N·m costs the reserve and
+the muscles the same, and for small τ_opt the reserve's share falls about as τ_opt².
+:func:`flags` says when that share stops being negligible, and in how many of those
+frames the muscles alone could not produce the motion (the frame is infeasible
+without reserves, :mod:`mskqp.pipeline.diagnose`).
 """
 
 from __future__ import annotations
@@ -31,22 +38,27 @@ NEGLIGIBLE_SHARE = 0.01
 NEGLIGIBLE_FLOOR = 1e-6  # N·m
 
 
-def check_weight(weight: float | None) -> float | None:
-    """``weight`` if it is a usable reserve weight (positive, finite), else a clear error."""
-    if weight is None:
+def check_optimal_force(optimal_force: float | None) -> float | None:
+    """``optimal_force`` (N·m) if it is a usable reserve optimal force (positive, finite),
+    else a clear error."""
+    if optimal_force is None:
         return None
-    if isinstance(weight, bool) or not isinstance(weight, (int, float)) \
-            or not (math.isfinite(weight) and weight > 0):
-        raise MskqpError(f"reserve weight must be a positive finite number (1/(N·m)²), "
-                         f"got {weight!r}")
-    return float(weight)
+    if isinstance(optimal_force, bool) or not isinstance(optimal_force, (int, float)) \
+            or not (math.isfinite(optimal_force) and optimal_force > 0):
+        raise MskqpError(f"reserve optimal force must be a positive finite number (N·m), "
+                         f"got {optimal_force!r}")
+    return float(optimal_force)
 
 
-def flags(tau: np.ndarray, required: np.ndarray, names: tuple[str, ...]) -> dict[str, dict]:
-    """Per coordinate: peak |τ| (N·m), its frame count above the negligible level, flag.
+def flags(tau: np.ndarray, required: np.ndarray, names: tuple[str, ...],
+          infeasible: np.ndarray) -> dict[str, dict]:
+    """Per coordinate: peak |τ| (N·m), its frame count above the negligible level, flag,
+    and how many of those frames the muscles alone cannot produce.
 
     ``tau``: (F, nr) reserve moments (NaN on failed frames); ``required``: (F, nr) the
-    net moment the motion needs about each coordinate (muscles + reserve, N·m).
+    net moment the motion needs about each coordinate (muscles + reserve, N·m);
+    ``infeasible``: (F,) the frames infeasible without reserves (only those with a
+    reserve above its level need to be known).
     """
     out = {}
     for d, name in enumerate(names):
@@ -59,6 +71,15 @@ def flags(tau: np.ndarray, required: np.ndarray, names: tuple[str, ...]) -> dict
             "peak_required_Nm": peak_required,
             "negligible_below_Nm": level,
             "frames_above": int(np.sum(above)),
+            "frames_above_infeasible_without": int(np.sum(above & infeasible)),
             "non_negligible": bool(np.any(above)),
         }
     return out
+
+
+def above_negligible(tau: np.ndarray, required: np.ndarray) -> np.ndarray:
+    """(F,) the frames where some reserve exceeds its negligible level (see :func:`flags`)."""
+    peak = np.nanmax(np.abs(required), axis=0, initial=0.0)
+    level = np.maximum(NEGLIGIBLE_SHARE * peak, NEGLIGIBLE_FLOOR)
+    with np.errstate(invalid="ignore"):
+        return np.any(np.abs(tau) > level, axis=1)

@@ -26,9 +26,9 @@ An MTU whose maximum active force vanishes in a frame (f̂_CE ≤ 1e-12·F0, e.g
 shortening faster than v0) has no say in the objective or the equations there:
 its activation would be arbitrary, so it is held at 0 (upper bound 0) in that frame.
 
-Reserves (``reserves=WEIGHT``, :class:`~.terms.Reserves`): one reserve moment τ (N·m)
-per muscle-driven coordinate, penalised by WEIGHT·Σ τ² in the objective, appended to x
-in both forms as u = τ/τ_opt (τ_opt = 1/√WEIGHT), scaled like the activations. The
+Reserves (``reserves=TAU_OPT``, :class:`~.terms.Reserves`): one reserve moment τ (N·m)
+per muscle-driven coordinate of optimal force τ_opt (N·m), penalised by Σ (τ/τ_opt)² in
+the objective, appended to x in both forms as u = τ/τ_opt, scaled like the activations. The
 full form then holds λ* at 0 (as ``lambda_star="fixed"``): the reserve is the driven
 row's moment, and a ±1e-15 box on a column collinear with it only costs the solvers
 accuracy (ProxQP then reports feasible frames primal infeasible).

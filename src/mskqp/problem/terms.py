@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..muscles.hill import MuscleState
-from .reserves import check_weight
+from .reserves import check_optimal_force
 
 
 @dataclass(frozen=True)
@@ -62,16 +62,16 @@ class StressObjective:
 
 class Reserves:
     """One reserve moment τ (N·m, positive along the angle) per muscle-driven coordinate,
-    penalised by ``weight``·Σ τ² (1/(N·m)²; weight = 1/τ_opt² for an OpenSim reserve of
-    optimal force τ_opt). In the QP a reserve is the control u = τ/τ_opt, penalised u² —
-    the same objective, with variables of the activations' scale."""
+    set by its optimal force τ_opt (N·m) and penalised by Σ (τ/τ_opt)²: a reserve moment
+    of τ_opt costs as much as one muscle at its full isometric force, as an OpenSim
+    reserve of that optimal force does (:mod:`.reserves`). In the QP a reserve is the
+    control u = τ/τ_opt, penalised u², a variable of the activations' scale."""
 
     name = "reserves"
 
-    def __init__(self, weight: float, names: tuple[str, ...]):
-        self.weight = check_weight(weight)
+    def __init__(self, optimal_force: float, names: tuple[str, ...]):
+        self.tau_opt = check_optimal_force(optimal_force)  # N·m per unit u
         self.names = names  # the drivers whose angles carry a reserve
-        self.tau_opt = 1.0 / np.sqrt(self.weight)  # N·m per unit u
 
     @property
     def size(self) -> int:

@@ -78,7 +78,7 @@ def provenance(result: "Result") -> list[str]:
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
            else "") + "; reported: "
         + _answer(result) + "; reserves: "
-        + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
+        + (f"optimal force {result.problem.reserves.tau_opt:g} N*m on "
            f"{', '.join(result.reserve_names)}" if result.problem.nr else "none"),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
@@ -191,7 +191,7 @@ def summary(result: "Result") -> dict[str, Any]:
                    "frames_after_rejection": sum(1 for m in result.metrics
                                                  if m.rejected and m.check.ok)},
         "reserves": None if not result.problem.nr else {
-            "weight_per_Nm2": result.problem.reserves.weight,
+            "optimal_force_Nm": result.problem.reserves.tau_opt,
             "coordinates": flags,
             "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },

@@ -73,7 +73,8 @@ def test_figures_hold_the_data_with_one_colour_per_mtu():
     fig = forces_figure(r)
     axes = [ax for ax in fig.axes if ax.lines]
     assert [ax.get_ylabel() for ax in axes] == ["activation a [-]", "MTU force F_MT [N]",
-                                                 "CE force F_CE [N]", "PE force F_PE [N]"]
+                                                 "CE force F_CE [N]",
+                                                 "PE force F_PE [N] (log above 0.01)"]
     for ax, data in zip(axes, (r.a, r.F_mt, r.F_ce, r.F_pe)):
         assert [ln.get_label() for ln in ax.lines] == r.mtu_names
         for i, line in enumerate(ax.lines):
@@ -82,7 +83,7 @@ def test_figures_hold_the_data_with_one_colour_per_mtu():
     colours = [[ln.get_color() for ln in ax.lines] for ax in axes]
     assert all(c == colours[0] for c in colours) and len(set(map(str, colours[0]))) == 5
     kin = [ax for ax in kinematics_figure(r).axes if ax.lines]
-    assert len(kin) == 5 and kin[2].get_ylabel() == "pennation angle α [°]"
+    assert len(kin) == 6 and kin[2].get_ylabel() == "pennation angle α [°]"
     assert np.allclose(kin[2].lines[4].get_ydata(), np.degrees(r.muscles.alpha[:, 4]))
     one = forces_figure(r, mtus=["E12"])
     assert [ln.get_label() for ln in one.axes[0].lines] == ["E12"]

@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MskqpError
+from ..io.storage import read_storage
 from .series import QUANTITIES, CaseSeries
+from .storage import storage_names
 
 _COLUMN = re.compile(r"^(?P<name>.+) \[(?P<unit>[^\]]*)\]$")
 
@@ -77,5 +79,18 @@ def read_case(folder: str | Path) -> CaseSeries:
             values[q].append(rows[:, index[q]])
     if t is None:
         raise MskqpError(f"{folder}: the summary lists no MTU")
-    return CaseSeries(summary.get("case", folder.name), summary.get("description", ""), t, names,
-                      {q: np.column_stack(v) for q, v in values.items()})
+    case = summary.get("case", folder.name)
+    return CaseSeries(case, summary.get("description", ""), t, names,
+                      {q: np.column_stack(v) for q, v in values.items()},
+                      _coordinates(folder / storage_names(case)["coordinates"], t))
+
+
+def _coordinates(path: Path, t: np.ndarray) -> dict[str, np.ndarray]:
+    """The joint coordinates (rad) of the motion file beside the report, on the report's
+    times; {} when there is none (a report written without it)."""
+    if not path.is_file():
+        return {}
+    table = read_storage(path)
+    if table.time.shape != t.shape or not np.allclose(table.time, t, rtol=0, atol=1e-9):
+        raise MskqpError(f"{path}: its times differ from those of the data report")
+    return {name: table.data[:, j] for j, name in enumerate(table.labels)}

@@ -7,11 +7,12 @@ Quantities and units are the data report's (:data:`~.writer.MTU_COLUMNS` after t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..export.osim import coordinate_values
 from .writer import MTU_COLUMNS, mtu_quantities
 
 if TYPE_CHECKING:
@@ -23,13 +24,16 @@ QUANTITIES: dict[str, str] = dict(MTU_COLUMNS[1:])  # name -> unit
 @dataclass
 class CaseSeries:
     """``t`` (F,) s; ``values[q]`` (F, nm) for every quantity q of :data:`QUANTITIES`,
-    MTUs in ``mtu_names`` order; NaN on frames that failed certification."""
+    MTUs in ``mtu_names`` order; NaN on frames that failed certification.
+    ``coordinates``: the motion's joint coordinates (F,) in rad, by the names of the
+    exported model and of ``<case>_coordinates.mot`` (empty when not known)."""
 
     case: str
     description: str
     t: np.ndarray
     mtu_names: list[str]
     values: dict[str, np.ndarray]
+    coordinates: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def failed_frames(self) -> int:
@@ -40,5 +44,6 @@ class CaseSeries:
 def series_of(result: "Result") -> CaseSeries:
     """The time series of a solved case."""
     values = dict(zip(QUANTITIES, mtu_quantities(result)))
+    names, angles = coordinate_values(result.case, result.t)
     return CaseSeries(result.case.name, result.case.model.description, result.t, result.mtu_names,
-                      values)
+                      values, dict(zip(names, angles.T)))

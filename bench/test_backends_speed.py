@@ -16,14 +16,11 @@ from functools import cache
 import numpy as np
 import pytest
 
-from mskqp.backends import available_backends, backend_paths, load_all, make_solver
-from mskqp.bench.runner import REFERENCES, CaseData
-from mskqp import shipped_cases
+from mskqp.bench.runner import CaseData, Config, expand, sequence
 
-load_all()
 PROFILE = "high"
-SPECS = [f"{b}/{p}:{PROFILE}" for b in available_backends() if b not in REFERENCES
-         for p in backend_paths(b)]
+# every installed backend and path that takes the form (the runs mskqp bench makes)
+CONFIGS = expand(profiles=[PROFILE])
 
 
 @cache
@@ -31,24 +28,15 @@ def frames(case: str, form: str) -> CaseData:
     return CaseData(case, form)
 
 
-def solve_all(spec: str, data: CaseData) -> int:
-    solver, x0, found = make_solver(spec), None, 0
-    for qp in data.qps:
-        sol = solver.solve(qp, x0)
-        if sol.x is not None and np.all(np.isfinite(sol.x)):
-            x0 = sol.x
-        found += sol.found
-    return found
+def solve_all(config: Config, data: CaseData) -> int:
+    answers, _ = sequence(config, data)
+    return int(np.sum(answers.found))
 
 
-@pytest.mark.parametrize("form", ["full", "reduced"])
-@pytest.mark.parametrize("spec", SPECS)
-@pytest.mark.parametrize("case", shipped_cases())
-def test_sequence(benchmark, case, spec, form):
-    if spec.startswith("quadprog") and form == "full":
-        pytest.skip("quadprog refuses the full form's singular Hessian")
-    data = frames(case, form)
-    benchmark.group = f"{case} {form}"
-    benchmark.extra_info["spec"] = spec
-    found = benchmark.pedantic(solve_all, args=(spec, data), rounds=3, iterations=1)
+@pytest.mark.parametrize("config", CONFIGS, ids=lambda c: f"{c.case}-{c.spec}-{c.form}")
+def test_sequence(benchmark, config):
+    data = frames(config.case, config.form)
+    benchmark.group = f"{config.case} {config.form}"
+    benchmark.extra_info["spec"] = config.spec
+    found = benchmark.pedantic(solve_all, args=(config, data), rounds=3, iterations=1)
     assert found > 0  # a sanity check only: accuracy is mskqp bench's job

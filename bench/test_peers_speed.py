@@ -58,7 +58,7 @@ def test_opensim_static_optimization(benchmark, case, tmp_path):
     rounds = iter(range(100))
     run = benchmark.pedantic(lambda: opensim_peer.static_optimization(
         osim, c, files, tmp_path / f"run{next(rounds)}"), rounds=3, iterations=1)
-    assert run.ok and run.frames == c.analysis.times.size
+    assert run.ok and run.frames == c.motion.times.size
 
 
 @pytest.mark.parametrize("spec", SCALING)

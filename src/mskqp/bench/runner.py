@@ -118,7 +118,7 @@ class CaseData:
                 "median_error_bound": float(np.median(bounds))}
 
 
-def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
+def sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
     """One pass through every frame with a fresh solver, as :func:`mskqp.solve` runs it: the
     answers (with each frame's time) and the number of solver setups."""
     solver = make_solver(config.spec)
@@ -134,8 +134,8 @@ def run_config(config: Config, data: CaseData,
     """Solve and judge one run: its results row and its frame rows."""
     tolerance = known_backends()[config.solver].profiles[config.profile].tolerance
     tol = Tolerances.uniform(tolerance)
-    answers, setups = _sequence(config, data)
-    times = [answers.seconds] + [_sequence(config, data)[0].seconds for _ in range(repeat - 1)]
+    answers, setups = sequence(config, data)
+    times = [answers.seconds] + [sequence(config, data)[0].seconds for _ in range(repeat - 1)]
     solve_us = np.median(np.array(times), axis=0) * 1e6
     so = data.so
     checks = certify(so, config.form, answers, tol)

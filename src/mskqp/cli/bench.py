@@ -85,6 +85,10 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--forms", nargs="+", metavar="FORM", help=f"{', '.join(FORMS)} (default: both)")
     p.add_argument("--repeat", type=int, default=1,
                    help="passes through each sequence; times are per-frame medians (default 1)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"only profile {QUICK[0][0]} and the {QUICK[1][0]} form (unless "
+                        "--profiles or --forms say otherwise): about a minute instead of the "
+                        "full comparison's quarter of an hour")
     _output_options(p, "results")
     p.set_defaults(func=run_solvers)
 
@@ -94,16 +98,33 @@ def run_solvers(args: argparse.Namespace) -> int:
     from ..bench.report import write_report
 
     _needs("matplotlib")
-    configs = expand(_names(args.cases), _names(args.solvers), _names(args.profiles),
-                     _names(args.forms))
+    profiles, forms = _names(args.profiles), _names(args.forms)
+    if args.quick:
+        profiles, forms = profiles or list(QUICK[0]), forms or list(QUICK[1])
+    configs = expand(_names(args.cases), _names(args.solvers), profiles, forms)
     with _progress(len(configs), "run", args) as step:
         store = run_bench(args.out, configs, args.repeat, lambda config: step(config.key),
                           command=_command())
     report = write_report(args.out, args.readme)
-    rows = store.rows()
-    failed = sum(r["failed_frames"] > 0 for r in rows)
-    print(f"{len(rows)} runs in {store.results_path} ({failed} with failed frames) -> {report}")
+    print(outcome(store.rows(), store.results_path, report))
     return 0
+
+
+QUICK = (("high",), ("reduced",))  # --quick: these profiles and forms
+
+
+def outcome(rows: list[dict], results: Path, report: Path) -> str:
+    """The closing lines of a comparison: what was run, and what failed frames mean here."""
+    failed = sum(r["failed_frames"] > 0 for r in rows)
+    frames = sum(int(r["frames"]) for r in rows)
+    bad = sum(int(r["failed_frames"]) for r in rows)
+    text = f"{len(rows)} runs ({frames} frames) in {results} -> {report}"
+    if failed:
+        text += (f"\n{failed} of the runs have frames the judging failed ({bad} frames in all): "
+                 "a solver's answer outside its profile's tolerance; "
+                 "that is what the comparison measures, not an error of the bench (see "
+                 "'Failed frames' in the report)")
+    return text
 
 
 def register_peers(sub: argparse._SubParsersAction) -> None:

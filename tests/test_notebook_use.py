@@ -90,3 +90,17 @@ def test_case_repr_names_bodies_joints_drivers_and_mtus():
     assert "3 bodies (body1, body2, body3)" in text
     assert "J1 revolute body1-body2" in text and "theta_J2 on J2" in text
     assert "5 MTUs (F1, E1, F2, E2, E12)" in text and "201 frames" in text
+
+
+def test_the_readme_library_example_runs(tmp_path, monkeypatch, capsys):
+    import re
+    from pathlib import Path
+
+    pytest.importorskip("matplotlib", reason="the example draws a figure ([plot] extra)")
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    block = re.search(r"Library \(no printing.*?\n```python\n(.*?)```", readme, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(block, "README.md", "exec"), scope)
+    assert scope["result"].ok and (tmp_path / "case5.png").stat().st_size > 20_000
+    assert capsys.readouterr().out.startswith("<mskqp.Result case5: 201 frames, all certified")

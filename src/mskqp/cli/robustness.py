@@ -91,8 +91,8 @@ def report(result: Result) -> None:
 
 def hint(result: Result) -> str | None:
     """What helps with frames that failed certification although the muscles can produce
-    them (the infeasible ones have their own line): the exact solve as a fallback, a
-    tighter profile of the same backend, or the exact solve itself."""
+    them (the infeasible ones have their own line): the exact solve as a fallback, the
+    backend's tightest profile, or the exact solve itself."""
     infeasible = {d.frame for d in result.infeasible}
     failed = [f for f in result.failures if f.frame not in infeasible]
     if not failed:
@@ -102,9 +102,11 @@ def hint(result: Result) -> str | None:
     helps = []
     if reduced and "exact" not in chain:
         helps.append("--fallback exact (re-solves only those frames with mskqp's exact solve)")
-    profiles = known_backends()[spec.backend].profiles
-    tightest = min(profiles.values(), key=lambda p: p.tolerance)
-    if tightest.tolerance < profiles[spec.profile].tolerance:
+    info = known_backends().get(spec.backend)
+    profiles = info.profiles if info else {}
+    tightest = min(profiles.values(), key=lambda p: p.tolerance, default=None)
+    if tightest and spec.profile in profiles \
+            and tightest.tolerance < profiles[spec.profile].tolerance:
         path = "" if spec.path == "qpsolvers" else f"/{spec.path}"
         helps.append(f"its tightest profile (--solver {spec.backend}{path}:{tightest.name})")
     if reduced and spec.backend != "exact":

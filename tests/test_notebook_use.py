@@ -104,3 +104,12 @@ def test_the_readme_library_example_runs(tmp_path, monkeypatch, capsys):
     exec(compile(block, "README.md", "exec"), scope)
     assert scope["result"].ok and (tmp_path / "case5.png").stat().st_size > 20_000
     assert capsys.readouterr().out.startswith("<mskqp.Result case5: 201 frames, all certified")
+
+
+def test_summary_of_failed_frames_counts_only_the_certified():
+    r = weak()  # many frames infeasible: their F_PE is known, but they are not certified
+    table = r.summary()
+    pytest.importorskip("pandas")
+    for i, name in enumerate(r.mtu_names):
+        assert table.loc[name, "peak_F_PE_N"] == np.max(r.F_pe[r.certified, i])
+        assert table.loc[name, "peak_a"] == np.max(r.a[r.certified, i])

@@ -240,17 +240,17 @@ class Result:
                 for i, n in enumerate(self.mtu_names)}
 
     # -- in a notebook ---------------------------------------------------------------
-    def summary(self) -> "Any":
+    def summary(self) -> Any:
         """Per MTU (rows, model order): peak activation and when, peak F_MT, F_CE and F_PE
-        (N) over the certified frames. A pandas DataFrame when pandas is installed, else a
-        :class:`Table` (printed as text)."""
-        rows = []
+        (N) over the certified frames (nan when none is). A pandas DataFrame when pandas is
+        installed, else a :class:`Table` (printed as text)."""
+        ok, rows = self.certified, []
         for i in range(len(self.mtu_names)):
             a = self.a[:, i]
-            k = int(np.nanargmax(a)) if self.certified.any() else None
+            k = int(np.nanargmax(a)) if ok.any() else None
             rows.append((float("nan") if k is None else float(a[k]),
                          float("nan") if k is None else float(self.t[k]),
-                         *(_peak(x[:, i]) for x in (self.F_mt, self.F_ce, self.F_pe))))
+                         *(_peak(x[ok, i]) for x in (self.F_mt, self.F_ce, self.F_pe))))
         return Table(("peak_a", "t_peak_a_s", "peak_F_MT_N", "peak_F_CE_N", "peak_F_PE_N"),
                      tuple(self.mtu_names), tuple(rows), index_name="mtu").to_pandas_if_any()
 

@@ -49,8 +49,9 @@ def _decades(ax, axis: str, values: list[float]) -> None:
     v = np.asarray([x for x in values if np.isfinite(x) and x > 0], dtype=float)
     if not v.size:
         return
-    lo, hi = np.floor(np.log10(v.min())), np.ceil(np.log10(v.max()))
-    hi = max(hi, lo + 1)
+    # a margin, so that markers on a decade (errors of 0 drawn at the floor) are not cut
+    lo = np.floor(np.log10(v.min()) - 0.15)
+    hi = max(np.ceil(np.log10(v.max()) + 0.15), lo + 1)
     getattr(ax, f"set_{axis}lim")(10.0 ** lo, 10.0 ** hi)
     target = ax.xaxis if axis == "x" else ax.yaxis
     target.set_major_locator(LogLocator(base=10.0, numticks=6))
@@ -66,7 +67,7 @@ def _title(ax, title: str, failed: list[str]) -> None:
             groups.setdefault(run, []).append(case)
         text = "; ".join(f"{run} ({', '.join(c for c in cases if c)})" if any(cases) else run
                          for run, cases in groups.items())
-        width = max(int(ax.get_position().width * ax.figure.get_figwidth() * 11), 20)
+        width = max(int(ax.get_position().width * ax.figure.get_figwidth() * 12), 20)
         title += "\n" + "\n".join(textwrap.wrap(f"no frame certified, not drawn: {text}",
                                                  width))
     ax.set_title(title, fontsize=9)

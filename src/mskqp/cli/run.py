@@ -40,8 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Solve every frame of one or more cases and write the data "
                                    "report into OUT/<case>/. Exit code 1 if any frame fails "
                                    "certification, 2 for a usage or model error.")
-    p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
-                                "or 'all' for every shipped case")
+    p.add_argument("cases", nargs="+", metavar="case",
+                   help="one or more cases: a case file (.toml), a shipped case name "
+                        "(case1 … case5) or 'all' for every shipped case")
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
     add_solver_options(p, None, f"{DEFAULT_SOLVER}; {DEFAULT_INEQUALITY_SOLVER} for minmax")
     add_model_options(p)
@@ -114,23 +115,37 @@ def model_options(args: argparse.Namespace) -> dict[str, object]:
             "passive": args.passive == "on", "cos_alpha": args.cos_alpha == "on"}
 
 
-def case_list(name: str) -> list[str]:
-    return shipped_cases() if name == "all" else [name]
+def case_list(names: list[str]) -> list[str]:
+    """The cases named on the command line, 'all' standing for every shipped case."""
+    return [c for name in names for c in (shipped_cases() if name == "all" else [name])]
+
+
+def load_cases(names: list[str], out: Path, recorded: dict) -> list:
+    """Every case loaded and its report folder checked, before anything is solved or written:
+    a mistake in the last case stops the run before the first is written."""
+    if recorded and len(case_list(names)) > 1:
+        raise MskqpError(f"--{next(iter(recorded))}: recorded data drive one case: name one "
+                         "case instead of several or 'all'")
+    cases: list = []
+    for name in case_list(names):
+        case = load_case(name, **recorded)
+        if any(c.name == case.name for c in cases):
+            raise MskqpError(f"{name}: case {case.name} is named twice; its report "
+                             f"{out / case.name} is written once: give it once")
+        cases.append(case)
+    for case in cases:
+        check_target(out / case.name, [m.name for m in case.model.mtus], case.model.source)
+    return cases
 
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     options = robustness.options(args) | model_options(args)
-    recorded = recorded_inputs(args)
-    if recorded and args.case == "all":
-        raise MskqpError(f"--{next(iter(recorded))}: recorded data drive one case: name it "
-                         "instead of 'all'")
-    cases = [load_case(name, **recorded) for name in case_list(args.case)]
+    cases = load_cases(args.cases, args.out, recorded_inputs(args))
     # refuse before computing anything, so nothing is written
     if args.format == "tidy":
         check_tidy_target(args.out, [case.name for case in cases])
     for case in cases:
-        check_target(args.out / case.name, [m.name for m in case.model.mtus], case.model.source)
         solver_chain(case, objective_name(with_curves(case, args.curves), args.objective),
                      args.solver, options["fallback"], options["time_limit"], args.form)
         note = case.motion.recording.note() if case.motion.recording else None

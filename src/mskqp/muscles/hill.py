@@ -21,7 +21,7 @@ and α are the same either way).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -55,6 +55,11 @@ class MuscleState:
     def cos_alpha(self) -> np.ndarray:
         """The factor from fibre force to MTU force: cos α, or 1 where not ``projected``."""
         return np.cos(self.alpha) if self.projected else np.ones_like(self.alpha)
+
+    def __repr__(self) -> str:  # the arrays' names and shape, not their values
+        names = ", ".join(f.name for f in fields(self))
+        frames, mtus = self.l_mt.shape
+        return f"<MuscleState: {frames} frames x {mtus} MTUs; (F, nm) arrays {names}>"
 
     def forces(self, a: np.ndarray) -> dict[str, np.ndarray]:
         """F_ce, F_pe and F_mt (N) for activations ``a`` (F, nm)."""

@@ -84,7 +84,7 @@ def provenance(result: "Result") -> list[str]:
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
            else "") + "; reported: "
         + _answer(result) + "; reserves: "
-        + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
+        + (f"optimal force {result.problem.reserves.tau_opt:g} N*m on "
            f"{', '.join(result.reserve_names)}" if result.problem.nr else "none")
         + "".join(f"; {key}: {value}" for key, value in settings(result).items()),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
@@ -245,7 +245,7 @@ def summary(result: "Result") -> dict[str, Any]:
                    "frames_after_rejection": sum(1 for m in result.metrics
                                                  if m.rejected and m.check.ok)},
         "reserves": None if not result.problem.nr else {
-            "weight_per_Nm2": result.problem.reserves.weight,
+            "optimal_force_Nm": result.problem.reserves.tau_opt,
             "coordinates": flags,
             "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },
@@ -254,7 +254,7 @@ def summary(result: "Result") -> dict[str, Any]:
         "formulation": result.formulation,
         "lambda_star": result.problem.lambda_star,
         "tolerances": vars(result.tolerances),
-        "peak_activation": {k: num(v) for k, v in result.peak_activation().items()},
+        "peak_activation": {k: num(v) for k, v in result.peak_activation.items()},
         "max": {  # of the reported answer; the backends' own residuals: optimization.txt
             "eom_residual_N": num(_nanmax(result.eom_residual)),
             "abs_lambda_star_Nm": num(_nanmax(np.abs(result.lambda_star))),

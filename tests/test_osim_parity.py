@@ -139,7 +139,7 @@ def test_joint_reactions_carry_the_reserve_moments_as_opensim_does(tmp_path):
     # a reserve acts across the joint of its angle: OpenSim counts a CoordinateActuator's
     # moment in the joint's reaction, and so does mskqp
     osim = opensim_or_skip()
-    r = mskqp.solve("case5", reserves=1e-2)
+    r = mskqp.solve("case5", reserves=10.0)
     assert r.ok and np.abs(r.reserves).max() > 1.0  # N·m: reserves that matter
     forces = write_storage(tmp_path / "forces.sto", Storage(
         "forces", r.mtu_names + [f"reserve_{n}" for n in r.reserve_names], r.t,

@@ -9,8 +9,6 @@ Library entry points::
     mskqp.write_report(result, "results")    # the data report, results/case5/…
 """
 
-from __future__ import annotations
-
 from importlib import import_module
 from typing import TYPE_CHECKING
 
@@ -51,12 +49,12 @@ def __getattr__(name: str):
     return value
 
 
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
-
-
 __all__ = [
     "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",
     "Result", "SolverUnavailable", "Tolerances", "__version__", "load_case", "prepare",
     "shipped_cases", "solve", "to_frame", "write_report",
 ]
+
+
+def __dir__() -> list[str]:  # the public names, not the subpackages imported on the way
+    return sorted(__all__)

@@ -18,7 +18,6 @@ import numpy as np
 from ..backends.base import SolverSpec, known_backends
 from ..kinematics.reactions import Reactions, joint_reactions
 from ..muscles.hill import MuscleState
-from ..muscles.moment_arms import moment_arms
 from ..problem.reserves import above_negligible, flags
 from ..problem.static_optimization import StaticOptimization
 from .certify import MEASURES, FrameCheck, Tolerances
@@ -225,8 +224,8 @@ class Result:
     def moment_arms(self) -> np.ndarray:
         """(F, nm, nd) moment arm of every MTU about every driven coordinate, m (positive
         when the MTU's tension turns the coordinate positive)."""
-        so = self.problem
-        return moment_arms(so.formulation, so.motion, so.paths.L)[1]
+        so = self.problem  # -∂l_MT/∂θ: the length rates, without L or D on a tree
+        return -so.paths.length_rates(so.motion, np.arange(len(so.formulation.driver_rows)))
 
     @property
     def kinematic_violation(self) -> np.ndarray:

@@ -158,7 +158,8 @@ class StaticOptimization:
         """(F, nd): the net moment (N·m, along each driven angle, in driver order) the motion
         needs from muscles, reserves and drivers together — the inverse dynamics of the
         coordinate, −Dᵀ Q_known (D = ∂q/∂θ)."""
-        return -np.einsum("fn,fnd->fd", self.Q_known, self.motion.driver_jacobian)
+        drivers = np.arange(len(self.formulation.driver_rows))
+        return -self.motion.driver_forces(self.Q_known, drivers)
 
     def terms(self, k: int) -> FrameTerms:
         s = self.muscles

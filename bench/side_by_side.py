@@ -35,11 +35,14 @@ CHAIN = "chain:bodies=20,mtus=10"  # 20 bodies, 200 MTUs (mtus: per joint)
 LARGE = "chain:bodies=50,mtus=10"  # 50 bodies, 500 MTUs
 SAME = ("case1", "case2", "case3", "case4", "case5", "chain:bodies=5,mtus=4", CHAIN,
         "chain:bodies=10,mtus=5,seed=3", "chain:bodies=6,mtus=4,seed=2,universal=2")
-# the stages, as functions both versions name alike
-STAGES = (("kinematics", "analyse"), ("paths", "path_kinematics"),
-          ("curves", "muscle_state"), ("QP terms", "__init__ (static_optimization.py)"),
-          ("batch", "batch"), ("QP solve", "solve_batch"), ("certification", "certify"),
-          ("total", "solve (solve.py)"))
+# the stages, as the functions that compute them (the first name found in a version's
+# profile: the layout of the package changed between versions)
+STAGES = (("kinematics", ("analyse",)), ("paths", ("path_kinematics",)),
+          ("curves", ("muscle_state",)),
+          ("QP terms", ("__init__ (static_optimization.py)", "__init__ (build.py)")),
+          ("QP solve", ("solve_frames",)),
+          ("certification", ("certify_frames", "certify (certify.py)")),
+          ("total", ("solve (solve.py)",)))
 
 WORKER = r'''
 import json, sys, time, statistics
@@ -191,9 +194,9 @@ def main() -> None:
                 for k, v in enumerate(venvs):
                     got[k].append(_worker(v, "stages", arg, reps)["us"])
             print(f"\n{label}\n| stage | before | after | before/after |\n|---|---:|---:|---:|")
-            for stage, fn in STAGES:
-                a = [g.get(fn, float("nan")) for g in got[0]]
-                b = [g.get(fn, float("nan")) for g in got[1]]
+            for stage, names in STAGES:
+                a, b = ([next((g[n] for n in names if n in g), float("nan")) for g in side]
+                        for side in got)
                 print(_row(stage, a, b, "µs"))
     if "same" in only:
         import numpy as np

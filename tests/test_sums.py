@@ -30,5 +30,5 @@ def test_group_sums_are_each_groups_terms_in_order(terms, groups, axis):
         * np.abs(values).max(initial=0.0)
     assert got.shape == expected.shape
     assert np.allclose(got, expected, rtol=0, atol=bound)
-    if sums._padded:
+    if sums._by_position:
         assert np.array_equal(got, expected)

@@ -2,19 +2,19 @@
 entry), and every group's sum is wanted.
 
 ``np.add.reduceat`` costs a few µs per group whatever its size, which dominates when the
-groups are many and small (most constraints have one or two terms). Groups of about equal
-size are instead added position by position over a padded (groups, longest) table of
-term indices, the padding pointing to a row of zeros (x + 0 = x): each group's terms one
-after another, in their order, as reduceat adds short groups (it may add long ones in
-another order, a difference of rounding only).
+groups are many and small (most constraints have one or two terms). Groups of at most
+:data:`LONGEST` terms are instead added position by position: the first term of every
+group taken at once, then the second term of the groups that have one, and so on. That is
+each group's terms one after another, in their order, as reduceat adds short groups (it
+may add long ones in another order, a difference of rounding only).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# the padded block is used while it holds at most this many times the terms
-PADDING_LIMIT = 2.0
+# groups up to this many terms are added position by position, longer ones by reduceat
+LONGEST = 16
 
 
 class GroupSums:
@@ -30,13 +30,12 @@ class GroupSums:
         self.keys = grouped[starts]
         self.terms = nt
         counts = np.diff(np.r_[starts, nt])
-        longest = int(counts.max(initial=0))
-        self._padded = len(starts) * longest <= PADDING_LIMIT * nt
-        if self._padded:  # (groups, longest) term indices; nt: the row of zeros
-            index = np.full((len(starts), longest), nt)
-            position = np.arange(nt) - np.repeat(starts, counts)
-            index[np.repeat(np.arange(len(starts)), counts), position] = order
-            self._index = index
+        self._by_position = int(counts.max(initial=0)) <= LONGEST
+        if self._by_position:
+            # per position j ≥ 1: the groups that have a j-th term, and that term
+            self._first = order[starts]
+            self._later = [(np.flatnonzero(counts > j), order[starts[counts > j] + j])
+                           for j in range(1, int(counts.max(initial=0)))]
         else:
             self._order, self._starts = order, starts
 
@@ -48,14 +47,12 @@ class GroupSums:
             shape = list(values.shape)
             shape[axis] = 0
             return np.zeros(shape)
-        if not self._padded:
+        if not self._by_position:
             return np.add.reduceat(np.take(values, self._order, axis=axis), self._starts,
                                    axis=axis)
-        shape = list(values.shape)
-        shape[axis] = 1
-        padded = np.concatenate([values, np.zeros(shape)], axis=axis)
-        # term by term, as reduceat adds them (a sum along the block could add in pairs)
-        out = np.take(padded, self._index[:, 0], axis=axis)
-        for j in range(1, self._index.shape[1]):
-            out = out + np.take(padded, self._index[:, j], axis=axis)
+        out = np.take(values, self._first, axis=axis)
+        lead = (slice(None),) * axis
+        for groups, terms in self._later:  # gather, add, scatter (faster than += at indices)
+            at = lead + (groups,)
+            out[at] = out[at] + np.take(values, terms, axis=axis)
         return out

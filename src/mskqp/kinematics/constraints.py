@@ -142,10 +142,16 @@ class VectorConstraints:
         """Per constraint, the sum of its dot-term values ``dots`` (nt, ...) and linear-term
         values ``lins`` (nl, ...; None: zero): (m, ...)."""
         out = np.zeros((len(self.info),) + dots.shape[1:])
-        out[self._dot_groups.keys] += self._dot_groups(dots)
+        out[self._dot_groups.keys] = self._dot_groups(dots)
         if lins is not None:
-            out[self._lin_groups.keys] += self._lin_groups(lins)
+            self._add_linear(out, lins)
         return out
+
+    def _add_linear(self, out: np.ndarray, lins: np.ndarray) -> None:
+        """Add the linear-term values ``lins`` (nl, ...) to their constraints' rows of ``out``
+        (a gather and a scatter: numpy's in-place add at indices is slow on blocks)."""
+        keys = self._lin_groups.keys
+        out[keys] = out[keys] + self._lin_groups(lins)
 
     def _linear_terms(self, x: np.ndarray) -> np.ndarray:
         """s·(x_a)_k of every linear term from vectors x (nv, 3, ...): (nl, ...)."""
@@ -175,17 +181,20 @@ class VectorConstraints:
         c, _, _ = self._coefficients(t)
         x = self.map.values(q)  # (F, nv, 3)
         G = self.map.constant_jacobians
-        if G is not None:  # FCC-GRB: X is constant, contract with its (nt, 3, n) slices
-            rows = (np.einsum("ftk,tkn->tfn", x[:, self.t_b], G[self.t_a])
-                    + np.einsum("ftk,tkn->tfn", x[:, self.t_a], G[self.t_b]))
+        xa, xb = np.moveaxis(x[:, self.t_a], 0, 1), np.moveaxis(x[:, self.t_b], 0, 1)
+        if G is not None:  # FCC-GRB: X is constant, (F, 3) @ (3, n) per term
+            rows = np.matmul(xb, G[self.t_a]) + np.matmul(xa, G[self.t_b])  # (nt, F, n)
             X = G[:, :, None]  # (nv, 3, 1, n)
-        else:
-            J = self.map.jacobians(q)  # (F, nv, 3, n)
-            rows = (np.einsum("ftk,ftkn->tfn", x[:, self.t_b], J[:, self.t_a])
-                    + np.einsum("ftk,ftkn->tfn", x[:, self.t_a], J[:, self.t_b]))
-            X = np.moveaxis(J, 0, 2)
-        lin = np.broadcast_to(self._linear_terms(X), (len(self.l_s),) + rows.shape[1:])
-        return np.moveaxis(self._sum_terms(c[..., None] * rows, lin), 0, 1)
+        else:  # (1, 3) @ (3, n) per term and frame
+            J = np.moveaxis(self.map.jacobians(q), 0, 2)  # (nv, 3, F, n)
+            Ja, Jb = np.moveaxis(J[self.t_a], 1, 2), np.moveaxis(J[self.t_b], 1, 2)
+            rows = (np.matmul(xb[..., None, :], Ja)
+                    + np.matmul(xa[..., None, :], Jb))[..., 0, :]
+            X = J
+        out = self._sum_terms(c[..., None] * rows)
+        # the linear rows, constant over the frames in FCC-GRB: summed once, then broadcast
+        self._add_linear(out, self._linear_terms(X))
+        return np.moveaxis(out, 0, 1)
 
     def gamma(self, q: np.ndarray, qd: np.ndarray, t: np.ndarray) -> np.ndarray:
         """-Σ s·[c''(x_a·x_b) + 2c'(ẋ_a·x_b + x_a·ẋ_b) + c(h_a·x_b + x_a·h_b + 2ẋ_a·ẋ_b)]

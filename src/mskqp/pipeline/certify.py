@@ -10,7 +10,7 @@ per-frame view (:meth:`Checks.frame`). Checks, each against a tolerance of
                |X* a - τ_opt u - y*|∞ (N·m), the equations of motion along the driven
                angles (the reduced form holds λ* at 0)
   primal       the QP's own primal residual: max(|A x - b|∞, G x - h, bound violation)
-  bounds       how far a leaves [0, 1] (-)
+  bounds       how far a leaves its bounds (-): [0, 1], an OpenSim muscle's [min, max] control
   lambda_star  max |λ*|, the moment drivers supply where only muscles may (N·m)
   dual, gap    KKT stationarity residual and duality gap of the QP, recomputed from the
                returned duals (skipped, and said so, when a backend gives none); for an
@@ -18,8 +18,7 @@ per-frame view (:meth:`Checks.frame`). Checks, each against a tolerance of
                the true problem: its gradient ∇f(x) in place of P x + q, and x·∇f(x) in
                place of xᵀP x + qᵀx in the gap (the gap of the problem linearised at x)
   activation   the distance to the exact optimum of the frame's reduced problem, the one
-               posed (:meth:`~mskqp.problem.static_optimization.StaticOptimization.
-               exact_optimum`): for answers that come verified (the exact backend) to a
+               posed (:meth:`~mskqp.problem.base.Problem.exact_optimum`): for answers that come verified (the exact backend) to a
                QP with equalities and bounds only, a rigorous a-posteriori bound
                (:mod:`mskqp.qp.bound`); for every other answer max |a - a_opt|, with a_opt
                the optimum solved exactly on the active set the answer suggests and
@@ -37,7 +36,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..backends.base import Answers
-from ..problem.static_optimization import StaticOptimization
+from ..problem.base import Problem
 from ..qp.bound import error_bound
 from ..qp.problem import QPBatch
 
@@ -151,7 +150,7 @@ def _residuals(Q: QPBatch, ans: Answers, idx: np.ndarray,
     return primal, np.where(has_duals, dual, np.nan), np.where(has_duals, gap, np.nan)
 
 
-def certify(problem: StaticOptimization, form: str, answers: Answers,
+def certify(problem: Problem, form: str, answers: Answers,
             tol: Tolerances) -> Checks:
     """Check the answers to the frames ``answers.frames`` of ``problem.batch(form)``.
 
@@ -198,7 +197,7 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
     return Checks(values, answers.found.copy(), failures, optimum)
 
 
-def _linearised(problem: StaticOptimization, form: str, Q: QPBatch,
+def _linearised(problem: Problem, form: str, Q: QPBatch,
                 answers: Answers) -> QPBatch:
     """The batch with the objective linearised at the answers (p = 0, q = ∇f(x) of the
     objective posed): its residuals are those of the true problem's KKT conditions."""
@@ -209,7 +208,7 @@ def _linearised(problem: StaticOptimization, form: str, Q: QPBatch,
     return QPBatch(np.zeros_like(Q.p), q, Q.A, Q.b, Q.lb, Q.ub, Q.G, Q.h)
 
 
-def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatch,
+def _measure(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
              answers: Answers, idx: np.ndarray, values: np.ndarray,
              optimum: np.ndarray) -> dict[int, str]:
     """Fill ``values`` and ``optimum`` of the frames ``idx`` (whose answers are finite);
@@ -227,8 +226,9 @@ def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatc
         eom = np.array([problem.terms(int(k)).eom_residual(a[i], lam[i], tau[i])
                         for i, k in enumerate(idx)])
         lstar = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
-    bounds = np.maximum(np.maximum((-a).max(axis=1, initial=0.0),
-                                   (a - 1.0).max(axis=1, initial=0.0)), 0.0)
+    lo, hi = problem.activation_bounds
+    bounds = np.maximum(np.maximum((lo - a).max(axis=1, initial=0.0),
+                                   (a - hi).max(axis=1, initial=0.0)), 0.0)
     primal, dual, gap = _residuals(Q, answers, rows, balance)
     unverified = {}
     if answers.verified and problem.objective.quadratic and reduced.G is None:

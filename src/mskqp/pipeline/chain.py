@@ -27,7 +27,7 @@ import numpy as np
 from ..backends import BackendInfo, FrameSolver, SolverSpec, known_backends, make_solver
 from ..backends.base import Answers
 from ..errors import MskqpError
-from ..problem.static_optimization import StaticOptimization
+from ..problem.base import Problem
 from .certify import Checks, Tolerances, certify
 from .sequence import SequenceSolver
 
@@ -116,7 +116,7 @@ class SolverChain:
                                  f"'{objective}' needs; use a backend that takes them: "
                                  f"{', '.join(takes)} (e.g. --solver clarabel/native:tight)")
 
-    def solve(self, problem: StaticOptimization, form: str, tol: Tolerances) -> ChainRun:
+    def solve(self, problem: Problem, form: str, tol: Tolerances) -> ChainRun:
         """Every frame of ``problem`` in ``form`` down the chain (see the module docstring);
         an objective that is not quadratic through each backend as a sequence of QPs
         (:mod:`.sequence`)."""

@@ -1,16 +1,17 @@
 """Why a frame has no solution: the degrees of freedom whose muscles lack capacity.
 
 The reduced QP's equality rows are one moment balance per muscle-driven angle θ_d
-(N·m): X*_d a - τ_d = y*_d, where a are the activations and τ_d a reserve moment
-(zero without reserves). Written as moments along θ_d:
+(N·m; for an OpenSim model, per free coordinate): X*_d a - τ_d = y*_d, where a are the
+activations and τ_d a reserve moment (zero without reserves). Written as moments along θ_d:
 
     T_d  = -y*_d              the active moment the motion needs (passive forces counted)
     μ_d  = -X*_d a            the moment the muscles produce at activations a
-    μ_d ∈ [Σ min(0, -X*_di), Σ max(0, -X*_di)] over 0 ≤ a ≤ 1, one θ_d at a time
+    μ_d ∈ [Σ min(lo_i μ_di, hi_i μ_di), Σ max(…)] over lo ≤ a ≤ hi, one θ_d at a time
 
-A frame is infeasible when no a in [0, 1] gives μ = T for all θ_d at once. The
-missing moments are the smallest reserves that would make it feasible, in the
-least-squares sense: τ = T - μ(a_ls) with a_ls = argmin |μ(a) - T| over 0 ≤ a ≤ 1
+with [lo, hi] the problem's activation bounds ([0, 1]; an OpenSim muscle's min and max
+control). A frame is infeasible when no a in [lo, hi] gives μ = T for all θ_d at once.
+The missing moments are the smallest reserves that would make it feasible, in the
+least-squares sense: τ = T - μ(a_ls) with a_ls = argmin |μ(a) - T| over lo ≤ a ≤ hi
 (a bounded least-squares problem, solved exactly by BVLS). A coordinate can lack
 capacity even when its own range contains T_d: its muscles are needed elsewhere.
 """
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..problem.static_optimization import StaticOptimization
+from ..problem.base import Problem
 
 
 @dataclass(frozen=True)
@@ -59,17 +60,17 @@ class Infeasibility:
                 + "; ".join(map(str, self.shortfalls)))
 
 
-def moment_balance(so: StaticOptimization, k: int) -> tuple[np.ndarray, np.ndarray]:
+def moment_balance(so: Problem, k: int) -> tuple[np.ndarray, np.ndarray]:
     """(-X*, T) of frame k: muscle moments per unit activation (nd, nm) and required T (nd,)."""
     return -so.X_star[k], -so.y_star[k]
 
 
-def required_moments(so: StaticOptimization) -> np.ndarray:
+def required_moments(so: Problem) -> np.ndarray:
     """T (F, nd): the active moment about each muscle-driven angle, N·m, per frame."""
     return -so.y_star
 
 
-def diagnose_frame(so: StaticOptimization, k: int, tol: float = 1e-8) -> Infeasibility | None:
+def diagnose_frame(so: Problem, k: int, tol: float = 1e-8) -> Infeasibility | None:
     """The shortfall of frame k when its muscles cannot produce its motion (missing
     moment above ``tol`` N·m on some angle), else None."""
     from scipy.optimize import lsq_linear  # only failed frames need it
@@ -77,15 +78,14 @@ def diagnose_frame(so: StaticOptimization, k: int, tol: float = 1e-8) -> Infeasi
     mu, T = moment_balance(so, k)
     if T.size == 0:
         return None
-    fit = lsq_linear(mu, T, bounds=(0.0, 1.0), method="bvls", tol=1e-14)
+    lo, hi = so.activation_bounds
+    fit = lsq_linear(mu, T, bounds=(lo, hi), method="bvls", tol=1e-14)
     missing = T - mu @ fit.x
     if not np.max(np.abs(missing)) > tol:
         return None
-    constraints = so.formulation.constraints
-    drivers = {d.name: d for d in so.case.model.drivers}
+    ends = np.stack(np.broadcast_arrays(mu * lo, mu * hi))  # μ_d at each bound of each a_i
     shortfalls = tuple(
-        Shortfall(constraints[row].name, drivers[constraints[row].owner].joint, float(T[d]),
-                  float(np.minimum(mu[d], 0).sum()), float(np.maximum(mu[d], 0).sum()),
-                  float(missing[d]))
-        for d, row in enumerate(so.star) if abs(missing[d]) > tol)
-    return Infeasibility(k, float(so.motion.t[k]), shortfalls)
+        Shortfall(name, joint, float(T[d]), float(ends[:, d].min(axis=0).sum()),
+                  float(ends[:, d].max(axis=0).sum()), float(missing[d]))
+        for d, (name, joint) in enumerate(so.balance_rows) if abs(missing[d]) > tol)
+    return Infeasibility(k, float(so.t[k]), shortfalls)

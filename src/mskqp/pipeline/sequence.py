@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..backends.base import Answers, FrameSolver
-from ..problem.static_optimization import StaticOptimization
+from ..problem.base import Problem
 from ..qp.problem import QPBatch
 
 MAX_QPS = 100  # QPs per frame at most
@@ -35,7 +35,7 @@ class SequenceSolver:
     """``inner`` (any frame solver) driven through the sequence of QPs of ``problem``'s
     objective; answers a batch of the problem (in either form) as a frame solver does."""
 
-    def __init__(self, inner: FrameSolver, problem: StaticOptimization):
+    def __init__(self, inner: FrameSolver, problem: Problem):
         self.inner, self.problem = inner, problem
         self.backend, self.path, self.profile = inner.backend, inner.path, inner.profile
         self.tolerance = inner.tolerance

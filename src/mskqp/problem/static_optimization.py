@@ -58,9 +58,8 @@ from ..kinematics.topology import muscle_driven
 from ..model.schema import Case
 from ..muscles.hill import MuscleState
 from ..muscles.path import PathKinematics
-from ..qp.exact import exact_solve
-from ..qp.problem import QPBatch, QPSolution
-from ..qp.separable import active_set_solve
+from ..qp.problem import QPBatch
+from .base import Problem, stack_blocks
 from .objectives import Objective, objective_term
 from .terms import Block, Reserves
 
@@ -90,10 +89,13 @@ class FrameTerms:
         return float(np.max(np.abs(force), initial=0.0))
 
 
-class StaticOptimization:
+class StaticOptimization(Problem):
     """The static-optimization problem of every frame of one case; ``form`` (``"full"`` or
     ``"reduced"``) is the form it is solved in, and :meth:`batch` gives either;
     ``objective``: the objective's name (default: the model's, :mod:`.objectives`)."""
+
+    forms = FORMS
+    activation_bounds = (0.0, 1.0)
 
     def __init__(self, case: Case, formulation: Formulation, motion: Kinematics,
                  paths: PathKinematics, muscles: MuscleState, lambda_star_rows: np.ndarray,
@@ -154,6 +156,23 @@ class StaticOptimization:
     def frames(self) -> int:
         return self.motion.t.shape[0]
 
+    @property
+    def t(self) -> np.ndarray:
+        """(F,) the frames' times, s."""
+        return self.motion.t
+
+    @property
+    def mtu_names(self) -> list[str]:
+        return [m.name for m in self.case.model.mtus]
+
+    @property
+    def balance_rows(self) -> list[tuple[str, str]]:
+        """(driver, joint) of each reduced row: the muscle-driven angles."""
+        constraints = self.formulation.constraints
+        drivers = {d.name: d for d in self.case.model.drivers}
+        return [(constraints[row].name, drivers[constraints[row].owner].joint)
+                for row in self.star]
+
     @cached_property
     def net_moments(self) -> np.ndarray:
         """(F, nd): the net moment (N·m, along each driven angle, in driver order) the motion
@@ -212,67 +231,9 @@ class StaticOptimization:
         if form not in FORMS:
             raise ValueError(f"form must be one of {FORMS}, got {form!r}")
         if form not in self._batches:
-            blocks = self.blocks(form)
-
-            def stack(name: str) -> np.ndarray:  # C order: the batched solves read rows
-                return np.ascontiguousarray(np.concatenate([getattr(b, name) for b in blocks],
-                                                           axis=-1))
-
-            G = h = None
-            rows = next((b.inequalities.shape[1] for b in blocks if b.inequalities is not None),
-                        0)
-            if rows:
-                G = np.ascontiguousarray(np.concatenate(
-                    [b.inequalities if b.inequalities is not None
-                     else np.zeros((self.frames, rows, b.size)) for b in blocks], axis=-1))
-                h = np.zeros((self.frames, rows))
-            self._batches[form] = QPBatch(stack("p"), stack("q"), stack("columns"),
-                                          self.y_star if form == "reduced" else self.c,
-                                          stack("lb"), stack("ub"), G, h)
+            self._batches[form] = stack_blocks(self.blocks(form),
+                                               self.y_star if form == "reduced" else self.c)
         return self._batches[form]
-
-    def gradient(self, x: np.ndarray, form: str, rows: slice | np.ndarray = slice(None)
-                 ) -> np.ndarray:
-        """∇ of the objective the problem poses (that of the QP, or the true objective of a
-        sequence of QPs) at answers x (F', n) to the frames ``rows`` of :meth:`batch`."""
-        Q = self.batch(form)
-        g = Q.p[rows] * x + Q.q[rows]
-        if not self.objective.quadratic:
-            g[:, :self.nm] = self.objective.gradient(x[:, :self.nm])
-        return g
-
-    def reduced_answer(self, x: np.ndarray, form: str) -> np.ndarray:
-        """The reduced-form variables [a; u; t] (F', n_reduced) of answers x to ``form``."""
-        if form == "reduced":
-            return x
-        return np.concatenate([x[:, :self.nm], x[:, x.shape[1] - self.nr - self.ne:]], axis=1)
-
-    def exact_optimum(self, k: int, guess: np.ndarray) -> QPSolution:
-        """The exact optimum of frame k's reduced problem, found from the active set the
-        reduced answer ``guess`` suggests and verified by the KKT conditions of the
-        objective posed (:mod:`mskqp.qp.exact` for a QP with bounds and equalities only,
-        :mod:`mskqp.qp.separable` otherwise)."""
-        qp = self.batch("reduced").frame(k)
-        if self.objective.quadratic and qp.G is None:
-            return exact_solve(qp, guess=guess)
-        p, q, nm = np.diag(qp.P), qp.q, self.nm
-        if self.objective.quadratic:
-            return active_set_solve(qp, lambda x: p * x + q, lambda x: p, guess)
-        objective = self.objective
-
-        def gradient(x: np.ndarray) -> np.ndarray:
-            g = p * x + q
-            g[:nm] = objective.gradient(x[:nm])
-            return g
-
-        def curvature(x: np.ndarray) -> np.ndarray:
-            h = p.copy()
-            h[:nm] = objective.curvature(x[:nm])
-            return h
-
-        interior = np.zeros(qp.n, dtype=bool)
-        interior[:nm] = objective.P < 2.0  # a^P's curvature is infinite at a = 0
-        return active_set_solve(qp, gradient, curvature, guess, interior)
 
     def unpack(self, x: np.ndarray, form: str | None = None
                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:

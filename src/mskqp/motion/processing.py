@@ -48,7 +48,7 @@ METHODS: tuple[Method, ...] = get_args(Method)
 DEGREE = 5
 MIN_ROWS = DEGREE + 1  # the not-a-knot quintic needs six samples
 # natural quintic spline: θ''' = θ'''' = 0 at both ends, the limit of OpenSim's GCVSpline
-NATURAL = ([(3, 0.0), (4, 0.0)], [(3, 0.0), (4, 0.0)])
+NATURAL_ORDERS = (3, 4)
 FILTER_ORDER = 3  # OpenSim's Signal::LowpassIIR: a third-order Butterworth filter
 RESAMPLE_TOLERANCE = np.finfo(float).eps  # SimTK::Eps: steps closer than this are uniform
 MAX_RESAMPLE_ROWS = 100_000  # OpenSim's Storage::MAX_RESAMPLE_SIZE
@@ -189,7 +189,9 @@ def natural_quintic(t: np.ndarray, values: np.ndarray) -> interpolate.BSpline:
     at both ends. OpenSim's ``GCVSpline`` of degree 5 with error variance 0, as its
     ``GCVSplineSet(5, storage)`` builds it, is this spline (GCVSPL's smoothing parameter
     goes to 0 and its natural splines to the interpolant)."""
-    return interpolate.make_interp_spline(t, values, k=DEGREE, bc_type=NATURAL, axis=0)
+    zero = np.zeros(np.shape(values)[1:])  # one condition value per column
+    ends = [(order, zero) for order in NATURAL_ORDERS]
+    return interpolate.make_interp_spline(t, values, k=DEGREE, bc_type=(ends, ends), axis=0)
 
 
 def smoothing_spline(t: np.ndarray, values: np.ndarray) -> interpolate.BSpline:

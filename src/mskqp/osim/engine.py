@@ -15,10 +15,18 @@ Names used below (SI units; angles in rad):
   coordinate in its positive direction; it equals -∂l_MT/∂q where the path is smooth, but
   not where a wrap surface's force is applied (OpenSim applies the tension at the wrap's
   tangent points, and so does every force a muscle exerts in OpenSim).
-- capacity f̂: the active force along the tendon at full activation with a rigid tendon,
-  F0·f_L·f_V·cos α (N), from the muscle's own class (``calcInextensibleTendonActiveFiberForce``).
+- capacity f̂: the active force at full activation with a rigid tendon that OpenSim's
+  StaticOptimization multiplies the activation by (N), from the muscle's own class
+  (``calcInextensibleTendonActiveFiberForce``): F0·f_L·f_V·cos α, along the tendon, for the
+  classes of :data:`TENDON_CLASSES`; F0·f_L·f_V, the fibre's force, for the others
+  (Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle, MeyerFregly2016Muscle).
+- f_L, f_PE: the class's active and passive force-length multipliers at the rigid tendon's
+  normalized fibre length l_M/l0, l_M = √((l_MT − l_s)² + (l0 sin α0)²) (fixed-width
+  pennation, cos α = (l_MT − l_s)/l_M).
 - passive force p: the parallel elastic element's force along the tendon with a rigid tendon,
   F0·f_PE·cos α (N), from the muscle's own passive force-length curve.
+- constraint errors: the largest position, velocity and acceleration errors of the model's
+  constraints (couplers, locked coordinates) in the frame's state (rad or m, per s, per s²).
 - other actuators (CoordinateActuator, PointActuator, TorqueActuator, ...): force = control ×
   optimal force (N or N·m); their arm g about a free coordinate is the generalized force of a
   unit actuation.
@@ -55,11 +63,15 @@ EXTRA = "pip install 'mskqp[opensim]'"
 RIGID_TENDON_CLASSES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle",
                         "Millard2012AccelerationMuscle", "DeGrooteFregly2016Muscle",
                         "MeyerFregly2016Muscle", "RigidTendonMuscle")
+# The classes whose rigid-tendon active force is along the tendon (with cos α); the others'
+# is the fibre's force (measured on OpenSim 4.6: tests/test_osim_engine.py).
+TENDON_CLASSES = ("Thelen2003Muscle", "Millard2012AccelerationMuscle", "RigidTendonMuscle")
 # Muscle classes whose passive force-length multiplier is read with their fiber-length state
 # set to its rigid-tendon value (they expose no curve of their own).
 _FIBER_STATE_PASSIVE = ("Thelen2003Muscle", "Millard2012AccelerationMuscle")
 LOCKED_TOLERANCE = 1e-9  # rad or m: a locked coordinate's motion may vary this much
 STAGES = ("state", "lengths", "moment_arms", "capacity", "actuators", "inverse_dynamics")
+CONSTRAINT_ERRORS = ("position", "velocity", "acceleration")
 
 
 def opensim_module() -> ModuleType:
@@ -138,10 +150,11 @@ class FrameData:
     muscles, k other actuators), in the orders of ``coordinates``, ``muscles``, ``actuators``.
 
     time (F,) s; l_mt (F, m) m; v_mt (F, m) m/s; moment_arm (F, m, d) m or 1;
-    capacity (F, m) N; passive (F, m) N; actuator_arm (F, k, d) generalized force per unit
-    actuator force (m or 1 for point forces, 1 for torques and coordinate actuators);
-    optimal_force (k,) N or N·m; tau (F, d) N·m or N; seconds: wall time of each stage
-    (:data:`STAGES`) over all frames.
+    capacity (F, m) N; passive (F, m) N; f_l, f_pe (F, m) the force-length multipliers (-);
+    actuator_arm (F, k, d) generalized force per unit actuator force (m or 1 for point
+    forces, 1 for torques and coordinate actuators); optimal_force (k,) N or N·m; tau (F, d)
+    N·m or N; constraint_errors (F, 3) in :data:`CONSTRAINT_ERRORS` order; seconds: wall
+    time of each stage (:data:`STAGES`) over all frames.
     """
 
     coordinates: tuple[str, ...]
@@ -156,6 +169,9 @@ class FrameData:
     actuator_arm: np.ndarray
     optimal_force: np.ndarray
     tau: np.ndarray
+    f_l: np.ndarray
+    f_pe: np.ndarray
+    constraint_errors: np.ndarray
     seconds: dict[str, float] = field(default_factory=dict)
 
     def balance(self, passive: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -405,7 +421,7 @@ class OsimModel:
         osim = self._osim
         path = osim.GeometryPath.safeDownCast(mu.getPath())
         if path is None:  # a path without points (e.g. function based): ask its moment arms
-            arms = self._unit_forces(mu.getPath()) @ self._free_basis()
+            arms = self._unit_forces(mu.getPath()) @ self._free_basis()[0]
             return tuple(n for n, r in zip(self.free, arms) if r)
         bodies, coords = set(), set()
         points = path.getPathPointSet()
@@ -508,19 +524,30 @@ class OsimModel:
         self._dependent = dependent
         self._solver = osim.InverseDynamicsSolver(model)
 
-    def _free_basis(self) -> np.ndarray:
+    def _free_basis(self) -> tuple[np.ndarray, np.ndarray | None]:
         """N (nu, d): the speeds of all coordinates per unit speed of each free coordinate
-        (the others' held at 0), from the constraint Jacobian G of the geometry state."""
+        (the others' held at 0), from the constraint Jacobian G of the geometry state; and G
+        (None without constraints)."""
         nu = len(self._coords)
         basis = np.zeros((nu, len(self._free)))
         u_free, u_dep = self._u_index[self._free], self._u_index[self._dependent]
         basis[u_free, np.arange(len(self._free))] = 1.0
-        if self._constrained:
-            g = self._osim.Matrix()
-            self._model.getMatterSubsystem().calcG(self._geometry, g)
-            g = g.to_numpy()
-            basis[u_dep] = -np.linalg.solve(g[:, u_dep], g[:, u_free])
-        return basis
+        if not self._constrained:
+            return basis, None
+        g = self._osim.Matrix()
+        self._matter.calcG(self._geometry, g)
+        g = g.to_numpy()
+        basis[u_dep] = -np.linalg.solve(g[:, u_dep], g[:, u_free])
+        return basis, g
+
+    def _constraint_errors(self, g: np.ndarray, udot: np.ndarray) -> tuple[float, float, float]:
+        """|q error|∞, |u error|∞ of the geometry state and |G u̇ + bias|∞ of ``udot``."""
+        bias = self._osim.Vector()
+        self._matter.calcBiasForAccelerationConstraints(self._geometry, bias)
+        geometry = self._geometry
+        return (float(np.max(np.abs(geometry.getQErr().to_numpy()), initial=0.0)),
+                float(np.max(np.abs(geometry.getUErr().to_numpy()), initial=0.0)),
+                float(np.max(np.abs(g @ udot + bias.to_numpy()), initial=0.0)))
 
     def _unit_forces(self, path) -> np.ndarray:
         """The generalized forces (nu,) of a unit tension along ``path`` in the geometry state
@@ -532,6 +559,23 @@ class OsimModel:
         path.addInEquivalentForces(self._geometry, 1.0, bodies, mobility)
         self._matter.multiplyBySystemJacobianTranspose(self._geometry, bodies, generalized)
         return generalized.to_numpy() + mobility.to_numpy()
+
+    def _active_curves(self) -> list:
+        """Per muscle, f_L as a function of the normalized fibre length: the class's own
+        curve (Thelen2003Muscle exposes none: its published Gaussian with KshapeActive)."""
+        osim, out = self._osim, []
+        for mu, info in zip(self._muscles, self.muscles):
+            if info.kind == "Thelen2003Muscle":
+                width = float(mu.get_KshapeActive())
+                out.append(lambda x, w=width: math.exp(-(x - 1.0) ** 2 / w))
+            elif info.kind.startswith("Millard2012"):
+                out.append(mu.getActiveForceLengthCurve().calcValue)
+            elif info.kind == "RigidTendonMuscle":
+                curve = mu.get_active_force_length_curve()
+                out.append(lambda x, c=curve: c.calcValue(osim.Vector(1, x)))
+            else:  # DeGrooteFregly2016Muscle, MeyerFregly2016Muscle
+                out.append(mu.calcActiveForceLengthMultiplier)
+        return out
 
     def _passive_multiplier(self, i: int, norm_length: float, length: float) -> float:
         """f_PE of muscle i at the normalized fiber length of a rigid tendon."""
@@ -596,6 +640,13 @@ class OsimModel:
                                  f"of model '{self.name}' (or has NaN in it)")
         return out
 
+    def check_motion(self, source: str, names: Sequence[str], q: np.ndarray) -> None:
+        """Raise a one-line :class:`MskqpError` naming ``source`` unless the motion's columns
+        ``names`` with coordinates ``q`` (F, len(names), model units) can drive the model:
+        every column names a coordinate, every free and constrained coordinate is given,
+        every locked one holds still."""
+        self._full(source, names, q, "q")
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The variables' bounds [muscle activations; actuator controls]: min/max control."""
         infos = [*self.muscles, *self.actuators]
@@ -628,8 +679,10 @@ class OsimModel:
                         np.zeros((n_frames, m, d)), np.zeros((n_frames, m)),
                         np.zeros((n_frames, m)), np.zeros((n_frames, k, d)),
                         np.array([x.optimal_force for x in self.actuators]),
-                        np.zeros((n_frames, d)))
+                        np.zeros((n_frames, d)), np.zeros((n_frames, m)), np.zeros((n_frames, m)),
+                        np.zeros((n_frames, len(CONSTRAINT_ERRORS))))
         seconds = dict.fromkeys(STAGES, 0.0)
+        active = self._active_curves()
         height = [mu.getOptimalFiberLength() * math.sin(mu.getPennationAngleAtOptimalFiberLength())
                   for mu in self._muscles]
         params = [(x.max_isometric_force, x.optimal_fiber_length, x.tendon_slack_length)
@@ -643,7 +696,9 @@ class OsimModel:
                 s.setQ(qv)
                 s.setU(uv)
             model.realizeVelocity(geometry)
-            basis = self._free_basis()
+            basis, g = self._free_basis()
+            if g is not None:
+                out.constraint_errors[f] = self._constraint_errors(g, uds[f])
             now = time.perf_counter()
             seconds["state"] += now - clock
             clock = now
@@ -665,10 +720,11 @@ class OsimModel:
                 out.capacity[f, i] = mu.calcInextensibleTendonActiveFiberForce(geometry, 1.0)
                 F0, l0, ls = params[i]
                 along = out.l_mt[f, i] - ls
+                length = math.hypot(along, height[i])
+                out.f_l[f, i] = active[i](length / l0)
                 if along > 0.0:  # a fiber shorter than its width has no force along the tendon
-                    length = math.hypot(along, height[i])
-                    out.passive[f, i] = (F0 * self._passive_multiplier(i, length / l0, length)
-                                         * along / length)
+                    out.f_pe[f, i] = self._passive_multiplier(i, length / l0, length)
+                    out.passive[f, i] = F0 * out.f_pe[f, i] * along / length
             now = time.perf_counter()
             seconds["capacity"] += now - clock
             clock = now

@@ -20,7 +20,7 @@ from .pipeline.prepare import DEFAULT_FORM, prepare
 from .pipeline.result import Result
 from .pipeline.solve import DEFAULT_SOLVER, solve
 from .report.tidy import to_frame
-from .report.writer import write_case as write_report
+from .report.opensim import write_report
 
 __all__ = [
     "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",

@@ -12,14 +12,16 @@ from ..errors import MskqpError
 from ..kinematics.formulations import FORMULATIONS
 from ..model.loader import ANGLE_UNITS
 from ..model.objective import NAMES as OBJECTIVE_NAMES
+from ..model.schema import Case
 from ..motion.processing import METHODS
+from ..osim.case import OsimCase
 from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
 from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
 from ..report.tidy import check_tidy_target, update_tidy
-from ..report.writer import write_case
+from ..report.opensim import write_report
 from . import progress, robustness, summary
 
 OUTPUT_FORMATS = ("report", "tidy")
@@ -40,8 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Solve every frame of one or more cases and write the data "
                                    "report into OUT/<case>/. Exit code 1 if any frame fails "
                                    "certification, 2 for a usage or model error.")
-    p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
-                                "or 'all' for every shipped case")
+    p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5), "
+                                "'all' for every shipped case, or an OpenSim model (.osim) "
+                                "with --motion")
     p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
     add_solver_options(p, None, f"{DEFAULT_SOLVER}; {DEFAULT_INEQUALITY_SOLVER} for minmax")
     add_model_options(p)
@@ -80,13 +83,17 @@ def add_recorded_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--loads", type=Path, metavar="FILE.xml",
                    help="OpenSim ExternalLoads file (with its data file): forces and torques "
                         "on bodies over time")
+    g.add_argument("--actuators", type=Path, metavar="FILE.xml",
+                   help="OpenSim model only: a force set of actuators (CoordinateActuator, "
+                        "PointActuator, ...) added to the model's, as OpenSim's "
+                        "force_set_files")
     g.add_argument("--start", type=float, metavar="T", help="analysis window start, s")
     g.add_argument("--end", type=float, metavar="T", help="analysis window end, s")
 
 
 def recorded_inputs(args: argparse.Namespace) -> dict:
     """The recorded-data options given, as :func:`load_case` keywords."""
-    keys = ("motion", "lowpass", "processing", "angles", "loads", "start", "end")
+    keys = ("motion", "lowpass", "processing", "angles", "loads", "actuators", "start", "end")
     return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
 
 
@@ -98,20 +105,29 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--curves", metavar="NAME",
                    help=f"muscle curve set of every MTU: {', '.join(CURVE_SETS)} (default: "
                         "the model file's)")
-    p.add_argument("--passive", choices=("on", "off"), default="on",
+    p.add_argument("--passive", choices=("on", "off"),
                    help="passive muscle force in the equations and the objective (default: on; "
-                        "off as OpenSim's StaticOptimization)")
-    p.add_argument("--cos-alpha", choices=("on", "off"), default="on",
+                        "off as OpenSim's StaticOptimization, and for OpenSim models)")
+    p.add_argument("--cos-alpha", choices=("on", "off"),
                    help="on: the MTU force is the fibre force times the pennation's cos α "
                         "(default); off: the fibre force along the path, as OpenSim 4.6's "
-                        "StaticOptimization takes a DeGrooteFregly2016Muscle's")
+                        "StaticOptimization takes a DeGrooteFregly2016Muscle's (default for "
+                        "OpenSim models: each muscle class's own)")
 
 
 def model_options(args: argparse.Namespace) -> dict[str, object]:
     """Keyword arguments of :func:`mskqp.solve` from --objective, --curves, --passive and
     --cos-alpha."""
+    def switch(value: str | None) -> bool | None:
+        return None if value is None else value == "on"
+
     return {"objective": args.objective, "curves": args.curves,
-            "passive": args.passive == "on", "cos_alpha": args.cos_alpha == "on"}
+            "passive": switch(args.passive), "cos_alpha": switch(args.cos_alpha)}
+
+
+def case_muscles(case: Case | OsimCase) -> list[str]:
+    """The names of the case's MTUs (an OpenSim model's muscles): their report files'."""
+    return case.muscle_names if isinstance(case, OsimCase) else [m.name for m in case.model.mtus]
 
 
 def case_list(name: str) -> list[str]:
@@ -130,10 +146,12 @@ def run(args: argparse.Namespace) -> int:
     if args.format == "tidy":
         check_tidy_target(args.out, [case.name for case in cases])
     for case in cases:
-        check_target(args.out / case.name, [m.name for m in case.model.mtus], case.model.source)
+        check_target(args.out / case.name, case_muscles(case),
+                     case.source if isinstance(case, OsimCase) else case.model.source)
         solver_chain(case, objective_name(with_curves(case, args.curves), args.objective),
                      args.solver, options["fallback"], options["time_limit"], args.form)
-        note = case.motion.recording.note() if case.motion.recording else None
+        recording = case.recording if isinstance(case, OsimCase) else case.motion.recording
+        note = recording.note() if recording else None
         if note and not args.quiet:
             print(f"mskqp: {note}", file=sys.stderr)
     done = []
@@ -143,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(case.name)
             result = solve(case, solver=args.solver, form=args.form,
                            formulation=args.formulation, **options)
-            done.append((result, write_case(result, args.out)))
+            done.append((result, write_report(result, args.out)))
             bar.update()
     failed = sum(len(r.failures) for r, _ in done)
     if args.format == "tidy":

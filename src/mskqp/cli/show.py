@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 from ..kinematics.fcc import FCCFormulation
 from ..kinematics.topology import muscle_driven, spanned_joints
-from ..pipeline.cases import load_case
+from ..osim.engine import OsimModel
+from ..osim.show import describe as describe_osim
+from ..pipeline.cases import OSIM_SUFFIX, load_case
 from ..model.joint_types import JOINT_TYPES
 from ..model.schema import Analysis, Case
 
@@ -71,10 +74,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("show", help="print a model: bodies, joints, drivers, MTUs",
                        description="Print a model's bodies, joints, drivers, degrees of freedom "
                                    "and MTUs with their parameters and the joints they span.")
-    p.add_argument("case", help="a shipped case name (case1 … case5) or a case file (.toml)")
+    p.add_argument("case", help="a shipped case name (case1 … case5), a case file (.toml) or "
+                                "an OpenSim model (.osim: its coordinates, muscles, actuators "
+                                "and what spans what)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    print(describe(load_case(args.case)))
+    if Path(args.case).suffix.lower() == OSIM_SUFFIX:
+        print(describe_osim(OsimModel(args.case)))
+    else:
+        print(describe(load_case(args.case)))
     return 0

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..report.writer import summary
+from ..report.opensim import report_summary as summary
 
 if TYPE_CHECKING:
     from ..pipeline.result import Result
@@ -29,7 +29,7 @@ def case_table(result: "Result", folder: Path) -> str:
     total = sum(result.timings.values())
     lines = [f"{result.case.name}: {s['frames']} frames, {len(s['failed_frames'])} failed, "
              f"{total:.2f} s -> {folder}"]
-    width = max(4, *map(len, result.mtu_names))
+    width = max([4, *map(len, result.mtu_names)])
     lines.append(f"  {'MTU':<{width}}  peak a  at t [s]")
     for i, name in enumerate(result.mtu_names):
         a = result.a[:, i]

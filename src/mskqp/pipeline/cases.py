@@ -1,14 +1,18 @@
-"""Where a case comes from: a shipped case name, a model file, or a generated chain, and
-the recorded data that drive it (a motion table, loads, the analysis window)."""
+"""Where a case comes from: a shipped case name, a model file, a generated chain or an
+OpenSim model, and the recorded data that drive it (a motion table, loads, the analysis
+window; an OpenSim model's actuators file)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ModelError
+from ..errors import ModelError, MskqpError
 from ..io.data import data_dir
 from ..model import Case, load_case_file
 from ..model.recorded import Inputs, drive
+from ..osim.case import OsimCase, load_osim_case
+
+OSIM_SUFFIX = ".osim"
 
 
 def shipped_cases() -> list[str]:
@@ -16,12 +20,17 @@ def shipped_cases() -> list[str]:
     return sorted(p.stem for p in data_dir("cases").glob("*.toml"))
 
 
-def load_case(name_or_path: str | Path | Case, motion: str | Path | None = None,
+def load_case(name_or_path: str | Path | Case | OsimCase, motion: str | Path | None = None,
               lowpass: float | None = None, loads: str | Path | None = None,
               start: float | None = None, end: float | None = None,
-              processing: str | None = None, angles: str | None = None) -> Case:
-    """A case from a shipped case name (``"case3"``), a path to a case file, or a
-    generated chain (``"chain:bodies=20,mtus=10,seed=1"``, :mod:`.generate`).
+              processing: str | None = None, angles: str | None = None,
+              actuators: str | Path | None = None) -> Case | OsimCase:
+    """A case from a shipped case name (``"case3"``), a path to a case file, a
+    generated chain (``"chain:bodies=20,mtus=10,seed=1"``, :mod:`.generate`), or an
+    OpenSim model (a ``.osim`` file, :func:`mskqp.osim.case.load_osim_case`: its
+    ``motion`` is required, ``actuators`` a force-set file added to its actuators, its
+    coordinates processed as OpenSim's AnalyzeTool does unless ``processing`` says
+    otherwise; docs/opensim.md).
 
     Recorded data (docs/model-format.md, "Recorded motions" in the README):
     ``motion``: a motion file (OpenSim ``.mot``/``.sto``, or ``.csv``) whose columns,
@@ -32,6 +41,20 @@ def load_case(name_or_path: str | Path | Case, motion: str | Path | None = None,
     ``start``/``end``: the analysis window (s). Each given value overrides the model
     file's. Columns that drive nothing are listed in ``case.motion.recording.ignored``.
     """
+    if isinstance(name_or_path, OsimCase):
+        given = [k for k, v in (("motion", motion), ("lowpass", lowpass), ("loads", loads),
+                                ("start", start), ("end", end), ("processing", processing),
+                                ("angles", angles), ("actuators", actuators)) if v is not None]
+        if given:
+            raise MskqpError(f"{given[0]}: an OpenSim model's case is loaded with its "
+                             f"inputs: load_case('{name_or_path.source}', {given[0]}=...)")
+        return name_or_path
+    if not isinstance(name_or_path, Case) and Path(name_or_path).suffix.lower() == OSIM_SUFFIX:
+        return load_osim_case(name_or_path, motion, lowpass, loads, actuators, start, end,
+                              processing, angles)
+    if actuators is not None:
+        raise MskqpError(f"actuators: an actuators file applies to OpenSim models (.osim); "
+                         f"{name_or_path} is an mskqp model: give its reserves with --reserves")
     inputs = Inputs(Path(motion) if motion is not None else None, lowpass, processing, angles,
                     Path(loads) if loads is not None else None, start, end)
     if isinstance(name_or_path, Case):

@@ -18,11 +18,11 @@ per-frame view (:meth:`Checks.frame`). Checks, each against a tolerance of
                the true problem: its gradient ∇f(x) in place of P x + q, and x·∇f(x) in
                place of xᵀP x + qᵀx in the gap (the gap of the problem linearised at x)
   activation   the distance to the exact optimum of the frame's reduced problem, the one
-               posed (:meth:`~mskqp.problem.base.Problem.exact_optimum`): for answers that come verified (the exact backend) to a
-               QP with equalities and bounds only, a rigorous a-posteriori bound
-               (:mod:`mskqp.qp.bound`); for every other answer max |a - a_opt|, with a_opt
-               the optimum solved exactly on the active set the answer suggests and
-               verified by its KKT conditions (:mod:`mskqp.qp.exact`,
+               posed (:meth:`~mskqp.problem.base.Problem.exact_optimum`): for answers that
+               come verified (the exact backend) to a QP with equalities and bounds only,
+               a rigorous a-posteriori bound (:mod:`mskqp.qp.bound`); for every other
+               answer max |a - a_opt|, with a_opt the optimum solved exactly on the active
+               set the answer suggests and verified by its KKT conditions (:mod:`mskqp.qp.exact`,
                :mod:`mskqp.qp.separable`). Residuals alone cannot bound the activation
                error near a bound whose multiplier is small; this can.
 The verified optimum of each frame ([a; u; t] of the reduced problem) is kept: it is what

@@ -14,26 +14,30 @@ import numpy as np
 from ..backends import FrameSolver, SolverSpec
 from ..model import Case
 from ..problem.objectives import adds_inequalities
-from ..problem.static_optimization import StaticOptimization
+from ..osim.case import OsimCase
+from ..osim.problem import OsimProblem
+from ..problem.base import Problem
 from .cases import load_case
 from .certify import Tolerances
 from .chain import ChainRun, SolverChain
 from .diagnose import Infeasibility, diagnose_frame
 from .prepare import DEFAULT_FORM, objective_name, prepare, with_curves
+from .osim_result import OsimResult
 from .result import Result
 from .threads import single_threaded
 
 DEFAULT_SOLVER = "exact"
+OSIM_FORMULATION = "opensim"  # an OpenSim model's mechanics: OpenSim's own (Simbody)
 # the default for an objective with inequality rows (minmax), which the exact backend lacks
 DEFAULT_INEQUALITY_SOLVER = "clarabel/native:tight"
 
 
-def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
+def solve(case: Case | OsimCase | str | Path, solver: str | FrameSolver | None = None,
           form: str = DEFAULT_FORM, formulation: str = "fcc", lambda_star: str = "bound",
           tolerances: Tolerances | None = None, reserves: float | None = None,
           fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
           polish: bool = True, objective: str | None = None, curves: str | None = None,
-          passive: bool = True, cos_alpha: bool = True) -> Result:
+          passive: bool | None = None, cos_alpha: bool | None = None) -> Result:
     """Muscle activations and forces of every frame of ``case``, each frame certified.
 
     ``solver``: ``backend[/path][:profile]`` (default :data:`DEFAULT_SOLVER`, and
@@ -53,11 +57,15 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
     backend's own answer.
     ``objective``: what to minimise — ``stress``, ``activation``, ``activation:P`` or
     ``minmax`` (:mod:`mskqp.problem.objectives`; None: the model's own, ``stress`` unless
-    its file says otherwise); ``curves``: a curve set for every MTU (``silva2003``,
-    ``degroote2016``, ``thelen2003``; None: the model's); ``passive`` False drops the
-    passive muscle force from the equations and the objective; ``cos_alpha`` False takes
-    the fibre force along the path without the pennation's cos α (as OpenSim 4.6's
-    StaticOptimization takes a DeGrooteFregly2016Muscle's).
+    its file says otherwise, ``activation`` for an OpenSim model); ``curves``: a curve set
+    for every MTU (``silva2003``, ``degroote2016``, ``thelen2003``; None: the model's);
+    ``passive`` False drops the passive muscle force from the equations and the objective;
+    ``cos_alpha`` False takes the fibre force along the path without the pennation's cos α
+    (as OpenSim 4.6's StaticOptimization takes a DeGrooteFregly2016Muscle's). None: the
+    model's default, on for mskqp's models; for an OpenSim model (a case
+    :func:`load_case` made of a ``.osim`` file) OpenSim's StaticOptimization's: no passive
+    force, each muscle class's own force (:mod:`mskqp.osim.problem`), and ``form``,
+    ``formulation`` and ``lambda_star`` keep their defaults.
     Frames that fail a check are kept and listed in ``Result.failures``; frames the
     muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
@@ -76,13 +84,15 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
         timings = {"kinematics_s": prepared - start,
                    "optimization_s": time.perf_counter() - prepared}
         primary = chain.solvers[0]
+        if isinstance(problem, OsimProblem):
+            formulation = OSIM_FORMULATION
         return _result(problem, run, polish, SolverSpec(primary.backend, primary.path,
                                                         primary.profile),
                        primary.options, formulation, tol, timings, infeasible,
                        tuple(chain.labels[1:]), chain.time_limit)
 
 
-def solver_chain(case: Case, objective: str, solver: str | FrameSolver | None = None,
+def solver_chain(case: Case | OsimCase, objective: str, solver: str | FrameSolver | None = None,
                  fallback: Sequence[str | FrameSolver] = (), time_limit: float | None = None,
                  form: str = DEFAULT_FORM) -> SolverChain:
     """The solver chain :func:`solve` runs for ``case`` and its objective (its name),
@@ -96,7 +106,7 @@ def solver_chain(case: Case, objective: str, solver: str | FrameSolver | None = 
     return chain
 
 
-def _diagnose(problem: StaticOptimization, run: ChainRun,
+def _diagnose(problem: Problem, run: ChainRun,
               tol: Tolerances) -> tuple[Infeasibility, ...]:
     """Diagnose every failed frame (without reserves, which make every frame feasible);
     the diagnosis leads the frame's reasons."""
@@ -111,7 +121,7 @@ def _diagnose(problem: StaticOptimization, run: ChainRun,
     return tuple(out)
 
 
-def _result(problem: StaticOptimization, run: ChainRun, polish: bool, spec: SolverSpec,
+def _result(problem: Problem, run: ChainRun, polish: bool, spec: SolverSpec,
             options: dict, formulation: str, tol: Tolerances, timings: dict[str, float],
             infeasible: tuple[Infeasibility, ...], fallback: tuple[str, ...],
             time_limit: float | None) -> Result:
@@ -130,5 +140,6 @@ def _result(problem: StaticOptimization, run: ChainRun, polish: bool, spec: Solv
             np.isfinite(lam_solver).all(axis=1)[:, None], lam_solver, derived)
         multipliers = np.where(ok[:, None], multipliers, np.nan)
     objective = problem.objective.value(problem.muscles, a_solver)
-    return Result(problem, formulation, spec, dict(options), fallback, time_limit, tol, timings,
+    kind = OsimResult if isinstance(problem, OsimProblem) else Result
+    return kind(problem, formulation, spec, dict(options), fallback, time_limit, tol, timings,
                   ok, a, tau, multipliers, run, objective, infeasible, polish)

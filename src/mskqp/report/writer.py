@@ -70,15 +70,11 @@ def _fmt(value: float) -> str:
 def provenance(result: "Result") -> list[str]:
     """Header lines shared by every file of a case (without the leading '# ')."""
     case = result.case
-    ok = int(result.certified.sum())
     return [
         f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
         f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
         *recorded_data(case),
-        f"solver: {result.spec} ({result.solver_version()}); options: "
-        + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
-        f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
-        + (f"{result.time_limit:g} s" if result.time_limit is not None else "none"),
+        *solver_lines(result),
         f"form: {result.form}; formulation: {result.formulation}; "
         f"lambda_star: {result.problem.lambda_star}"
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
@@ -87,10 +83,25 @@ def provenance(result: "Result") -> list[str]:
         + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
            f"{', '.join(result.reserve_names)}" if result.problem.nr else "none")
         + "".join(f"; {key}: {value}" for key, value in settings(result).items()),
-        f"certified frames: {ok} of {len(result.t)}; tolerances: "
-        + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
-        + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
+        certified_line(result),
     ]
+
+
+def solver_lines(result: "Result") -> list[str]:
+    """Header lines naming the solver, its options, the fallback chain and time limit."""
+    return [
+        f"solver: {result.spec} ({result.solver_version()}); options: "
+        + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
+        f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
+        + (f"{result.time_limit:g} s" if result.time_limit is not None else "none"),
+    ]
+
+
+def certified_line(result: "Result") -> str:
+    """The header line counting the certified frames, with the tolerances."""
+    return (f"certified frames: {int(result.certified.sum())} of {len(result.t)}; tolerances: "
+            + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
+            + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"))
 
 
 def recorded_data(case: "Case") -> list[str]:
@@ -212,18 +223,52 @@ def reserve_table(result: "Result") -> tuple[list[tuple[str, str]], np.ndarray]:
 
 def summary(result: "Result") -> dict[str, Any]:
     """The case's summary document (also written as ``summary.json``)."""
-    kin = result.kinematic_violation
     flags = result.reserve_flags()
-
-    def num(v: float) -> float | None:
-        return v if math.isfinite(v) else None
-
     return {
         "mskqp_version": __version__,
         "case": result.case.name,
         "description": result.case.model.description,
         "model_file": str(result.case.model.source) if result.case.model.source else None,
         **recorded_summary(result.case),
+        **run_summary(result),
+        "reserves": None if not result.problem.nr else {
+            "weight_per_Nm2": result.problem.reserves.weight,
+            "coordinates": flags,
+            "non_negligible": any(f["non_negligible"] for f in flags.values()),
+        },
+        **({"settings": settings(result)} if settings(result) else {}),
+        "form": result.form,
+        "formulation": result.formulation,
+        "lambda_star": result.problem.lambda_star,
+        "tolerances": vars(result.tolerances),
+        "peak_activation": {k: _num(v) for k, v in result.peak_activation().items()},
+        "max": {  # of the reported answer; the backends' own residuals: optimization.txt
+            "eom_residual_N": _num(_nanmax(result.eom_residual)),
+            "abs_lambda_star_Nm": _num(_nanmax(np.abs(result.lambda_star))),
+            "bound_violation": _num(_nanmax(np.maximum(-result.a, result.a - 1.0).clip(0.0))),
+            **kinematic_maxima(result),
+        },
+        "answer": _answer(result),
+        "run_record": OPTIMIZATION,
+        "files": report_files(result),
+    }
+
+
+def _num(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
+def kinematic_maxima(result: "Result") -> dict[str, float]:
+    """The largest kinematic errors over frames (summary's ``max``)."""
+    kin = result.kinematic_violation
+    return {"kinematic_position": float(kin[:, 0].max()),
+            "kinematic_velocity": float(kin[:, 1].max()),
+            "kinematic_acceleration": float(kin[:, 2].max())}
+
+
+def run_summary(result: "Result") -> dict[str, Any]:
+    """The summary's frames, failures, diagnosis and solver: what every run has."""
+    return {
         "frames": len(result.t),
         "certified_frames": int(result.certified.sum()),
         "ok": result.ok,
@@ -244,28 +289,6 @@ def summary(result: "Result") -> dict[str, Any]:
                    "frames_by_solver": result.frames_by_solver(),
                    "frames_after_rejection": sum(1 for m in result.metrics
                                                  if m.rejected and m.check.ok)},
-        "reserves": None if not result.problem.nr else {
-            "weight_per_Nm2": result.problem.reserves.weight,
-            "coordinates": flags,
-            "non_negligible": any(f["non_negligible"] for f in flags.values()),
-        },
-        **({"settings": settings(result)} if settings(result) else {}),
-        "form": result.form,
-        "formulation": result.formulation,
-        "lambda_star": result.problem.lambda_star,
-        "tolerances": vars(result.tolerances),
-        "peak_activation": {k: num(v) for k, v in result.peak_activation().items()},
-        "max": {  # of the reported answer; the backends' own residuals: optimization.txt
-            "eom_residual_N": num(_nanmax(result.eom_residual)),
-            "abs_lambda_star_Nm": num(_nanmax(np.abs(result.lambda_star))),
-            "bound_violation": num(_nanmax(np.maximum(-result.a, result.a - 1.0).clip(0.0))),
-            "kinematic_position": float(kin[:, 0].max()),
-            "kinematic_velocity": float(kin[:, 1].max()),
-            "kinematic_acceleration": float(kin[:, 2].max()),
-        },
-        "answer": _answer(result),
-        "run_record": OPTIMIZATION,
-        "files": report_files(result),
     }
 
 

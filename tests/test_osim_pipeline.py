@@ -9,6 +9,7 @@ the command line's report, and its refusals of bad input."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -223,3 +224,29 @@ def test_the_readme_recipe_runs_as_written(osim, tmp_path, capsys, monkeypatch):
     summary = json.loads((out / "arm26" / "summary.json").read_text())
     assert summary["ok"] and summary["frames"] == 121
     assert summary["settings"]["objective"] == "activation"  # OpenSim's, by default
+
+
+def test_a_weak_model_is_diagnosed_by_coordinate(osim, tmp_path):
+    """arm26 with 5 % of its muscles' strength cannot raise the shoulder: the diagnosis names
+    r_shoulder_elev, and the moment it needs is OpenSim's inverse dynamics."""
+    text = ARM26.read_text()
+    weak = tmp_path / "weak.osim"
+    weak.write_text(re.sub(r"<max_isometric_force>([^<]+)</max_isometric_force>",
+                           lambda m: f"<max_isometric_force>{float(m[1]) * 0.05!r}"
+                           "</max_isometric_force>", text))
+    result = mskqp.solve(mskqp.load_case(weak, motion=ARM26_IK, lowpass=6))
+    assert result.infeasible and len(result.failures) == len(result.infeasible)
+    tau, free = result.problem.data.tau, list(result.problem.data.coordinates)
+    for d in result.infeasible:
+        assert d.shortfalls[0].coordinate == "r_shoulder_elev"
+        for s in d.shortfalls:  # the moment needed is OpenSim's (no passive force)
+            assert s.required == pytest.approx(tau[d.frame, free.index(s.coordinate)],
+                                               abs=1e-12)
+            assert s.missing != 0.0
+    assert np.all(np.isnan(result.a[[d.frame for d in result.infeasible]]))
+    # with reserves every frame is certified, and the shoulder's reserve covers the shortfall
+    helped = mskqp.solve(mskqp.load_case(weak, motion=ARM26_IK, lowpass=6), reserves=1e4)
+    assert helped.ok and helped.reserve_names[-2:] == ("reserve_r_shoulder_elev",
+                                                       "reserve_r_elbow_flex")
+    worst = max(result.infeasible, key=lambda d: d.shortfalls[0].missing)
+    assert helped.reserves[worst.frame, 0] >= worst.shortfalls[0].missing - 1e-3

@@ -3,9 +3,10 @@
     python bench/osim_speed.py [--repeats N]
 
 OpenSim: an AnalyzeTool with a StaticOptimization as its tutorial sets it up (model force
-set, activation exponent 2, muscle physiology, low-pass 6 Hz, convergence 1e-6), from a
-setup file; timed: ``tool.run()`` (the tool made from the setup file, which loads the model,
-outside the clock; and with it). mskqp, warm process (one untimed run first): the library's
+set, activation exponent 2, muscle physiology, low-pass 6 Hz, convergence 1e-6, output
+precision 16), from a setup file, as the parity tests set it up (tests/osim_reference.py);
+timed: ``tool.run()`` (the tool made from the setup file, which loads the model, outside
+the clock; and with it). mskqp, warm process (one untimed run first): the library's
 ``load_case`` + ``solve`` (``--objective activation --lowpass 6``), with the breakdown of
 where the time goes, and ``write_report`` apart. Each figure is the median of N repeats.
 Not a pass/fail test: the machine's load changes the numbers; the ratio is what to read.
@@ -14,8 +15,8 @@ Not a pass/fail test: the machine's load changes the numbers; the ratio is what 
 from __future__ import annotations
 
 import argparse
-import shutil
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,40 +25,16 @@ import numpy as np
 
 import mskqp
 from mskqp.osim.engine import STAGES, opensim_module
+from mskqp.pipeline.certify import Tolerances
 from mskqp.pipeline.prepare import prepare
 from mskqp.pipeline.solve import solver_chain
-from mskqp.pipeline.certify import Tolerances
 
 ROOT = Path(__file__).parents[1]
+sys.path.insert(0, str(ROOT / "tests"))  # OpenSim's run, set up as the parity tests set it up
+from osim_reference import static_optimization_setup  # noqa: E402
 MODEL = ROOT / "tests" / "data" / "opensim-models" / "arm26" / "arm26.osim"
 MOTION = MODEL.with_name("arm26_InverseKinematics.mot")
 LOWPASS = 6.0
-
-
-def opensim_setup(osim, folder: Path) -> Path:
-    """The AnalyzeTool setup file of OpenSim's StaticOptimization of arm26 in ``folder``."""
-    for path in (MODEL, MOTION):
-        shutil.copy(path, folder)
-    tool = osim.AnalyzeTool()
-    tool.setName(MODEL.stem)
-    tool.setModelFilename(MODEL.name)
-    tool.setCoordinatesFileName(MOTION.name)
-    tool.setLowpassCutoffFrequency(LOWPASS)
-    storage = osim.Storage(str(MOTION))
-    tool.setInitialTime(storage.getFirstTime())
-    tool.setFinalTime(storage.getLastTime())
-    tool.setResultsDir("results")
-    so = osim.StaticOptimization()
-    so.setUseModelForceSet(True)
-    so.setActivationExponent(2)
-    so.setUseMusclePhysiology(True)
-    so.setConvergenceCriterion(1e-6)
-    so.setStartTime(storage.getFirstTime())
-    so.setEndTime(storage.getLastTime())
-    tool.updAnalysisSet().cloneAndAppend(so)
-    setup = folder / "setup.xml"
-    tool.printToXML(str(setup))
-    return setup
 
 
 def time_opensim(osim, setup: Path) -> tuple[float, float]:
@@ -115,7 +92,7 @@ def main() -> None:
     osim.Logger.setLevelString("error")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        setup = opensim_setup(osim, folder)
+        setup = static_optimization_setup(osim, folder, MODEL, MOTION, LOWPASS, states=False)
         time_opensim(osim, setup)  # warm: OpenSim's libraries and the file cache
         runs = [time_opensim(osim, setup) for _ in range(args.repeats)]
         time_mskqp(folder / "mskqp")  # warm process

@@ -29,15 +29,14 @@ def storage_arrays(storage) -> tuple[np.ndarray, list[str], np.ndarray]:
     return time_s, labels, data
 
 
-def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpass: float,
-                            **files) -> dict:
-    """OpenSim's AnalyzeTool with a StaticOptimization as its tutorial sets it up (model force
-    set, activation exponent 2, muscle physiology, the coordinates low-pass filtered,
-    convergence 1e-6), from a setup file as the GUI and ``opensim-cmd`` run it. Returns its
-    activations and forces at its time stamps, the states it analysed (q, u) and the
-    accelerations its constraints target: the time derivative of the quintic GCV splines
-    through those states (StaticOptimization::begin makes GCVSplineSet(5, states) and
-    constructStorage(1)), here made by the same OpenSim classes."""
+def static_optimization_setup(osim, folder: Path, model: Path, motion: Path, lowpass: float,
+                              states: bool = True, **files) -> Path:
+    """The setup file, in ``folder`` with copies of the files it names, of OpenSim's
+    AnalyzeTool with a StaticOptimization as its tutorial sets it up (model force set,
+    activation exponent 2, muscle physiology, the coordinates low-pass filtered at
+    ``lowpass`` Hz, convergence 1e-6) over the motion's time range; ``files``:
+    ``actuators`` (a force set file) and ``loads`` (ExternalLoads); ``states``: with a
+    StatesReporter of the states it analyses."""
     for path in (model, motion, *files.values()):
         shutil.copy(path, folder)
     tool = osim.AnalyzeTool()
@@ -64,13 +63,26 @@ def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpa
     so.setStartTime(storage.getFirstTime())
     so.setEndTime(storage.getLastTime())
     tool.updAnalysisSet().cloneAndAppend(so)
-    reporter = osim.StatesReporter()
-    reporter.setInDegrees(False)
-    reporter.setStartTime(storage.getFirstTime())
-    reporter.setEndTime(storage.getLastTime())
-    tool.updAnalysisSet().cloneAndAppend(reporter)
+    if states:
+        reporter = osim.StatesReporter()
+        reporter.setInDegrees(False)
+        reporter.setStartTime(storage.getFirstTime())
+        reporter.setEndTime(storage.getLastTime())
+        tool.updAnalysisSet().cloneAndAppend(reporter)
     setup = folder / "setup.xml"
     tool.printToXML(str(setup))
+    return setup
+
+
+def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpass: float,
+                            **files) -> dict:
+    """OpenSim's StaticOptimization (:func:`static_optimization_setup`) from its setup file,
+    as the GUI and ``opensim-cmd`` run it. Returns its activations and forces at its time
+    stamps, the states it analysed (q, u) and the accelerations its constraints target: the
+    time derivative of the quintic GCV splines through those states
+    (StaticOptimization::begin makes GCVSplineSet(5, states) and constructStorage(1)), here
+    made by the same OpenSim classes."""
+    setup = static_optimization_setup(osim, folder, model, motion, lowpass, **files)
     run = osim.AnalyzeTool(str(setup), True)
     assert run.run()
     done = osim.StaticOptimization.safeDownCast(
@@ -134,3 +146,30 @@ def exact_reference(model: OsimModel, frames, activation: np.ndarray) -> dict:
                          np.array([d[1] for d in duals]))
     return {"x": np.array(x), "X": X, "y": y, "error_bound": bounds,
             **{k: np.array([r[k] for r in kkt]) for k in ("primal", "dual", "gap")}}
+
+
+def opensim_geometry(osim, path: Path, names, q, u, time_s=None, **files):
+    """l_MT, v_MT, computeMomentArm and calcInextensibleTendonActiveFiberForce from a model
+    posed coordinate by coordinate (OpenSim's own calls, no mskqp code)."""
+    model = osim.Model(str(path))
+    for force in files.get("forces", ()):
+        model.addForce(force)
+    state = model.initSystem()
+    coords = [model.getCoordinateSet().get(n) for n in names]
+    muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
+    n = len(q)
+    out = {k: np.zeros((n, len(muscles))) for k in ("l_mt", "v_mt", "capacity")}
+    out["moment_arm"] = np.zeros((n, len(muscles), len(coords)))
+    for f in range(n):
+        state.setTime(0.0 if time_s is None else float(time_s[f]))
+        for c, value, speed in zip(coords, q[f], u[f]):
+            c.setValue(state, float(value), False)
+            c.setSpeedValue(state, float(speed))
+        model.realizeVelocity(state)
+        for i, mu in enumerate(muscles):
+            out["l_mt"][f, i] = mu.getLength(state)
+            out["v_mt"][f, i] = mu.getLengtheningSpeed(state)
+            out["capacity"][f, i] = mu.calcInextensibleTendonActiveFiberForce(state, 1.0)
+            for d, c in enumerate(coords):
+                out["moment_arm"][f, i, d] = mu.computeMomentArm(state, c)
+    return out

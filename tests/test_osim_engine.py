@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from osim_reference import exact_reference, opensim_kinematics, run_static_optimization
+from osim_reference import (exact_reference, opensim_geometry, opensim_kinematics,
+                             run_static_optimization)
 from support import opensim_or_skip
 
 from mskqp.errors import MskqpError
@@ -44,33 +45,6 @@ def sampled_poses(model: OsimModel, n: int, seed: int) -> tuple[np.ndarray, np.n
     free = [c for c in model.coordinates if c.status == "free"]
     lo, hi = np.array([c.range for c in free]).T
     return rng.uniform(lo, hi, (n, len(free))), rng.normal(0.0, 2.0, (n, len(free)))
-
-
-def opensim_geometry(osim, path: Path, names, q, u, time_s=None, **files):
-    """l_MT, v_MT, computeMomentArm and calcInextensibleTendonActiveFiberForce from a model
-    posed coordinate by coordinate (OpenSim's own calls, no mskqp code)."""
-    model = osim.Model(str(path))
-    for force in files.get("forces", ()):
-        model.addForce(force)
-    state = model.initSystem()
-    coords = [model.getCoordinateSet().get(n) for n in names]
-    muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
-    n = len(q)
-    out = {k: np.zeros((n, len(muscles))) for k in ("l_mt", "v_mt", "capacity")}
-    out["moment_arm"] = np.zeros((n, len(muscles), len(coords)))
-    for f in range(n):
-        state.setTime(0.0 if time_s is None else float(time_s[f]))
-        for c, value, speed in zip(coords, q[f], u[f]):
-            c.setValue(state, float(value), False)
-            c.setSpeedValue(state, float(speed))
-        model.realizeVelocity(state)
-        for i, mu in enumerate(muscles):
-            out["l_mt"][f, i] = mu.getLength(state)
-            out["v_mt"][f, i] = mu.getLengtheningSpeed(state)
-            out["capacity"][f, i] = mu.calcInextensibleTendonActiveFiberForce(state, 1.0)
-            for d, c in enumerate(coords):
-                out["moment_arm"][f, i, d] = mu.computeMomentArm(state, c)
-    return out
 
 
 # ----- the model's description -----------------------------------------------------------

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from osim_reference import exact_reference, opensim_kinematics, run_static_optimization
+from osim_reference import (exact_reference, opensim_geometry, opensim_kinematics,
+                             run_static_optimization)
 from support import opensim_or_skip
 
 import mskqp
@@ -250,3 +251,24 @@ def test_a_weak_model_is_diagnosed_by_coordinate(osim, tmp_path):
                                                        "reserve_r_elbow_flex")
     worst = max(result.infeasible, key=lambda d: d.shortfalls[0].missing)
     assert helped.reserves[worst.frame, 0] >= worst.shortfalls[0].missing - 1e-3
+
+
+@pytest.mark.parametrize("model, motion, files", [
+    (ARM26, ARM26_IK, {}), (LEG / "leg.osim", LEG / "leg_motion.mot", LEG_FILES)])
+def test_lengths_and_moment_arms_of_sampled_frames_are_opensims(osim, tmp_path, model, motion,
+                                                                files):
+    """The report's l_MT and moment arms at frames of the processed motion: OpenSim's
+    getLength and computeMomentArm at the same coordinates, to 1e-9."""
+    result = solved(model, motion, **files)
+    case = result.case
+    frames = np.linspace(0, len(result.t) - 1, 7).astype(int)
+    q, u, _ = case.kinematics()
+    ref = opensim_geometry(osim, model, list(case.coordinates), q[frames], u[frames],
+                           result.t[frames])
+    free = [list(case.coordinates).index(n) for n in result.driver_names]
+    assert np.max(np.abs(result.muscles.l_mt[frames] - ref["l_mt"])) <= 1e-9
+    assert np.max(np.abs(result.moment_arms[frames] - ref["moment_arm"][:, :, free])) <= 1e-9
+    # the reported table holds the same numbers, to its 15 significant digits
+    table = np.loadtxt(mskqp.write_report(result, tmp_path) / "moment_arms.txt")
+    assert np.allclose(table[:, 1:], result.moment_arms.reshape(len(result.t), -1),
+                       rtol=1e-14, atol=1e-17)

@@ -34,10 +34,9 @@ from ..pipeline.result import Result
 from .folder import SUMMARY, staged
 from .loads import JOINT_MOMENTS, MOMENT_ARMS, TABLES
 from .storage import storage_names
-from .writer import (OPTIMIZATION, _answer, _header, _nanmax, _num, _rows_text, _table_text,
-                     certified_line, kinematic_maxima, mtu_tables, optimization_columns,
-                     optimization_rows, run_record, run_summary, solver_lines, summary,
-                     write_case)
+from .writer import (OPTIMIZATION, _answer, _header, _nanmax, _num, _table_text,
+                     certified_line, kinematic_maxima, run_summary, solver_lines, summary,
+                     write_case, write_mtu_files)
 
 ACTUATORS = f"{ACTUATORS_FILE}.txt"
 STORAGE_KINDS = ("activation", "force", "coordinates")
@@ -159,13 +158,7 @@ def write_osim_case(result: OsimResult, directory: str | Path) -> Path:
     head = provenance(result)
     files = storage_names(result.case.name)
     with staged(out) as stage:
-        columns, tables = mtu_tables(result)
-        for name, rows in zip(result.mtu_names, tables):
-            atomic_write(stage / f"{name}.txt",
-                         _header(head + [f"muscle {name}"], columns) + _table_text(rows))
-        atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
-                                                   optimization_columns(result))
-                     + _rows_text(optimization_rows(result)))
+        write_mtu_files(result, stage, head, "muscle")
         if result.problem.nr:
             columns, rows = actuator_table(result)
             atomic_write(stage / ACTUATORS, _header(

@@ -308,19 +308,25 @@ def report_files(result: "Result") -> list[str]:
                   + ([RESERVES] if result.problem.nr else []))
 
 
+def write_mtu_files(result: "Result", folder: Path, head: list[str], kind: str = "MTU") -> None:
+    """Write every MTU's file (its header naming it ``kind name``) and ``optimization.txt``
+    of ``result`` into ``folder``, under the header lines ``head``."""
+    columns, tables = mtu_tables(result)
+    for name, rows in zip(result.mtu_names, tables):
+        atomic_write(folder / f"{name}.txt",
+                     _header(head + [f"{kind} {name}"], columns) + _table_text(rows))
+    atomic_write(folder / OPTIMIZATION, _header(head + run_record(result),
+                                                optimization_columns(result))
+                 + _rows_text(optimization_rows(result)))
+
+
 def write_case(result: "Result", directory: str | Path) -> Path:
     """Write the whole data report of ``result`` into ``directory/<case>/``, replacing an
     earlier report of mskqp's there as a whole (:mod:`.folder`); returns that folder."""
     out = Path(directory) / result.case.name
     head = provenance(result)
     with staged(out) as stage:
-        columns, tables = mtu_tables(result)
-        for name, rows in zip(result.mtu_names, tables):
-            atomic_write(stage / f"{name}.txt",
-                         _header(head + [f"MTU {name}"], columns) + _table_text(rows))
-        atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
-                                                   optimization_columns(result))
-                     + _rows_text(optimization_rows(result)))
+        write_mtu_files(result, stage, head)
         if result.problem.nr:
             columns, rows = reserve_table(result)
             atomic_write(stage / RESERVES, _header(

@@ -87,6 +87,10 @@ def test_arm26_activations_are_opensims(osim, arm26_reference):
     # every frame certified from the returned vectors, to the exact optimum of mskqp's problem
     assert result.max_metric("activation_error") <= 1e-9
     assert result.max_metric("eom_residual") <= 1e-8
+    # the tidy table holds the same activations
+    tidy = mskqp.to_frame(result)
+    rows = tidy[(tidy["quantity"] == "a") & (tidy["mtu"] == "BIClong")]
+    assert np.array_equal(rows["value"].to_numpy(), result.a[:, result.mtu_names.index("BIClong")])
 
 
 def test_leg_with_actuators_and_loads_is_opensims(osim, leg_reference):

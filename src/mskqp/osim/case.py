@@ -64,7 +64,7 @@ class OsimCase:
 
     @property
     def description(self) -> str:
-        return f"OpenSim model '{self.model.name}'"
+        return self.model.description
 
     @property
     def muscle_names(self) -> list[str]:

@@ -220,6 +220,16 @@ class OsimModel:
         self.name: str = self._model.getName()
         self._describe()
 
+    @property
+    def description(self) -> str:
+        """One line naming the model, as a case's description."""
+        return f"OpenSim model '{self.name}'"
+
+    @property
+    def source(self) -> Path:
+        """The model file."""
+        return self.path
+
     # ----- loading and description --------------------------------------------------------
 
     def _load(self, osim: ModuleType, actuators: str | Path | None, loads: str | Path | None):

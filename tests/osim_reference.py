@@ -30,13 +30,15 @@ def storage_arrays(storage) -> tuple[np.ndarray, list[str], np.ndarray]:
 
 
 def static_optimization_setup(osim, folder: Path, model: Path, motion: Path, lowpass: float,
-                              states: bool = True, **files) -> Path:
+                              states: bool = True, window: tuple[float, float] | None = None,
+                              **files) -> Path:
     """The setup file, in ``folder`` with copies of the files it names, of OpenSim's
     AnalyzeTool with a StaticOptimization as its tutorial sets it up (model force set,
     activation exponent 2, muscle physiology, the coordinates low-pass filtered at
     ``lowpass`` Hz, convergence 1e-6) over the motion's time range; ``files``:
     ``actuators`` (a force set file) and ``loads`` (ExternalLoads); ``states``: with a
-    StatesReporter of the states it analyses."""
+    StatesReporter of the states it analyses; ``window``: (start, end) s in place of the
+    motion's time range."""
     for path in (model, motion, *files.values()):
         shutil.copy(path, folder)
     tool = osim.AnalyzeTool()
@@ -51,8 +53,9 @@ def static_optimization_setup(osim, folder: Path, model: Path, motion: Path, low
     if "loads" in files:
         tool.setExternalLoadsFileName(files["loads"].name)
     storage = osim.Storage(str(motion))
-    tool.setInitialTime(storage.getFirstTime())
-    tool.setFinalTime(storage.getLastTime())
+    start, end = window or (storage.getFirstTime(), storage.getLastTime())
+    tool.setInitialTime(start)
+    tool.setFinalTime(end)
     tool.setResultsDir("results")
     tool.setOutputPrecision(16)
     so = osim.StaticOptimization()
@@ -60,14 +63,14 @@ def static_optimization_setup(osim, folder: Path, model: Path, motion: Path, low
     so.setActivationExponent(2)
     so.setUseMusclePhysiology(True)
     so.setConvergenceCriterion(1e-6)
-    so.setStartTime(storage.getFirstTime())
-    so.setEndTime(storage.getLastTime())
+    so.setStartTime(start)
+    so.setEndTime(end)
     tool.updAnalysisSet().cloneAndAppend(so)
     if states:
         reporter = osim.StatesReporter()
         reporter.setInDegrees(False)
-        reporter.setStartTime(storage.getFirstTime())
-        reporter.setEndTime(storage.getLastTime())
+        reporter.setStartTime(start)
+        reporter.setEndTime(end)
         tool.updAnalysisSet().cloneAndAppend(reporter)
     setup = folder / "setup.xml"
     tool.printToXML(str(setup))
@@ -75,14 +78,15 @@ def static_optimization_setup(osim, folder: Path, model: Path, motion: Path, low
 
 
 def run_static_optimization(osim, folder: Path, model: Path, motion: Path, lowpass: float,
-                            **files) -> dict:
+                            window: tuple[float, float] | None = None, **files) -> dict:
     """OpenSim's StaticOptimization (:func:`static_optimization_setup`) from its setup file,
     as the GUI and ``opensim-cmd`` run it. Returns its activations and forces at its time
     stamps, the states it analysed (q, u) and the accelerations its constraints target: the
     time derivative of the quintic GCV splines through those states
     (StaticOptimization::begin makes GCVSplineSet(5, states) and constructStorage(1)), here
     made by the same OpenSim classes."""
-    setup = static_optimization_setup(osim, folder, model, motion, lowpass, **files)
+    setup = static_optimization_setup(osim, folder, model, motion, lowpass, window=window,
+                                      **files)
     run = osim.AnalyzeTool(str(setup), True)
     assert run.run()
     done = osim.StaticOptimization.safeDownCast(

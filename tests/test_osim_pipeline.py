@@ -276,3 +276,15 @@ def test_lengths_and_moment_arms_of_sampled_frames_are_opensims(osim, tmp_path, 
     table = np.loadtxt(mskqp.write_report(result, tmp_path) / "moment_arms.txt")
     assert np.allclose(table[:, 1:], result.moment_arms.reshape(len(result.t), -1),
                        rtol=1e-14, atol=1e-17)
+
+
+def test_an_analysis_window_gives_opensims_frames_and_activations(osim, tmp_path):
+    """--start/--end as OpenSim's initial and final time: the same time stamps, the same
+    activations (the filter runs over the whole motion in both)."""
+    window = (0.2, 0.7)
+    run = run_static_optimization(osim, tmp_path, ARM26, ARM26_IK, lowpass=6.0, window=window)
+    case = mskqp.load_case(ARM26, motion=ARM26_IK, lowpass=6, start=window[0], end=window[1])
+    result = mskqp.solve(case, objective="activation")
+    assert result.ok and len(result.t) == len(run["time"])
+    assert np.max(np.abs(result.t - run["time"])) <= TIME_TOL
+    assert np.max(np.abs(result.a - run["activation"])) <= OPENSIM_TOL

@@ -136,7 +136,6 @@ class OsimProblem(Problem):
     the reduced form; ``seconds``: wall time of OpenSim's stages (:data:`~.engine.STAGES`)."""
 
     forms = ("reduced",)
-    settings: dict[str, str] = {}  # the run's muscle and objective settings, as text
     form = "reduced"
     lambda_star = "none"
     star = np.zeros(0, dtype=int)
@@ -145,6 +144,7 @@ class OsimProblem(Problem):
     def __init__(self, case: OsimCase, data: FrameData, muscles: MuscleState,
                  objective: Objective, reserves: float | None = None):
         self.case, self.data, self.muscles, self.objective = case, data, muscles, objective
+        self.settings: dict[str, str] = {}  # the run's muscle and objective settings, as text
         if objective.inequalities:  # an epigraph variable after the actuators
             self.ne = objective.epigraph(1, 0).size
         self.nm = len(case.model.muscles)

@@ -71,7 +71,8 @@ def describe(case: Case) -> str:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("show", help="print a model: bodies, joints, drivers, MTUs",
+    p = sub.add_parser("show", help="print a model: bodies, joints, drivers, MTUs (an OpenSim "
+                                    "model: coordinates, muscles, actuators)",
                        description="Print a model's bodies, joints, drivers, degrees of freedom "
                                    "and MTUs with their parameters and the joints they span.")
     p.add_argument("case", help="a shipped case name (case1 … case5), a case file (.toml) or "

@@ -288,3 +288,14 @@ def test_an_analysis_window_gives_opensims_frames_and_activations(osim, tmp_path
     assert result.ok and len(result.t) == len(run["time"])
     assert np.max(np.abs(result.t - run["time"])) <= TIME_TOL
     assert np.max(np.abs(result.a - run["activation"])) <= OPENSIM_TOL
+
+
+def test_reserves_that_clash_with_the_actuators_are_refused(osim, tmp_path, capsys):
+    L = ["run", str(LEG / "leg.osim"), "--motion", str(LEG / "leg_motion.mot"),
+         "--actuators", str(LEG_FILES["actuators"]), "--loads", str(LEG_FILES["loads"])]
+    assert main([*L, "--reserves", "100", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"mskqp: error: {LEG / 'leg.osim'}: reserves: an actuator or muscle is "
+                   "already named reserve_ankle_angle; drop --reserves (the model's actuators "
+                   "serve as its reserves) or rename it\n")
+    assert not (tmp_path / "out").exists()

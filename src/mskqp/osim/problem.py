@@ -161,9 +161,9 @@ class OsimProblem(Problem):
             added = [f"{RESERVE_PREFIX}{c}" for c in model.free]
             clash = sorted(set(added) & set(names) | set(added) & set(self.mtu_names))
             if clash:
-                raise MskqpError(f"{case.source}: reserves: the model already has an actuator "
-                                 f"named {clash[0]}; give the model its own reserves instead "
-                                 "(--actuators)")
+                raise MskqpError(f"{case.source}: reserves: an actuator or muscle is already "
+                                 f"named {clash[0]}; drop --reserves (the model's actuators "
+                                 "serve as its reserves) or rename it")
             names += added
             d = len(model.free)
             unit = np.broadcast_to(np.eye(d), (len(data.time), d, d))

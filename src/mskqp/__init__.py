@@ -25,7 +25,8 @@ _LAZY = {
     "prepare": ("pipeline.prepare", "prepare"),
     "Result": ("pipeline.result", "Result"),
     "DEFAULT_SOLVER": ("pipeline.solve", "DEFAULT_SOLVER"), "solve": ("pipeline.solve", "solve"),
-    "to_frame": ("report.tidy", "to_frame"), "write_report": ("report.writer", "write_case"),
+    "to_frame": ("report.tidy", "to_frame"),
+    "write_report": ("report.opensim", "write_report"),
 }
 
 if TYPE_CHECKING:
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
     from .pipeline.result import Result
     from .pipeline.solve import DEFAULT_SOLVER, solve
     from .report.tidy import to_frame
-    from .report.writer import write_case as write_report
+    from .report.opensim import write_report
 
 
 def __getattr__(name: str):

@@ -143,30 +143,41 @@ class Result:
         """The drivers whose angles carry reserves, in column order of :attr:`reserves`."""
         return self.problem.reserve_names
 
+    @property
+    def added_reserves(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The reserves mskqp added: their moments (F, n) N·m and names."""
+        return self.reserves, self.reserve_names
+
+    @property
+    def reserve_optimal_force(self) -> float | None:
+        """τ_opt (N·m) of the reserves mskqp added (``reserves=``), None without."""
+        return self.problem.reserves.tau_opt if self.problem.nr else None
+
     @cached_property
     def without_reserves(self) -> tuple[Infeasibility, ...]:
         """With reserves: the frames where a reserve is above its negligible level and the
         muscles alone cannot produce the motion (the diagnosis of those frames without
         reserves, :func:`~mskqp.pipeline.diagnose.diagnose_frame`); () without reserves."""
-        if not self.problem.nr:
+        tau, _ = self.added_reserves
+        if not tau.shape[1]:
             return ()
-        above = above_negligible(self.reserves, required_moments(self.problem))
+        above = above_negligible(tau, required_moments(self.problem))
         found = (diagnose_frame(self.problem, int(k), self.tolerances.eom)
                  for k in np.flatnonzero(above))
         return tuple(d for d in found if d is not None)
 
     @cached_property
     def _reserve_flags(self) -> dict[str, dict]:
+        tau, names = self.added_reserves
         infeasible = np.zeros(len(self.t), dtype=bool)
         infeasible[[d.frame for d in self.without_reserves]] = True
-        return flags(self.reserves, required_moments(self.problem), self.reserve_names,
-                     infeasible)
+        return flags(tau, required_moments(self.problem), names, infeasible)
 
     def reserve_flags(self) -> dict[str, dict]:
         """Per reserve: peak |τ| (N·m), the negligible level, the frames above it and how
         many of those the muscles alone cannot produce (:func:`mskqp.problem.reserves.flags`);
         {} without reserves."""
-        return self._reserve_flags if self.problem.nr else {}
+        return self._reserve_flags if self.added_reserves[1] else {}
 
     @property
     def muscles(self) -> MuscleState:

@@ -1,0 +1,136 @@
+"""Where trials run: in this process, in local worker processes (joblib), or on a Dask cluster.
+
+Trials travel in chunks (:func:`chunks`): a chunk is one task of the engine, so the
+cost of sending a task, starting it and returning its answer is paid once per chunk.
+An engine yields each chunk's outcomes as the chunk finishes, in whatever order; what
+the batch writes does not depend on that order.
+
+Local workers are joblib's loky processes (mskqp's arrays are small and its work is
+Python-bound: threads would share one interpreter lock); every chunk runs with one
+BLAS/OpenMP thread (:func:`~.worker.run_chunk`), so workers do not oversubscribe the
+cores. Another joblib backend (Ray's, for instance) runs the same chunks when the caller
+selects it with ``joblib.parallel_config``; Dask clusters are reached directly by address.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Protocol
+
+from ..errors import MskqpError
+from .worker import Outcome, Task, run_chunk
+
+CHUNKS_PER_WORKER = 4  # several chunks per worker: an uneven chunk delays the end less
+MAX_CHUNK = 16  # trials per chunk at most: steady progress, little work lost on a kill
+
+
+class Engine(Protocol):
+    workers: int  # trials that run at once
+
+    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]: ...
+
+
+def chunks(tasks: Sequence[Task], workers: int) -> list[list[Task]]:
+    """``tasks`` in consecutive chunks of equal size: at least :data:`CHUNKS_PER_WORKER`
+    chunks per worker where there are enough tasks, at most :data:`MAX_CHUNK` tasks each."""
+    size = max(1, min(MAX_CHUNK, math.ceil(len(tasks) / (CHUNKS_PER_WORKER * workers))))
+    return [list(tasks[i:i + size]) for i in range(0, len(tasks), size)]
+
+
+def joblib():
+    """joblib, or a one-line hint to install it."""
+    try:
+        import joblib
+    except ImportError:
+        raise MskqpError("mskqp batch needs joblib: pip install 'mskqp[batch]'") from None
+    return joblib
+
+
+def default_jobs() -> int:
+    """Every core this process may use (joblib counts CPU affinity and container quotas)."""
+    return joblib().cpu_count()
+
+
+class InProcess:
+    """One worker: this process (``--jobs 1``), no process started."""
+
+    workers = 1
+
+    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
+        for chunk in chunks:
+            yield run_chunk(chunk)
+
+
+class Local:
+    """``jobs`` loky worker processes on this machine."""
+
+    def __init__(self, jobs: int) -> None:
+        self.workers = jobs
+        self.joblib = joblib()
+
+    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
+        # joblib's active backend: loky processes unless the caller chose another with
+        # joblib.parallel_config (Ray's, for instance)
+        delayed = self.joblib.delayed
+        parallel = self.joblib.Parallel(n_jobs=self.workers, return_as="generator_unordered",
+                                        batch_size=1, pre_dispatch="all")
+        with warnings.catch_warnings():  # an interrupted batch cancels its chunks, as meant
+            warnings.filterwarnings("ignore", "[0-9]+ tasks which were still being processed",
+                                    UserWarning)
+            yield from parallel(delayed(run_chunk)(chunk, os.getpid()) for chunk in chunks)
+
+
+class Dask:
+    """The workers of a running Dask distributed scheduler at ``address``."""
+
+    def __init__(self, address: str) -> None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise MskqpError("--dask needs dask.distributed: pip install 'mskqp[dask]'"
+                             ) from None
+        self.address = address
+        try:
+            # waits distributed.comm.timeouts.connect (Dask's configuration) for the scheduler
+            self.client = Client(address, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise MskqpError(f"--dask {address}: cannot reach the scheduler ({exc}); check "
+                             "the address, or start one with 'dask scheduler'") from None
+        self.workers = max(1, sum(self.client.nthreads().values()))
+
+    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
+        from distributed import as_completed
+
+        futures = self.client.map(run_chunk, chunks, pure=False)
+        try:
+            for future in as_completed(futures, loop=self.client.loop):
+                try:
+                    yield future.result()
+                except Exception as exc:  # the chunk never ran: a worker died or lacks mskqp
+                    raise MskqpError(f"--dask {self.address}: a worker could not run trials "
+                                     f"({type(exc).__name__}: {exc}); the workers need mskqp "
+                                     "installed, at the version of this process") from None
+        finally:
+            self.client.cancel(futures)
+
+    def close(self) -> None:
+        self.client.close()
+
+
+@contextmanager
+def engine(jobs: int | None, dask: str | None) -> Iterator[Engine]:
+    """The engine of ``--jobs``/``--dask``: a Dask cluster, else ``jobs`` local workers
+    (default: every core), in this process for one."""
+    if dask is not None:
+        cluster = Dask(dask)
+        try:
+            yield cluster
+        finally:
+            cluster.close()
+        return
+    n = default_jobs() if jobs is None else jobs
+    yield InProcess() if n == 1 else Local(n)

@@ -1,0 +1,132 @@
+"""Run a plan: the trials not yet done, on the chosen engine, then the tables and figures."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager, ExitStack, nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from ..errors import MskqpError
+from ..io.version import __version__
+from . import figures
+from .engines import Engine, chunks, engine
+from .plan import Plan, load_plan
+from .store import BatchFolder
+from .trials import Trial, expand
+from .values import arrow
+from .worker import Task
+
+
+class Progress(Protocol):
+    def update(self, n: int = 1) -> None: ...
+
+
+@dataclass
+class BatchSummary:
+    """What :func:`run` did. ``trials``: the plan's trials; ``ran``: run now; ``reused``:
+    found finished in ``out``; ``failed``: the records of trials that are not ``ok``;
+    ``nothing_to_do``: every trial and table was already there, nothing was written;
+    ``seconds``: the wall time of the call; ``trials_s``: of running the trials (from
+    reaching the engine to the last trial written); ``solve_s``: the summed solve wall
+    time of the trials run now; ``workers``: trials that ran at once (0 if none ran)."""
+
+    name: str
+    out: Path
+    trials: int
+    ran: int
+    reused: int
+    failed: list[dict[str, Any]]
+    nothing_to_do: bool
+    seconds: float
+    trials_s: float = 0.0
+    solve_s: float = 0.0
+    workers: int = 0
+    outputs: list[Path] = field(default_factory=list)
+
+
+def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
+        dask: str | None = None,
+        progress: Callable[[int], AbstractContextManager[Progress]] | None = None,
+        on_trial: Callable[[dict[str, Any]], None] | None = None) -> BatchSummary:
+    """Run every trial of ``plan`` (a plan file or a :class:`Plan`) not yet finished in
+    ``out``, then write ``out/trials.csv``, ``out/results.parquet`` and ``out/figures/``.
+
+    ``jobs``: local worker processes (default: every core; 1 runs here); ``dask``: the
+    address of a Dask scheduler to run the trials on instead. ``progress(total)``: a
+    context giving an object whose ``update()`` is called once per finished trial;
+    ``on_trial(record)``: called with each finished trial's record (its trials.csv row).
+    A plan that cannot run raises :class:`~.plan.PlanError` before anything is written.
+    """
+    start = time.perf_counter()
+    if jobs is not None and dask is not None:
+        raise MskqpError("--jobs and --dask exclude each other: a Dask cluster runs as many "
+                         "trials at once as its workers have threads")
+    if jobs is not None and jobs < 1:
+        raise MskqpError(f"--jobs must be at least 1, got {jobs}")
+    arrow()  # what the batch needs, checked before it starts
+    figures.require()
+    plan = plan if isinstance(plan, Plan) else load_plan(plan)
+    trials = expand(plan)
+    folder = BatchFolder(Path(out))
+    folder.check()
+    records = folder.records(trials)
+    if len(records) == len(trials) and folder.up_to_date(plan, trials):
+        return _summary(plan, folder, trials, records, 0, len(trials), True, start)
+    with ExitStack() as stack:
+        # the engine first: a cluster that is not there leaves nothing written
+        eng = stack.enter_context(engine(jobs, dask)) if len(records) < len(trials) else None
+        stack.enter_context(folder.locked())
+        records = folder.records(trials)  # again, now that no other batch writes here
+        pending = [t for t in trials if t.id not in records]
+        reused = len(trials) - len(pending)
+        started = time.perf_counter()
+        folder.begin(plan, trials)
+        solve_s, workers = 0.0, 0
+        if pending:
+            if eng is None:  # a trial folder went missing since the first look
+                eng = stack.enter_context(engine(jobs, dask))
+            workers = eng.workers
+            solve_s = _run_pending(folder, eng, pending, records, progress, on_trial)
+        trials_s = time.perf_counter() - started
+        outputs = folder.aggregate(plan, trials, records)
+    summary = _summary(plan, folder, trials, records, len(pending), reused, False, start)
+    summary.trials_s, summary.solve_s, summary.workers = trials_s, solve_s, workers
+    summary.outputs = outputs
+    return summary
+
+
+def _run_pending(folder: BatchFolder, eng: Engine, pending: list[Trial],
+                 records: dict[str, dict[str, Any]],
+                 progress: Callable[[int], AbstractContextManager[Progress]] | None,
+                 on_trial: Callable[[dict[str, Any]], None] | None) -> float:
+    """Run the pending trials, writing each one's folder as its chunk comes back; returns
+    their summed solve time (s)."""
+    by_id = {t.id: t for t in pending}
+    tasks = [Task(t.id, t.case, t.options) for t in pending]
+    solve_s = 0.0
+    with (progress(len(pending)) if progress else nullcontext()) as bar:
+        for outcomes in eng.results(chunks(tasks, eng.workers)):
+            for outcome in outcomes:
+                if outcome.mskqp != __version__:
+                    raise MskqpError(f"a worker runs mskqp {outcome.mskqp}, this process "
+                                     f"{__version__}: install the same version on the workers "
+                                     "(results must not mix versions)")
+                record = folder.write_trial(by_id[outcome.id], outcome)
+                records[outcome.id] = record
+                solve_s += record["solve_s"] or 0.0
+                if bar is not None:
+                    bar.update()
+                if on_trial is not None:
+                    on_trial(record)
+    return solve_s
+
+
+def _summary(plan: Plan, folder: BatchFolder, trials: list[Trial],
+             records: dict[str, dict[str, Any]], ran: int, reused: int, nothing: bool,
+             start: float) -> BatchSummary:
+    failed = [records[t.id] for t in trials if records[t.id]["status"] != "ok"]
+    return BatchSummary(plan.name, folder.out, len(trials), ran, reused, failed, nothing,
+                        time.perf_counter() - start)

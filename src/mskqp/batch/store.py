@@ -1,0 +1,254 @@
+"""A batch's folder: one folder per finished trial, and the tables and figures of them all.
+
+``DIR/trials/<id>/`` holds a trial's data report, its ``values.parquet`` and
+``trial.json`` (its row of trials.csv). It is written aside as
+``DIR/trials/.<id>.partial-*`` and renamed into place whole, so a trial folder
+exists only once everything in it is written: its presence is the mark of a finished
+trial, whatever killed an earlier run and whenever. ``DIR/batch.json`` records the
+plan the tables were last made for; the tables (``trials.csv``, ``results.parquet``)
+and the figures are made from the trial folders, in plan order, so they depend only
+on what the trials computed, never on the order in which they finished.
+``DIR/.lock`` keeps a second batch from writing into the same folder at once.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import re
+import shutil
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from ..errors import MskqpError
+from ..io.files import atomic_write
+from ..io.version import __version__
+from . import figures
+from .plan import Plan
+from .trials import Trial
+from .values import VALUES, activations, read_values, write_results
+from .worker import Outcome
+
+TRIALS = "trials"
+TRIALS_CSV = "trials.csv"
+RESULTS = "results.parquet"
+FIGURES = "figures"
+STATE = "batch.json"
+LOCK = ".lock"
+RECORD = "trial.json"
+STAGING = re.compile(r"^\.[0-9a-f]+\.(partial|old)-")
+
+
+class BatchFolder:
+    """The folder ``out`` of one batch (see the module's description)."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = Path(out)
+        self.trials = self.out / TRIALS
+
+    # -- safety -----------------------------------------------------------------------
+    def check(self) -> None:
+        """Refuse a folder that is neither absent, empty nor a batch folder."""
+        out = self.out
+        if out.exists() and not out.is_dir():
+            raise MskqpError(f"{out}: exists and is not a folder; choose another --out")
+        if out.is_dir() and any(out.iterdir()) and not ((out / STATE).exists()
+                                                        or (out / LOCK).exists()):
+            raise MskqpError(f"{out}: exists and is not an mskqp batch folder; choose an "
+                             "empty or new --out")
+
+    @contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold the folder's lock (released by the system however the process ends)."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            try:
+                import fcntl
+            except ImportError:  # no advisory locks on this platform: run unguarded
+                fcntl = None
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    raise MskqpError(f"{self.out}: another mskqp batch is writing into this "
+                                     "folder; wait for it to end or choose another --out"
+                                     ) from None
+            yield
+        finally:
+            os.close(fd)
+
+    # -- trials -----------------------------------------------------------------------
+    def record(self, trial_id: str) -> dict[str, Any] | None:
+        """A finished trial's record, or None if the trial has not finished."""
+        try:
+            data = json.loads((self.trials / trial_id / RECORD).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) and data.get("id") == trial_id else None
+
+    def records(self, trials: Sequence[Trial]) -> dict[str, dict[str, Any]]:
+        found = {t.id: self.record(t.id) for t in trials}
+        return {k: v for k, v in found.items() if v is not None}
+
+    def begin(self, plan: Plan, trials: Sequence[Trial]) -> None:
+        """Mark the tables stale and remove what a killed run left half-written."""
+        self.trials.mkdir(parents=True, exist_ok=True)
+        for p in self.trials.iterdir():
+            if STAGING.match(p.name):
+                shutil.rmtree(p, ignore_errors=True)
+        earlier = self._read_state().get("outputs")  # kept: aggregate removes stale figures
+        self._state(plan, trials, "running", earlier if isinstance(earlier, list) else [])
+
+    def write_trial(self, trial: Trial, outcome: Outcome) -> dict[str, Any]:
+        """Write a finished trial's folder whole; returns its record."""
+        record = _record(trial, outcome)
+        stage = Path(tempfile.mkdtemp(prefix=f".{trial.id}.partial-", dir=self.trials))
+        try:
+            for name, data in outcome.files.items():
+                path = stage / name
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(data)
+            (stage / RECORD).write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+            os.chmod(stage, 0o755)  # mkdtemp makes the folder private; results are for reading
+            target = self.trials / trial.id
+            if target.exists():  # an unreadable folder of this trial: replaced whole
+                old = Path(tempfile.mkdtemp(prefix=f".{trial.id}.old-", dir=self.trials))
+                os.replace(target, old / trial.id)
+                os.replace(stage, target)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(stage, target)
+        finally:
+            if stage.exists():
+                shutil.rmtree(stage, ignore_errors=True)
+        return record
+
+    # -- tables and figures ----------------------------------------------------------
+    def up_to_date(self, plan: Plan, trials: Sequence[Trial]) -> bool:
+        """Whether the tables and figures were made for exactly these trials."""
+        state = self._read_state()
+        outputs = state.get("outputs")
+        return (state.get("state") == "done" and state.get("digest") == _digest(trials)
+                and isinstance(outputs, list) and bool(outputs)
+                and all((self.out / p).exists() for p in outputs))
+
+    def _read_state(self) -> dict[str, Any]:
+        try:
+            state = json.loads((self.out / STATE).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return {}
+        return state if isinstance(state, dict) else {}
+
+    def aggregate(self, plan: Plan, trials: Sequence[Trial],
+                  records: dict[str, dict[str, Any]]) -> list[Path]:
+        """trials.csv, results.parquet and the figures of every trial, in plan order."""
+        rows = [records[t.id] for t in trials]
+        atomic_write(self.out / TRIALS_CSV, trials_csv(rows))
+        groups: dict[tuple[str, str], list] = {}
+
+        def tables():
+            for t, r in zip(trials, rows):
+                if r["status"] == "error":
+                    continue
+                table = read_values(self.trials / t.id / VALUES)
+                mtus = tuple(r["peak_a"])
+                groups.setdefault((t.model, t.motion), []).append((mtus,
+                                                                   activations(table, mtus)))
+                yield table
+
+        tmp = self.out / f".{RESULTS}.partial"
+        write_results(tmp, tables())
+        os.replace(tmp, self.out / RESULTS)
+        outputs = [Path(TRIALS_CSV), Path(RESULTS)]
+        (self.out / FIGURES).mkdir(exist_ok=True)
+        names: set[str] = set()
+        for (model, motion), series in groups.items():
+            label = f"{model}, {motion}" if motion else model
+            name = _figure_name(model, motion, names)
+            figures.band_figure(self.out / FIGURES / name, plan.name, label, series)
+            outputs.append(Path(FIGURES) / name)
+        earlier = self._read_state().get("outputs") or []
+        for stale in set(map(str, earlier)) - {p.as_posix() for p in outputs}:
+            if stale.startswith(f"{FIGURES}/"):  # a figure of an earlier plan's model
+                (self.out / stale).unlink(missing_ok=True)
+        failed = sum(1 for r in rows if r["status"] != "ok")
+        self._state(plan, trials, "done", [p.as_posix() for p in outputs], failed)
+        return [self.out / p for p in outputs]
+
+    def _state(self, plan: Plan, trials: Sequence[Trial], state: str,
+               outputs: list[str], failed: int | None = None) -> None:
+        document = {"mskqp": __version__, "plan": plan.name, "plan_file": plan.source,
+                    "state": state, "trials": len(trials), "digest": _digest(trials),
+                    "failed": failed, "outputs": outputs}
+        atomic_write(self.out / STATE, json.dumps(document, indent=1) + "\n")
+
+
+def _digest(trials: Sequence[Trial]) -> str:
+    return hashlib.sha256("\n".join(t.id for t in trials).encode()).hexdigest()
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def _record(trial: Trial, o: Outcome) -> dict[str, Any]:
+    record: dict[str, Any] = {
+        "id": trial.id, "model": trial.model, "motion": trial.motion,
+        "parameters": dict(trial.parameters), "status": o.status, "reason": o.reason,
+        "frames": o.frames, "certified": o.certified, "failed": o.frames - o.certified,
+        "peak_a": {m: _finite(v) for m, v in zip(o.mtus, o.peak_a)},
+        "objective_max_Pa2": _finite(o.objective_max), "solve_s": _finite(o.solve_s),
+        "wall_s": _finite(o.wall_s), "mskqp": o.mskqp,
+    }
+    if o.detail:
+        record["detail"] = o.detail
+    return record
+
+
+def _number(value: float | None) -> str:
+    return "nan" if value is None else repr(float(value))  # repr: the exact double
+
+
+def trials_csv(rows: Sequence[dict[str, Any]]) -> str:
+    """trials.csv: one row per trial; every column but ``wall_s`` is bit-identical for the
+    same trials; empty cells for what a trial has not (a parameter of another model, the
+    frames and peaks of a trial that could not be solved)."""
+    parameters = list(dict.fromkeys(c for r in rows for c in r["parameters"]))
+    mtus = list(dict.fromkeys(m for r in rows for m in r["peak_a"]))
+    header = ["id", "model", "motion", *parameters, "frames", "certified", "failed",
+              *(f"peak_a[{m}]" for m in mtus), "objective_max_Pa2", "wall_s", "status",
+              "reason"]
+    text = io.StringIO()
+    w = csv.writer(text, lineterminator="\n")
+    w.writerow(header)
+    for r in rows:
+        solved = r["status"] != "error"
+        w.writerow([r["id"], r["model"], r["motion"],
+                    *(repr(r["parameters"][c]) if c in r["parameters"] else ""
+                      for c in parameters),
+                    *((r["frames"], r["certified"], r["failed"]) if solved else ("", "", "")),
+                    *(_number(r["peak_a"][m]) if m in r["peak_a"] else "" for m in mtus),
+                    _number(r["objective_max_Pa2"]) if solved else "",
+                    f"{r['wall_s']:.4f}" if r["wall_s"] is not None else "",
+                    r["status"], r["reason"]])
+    return text.getvalue()
+
+
+def _figure_name(model: str, motion: str, taken: set[str]) -> str:
+    """A file name of the figure of one model and motion, unique among ``taken``."""
+    parts = [Path(model).stem if Path(model).suffix else model] + \
+        ([Path(motion).stem] if motion else [])
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", "-".join(parts)).strip("_") or "model"
+    name, k = f"{stem}-activation.png", 2
+    while name in taken:
+        name, k = f"{stem}-{k}-activation.png", k + 1
+    taken.add(name)
+    return name

@@ -1,0 +1,77 @@
+"""The trials of a plan, each named by its content.
+
+A trial is one model, one motion, one set of parameter values and the solver options.
+Its id is the first 16 hex digits of the SHA-256 of a canonical text of all four
+(the model with its parameters applied, as :func:`~.adapter.model_text` writes it)
+and of the mskqp version: the same trial gets the same id in every process on every
+machine, a changed model file, option or parameter gets a new one, and a trial is
+never mistaken for another (2⁶⁴ names; a study of a million trials collides with
+probability about 3·10⁻⁸).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import MskqpError
+from ..io.version import __version__
+from ..model import Case
+from . import adapter
+from .plan import Plan
+from .sampling import dimensions, points
+
+ID_DIGITS = 16
+
+
+@dataclass(frozen=True)
+class Trial:
+    """``model`` and ``motion`` as the plan names them (motion ``""``: the model's own);
+    ``parameters``: (trials.csv column, sampled number) pairs; ``case``: the model with
+    them applied; ``options``: keyword arguments of :func:`mskqp.solve`."""
+
+    id: str
+    model: str
+    motion: str
+    parameters: tuple[tuple[str, float], ...]
+    case: Case
+    options: dict[str, Any]
+
+
+def trial_id(case: Case, motion: str, options: dict[str, Any]) -> str:
+    document = {"mskqp": __version__, "model": adapter.model_text(case), "motion": motion,
+                "options": {k: list(v) if isinstance(v, tuple) else v
+                            for k, v in sorted(options.items())}}
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:ID_DIGITS]
+
+
+def expand(plan: Plan) -> list[Trial]:
+    """Every trial of the plan in plan order (models, then samples); a trial identical in
+    content to an earlier one (a repeated value, a model listed twice) is listed once.
+    Loads every model, so a model or sample the plan cannot use fails here."""
+    trials: list[Trial] = []
+    seen: set[str] = set()
+    for i, spec in enumerate(plan.models):
+        try:
+            base = adapter.load_model(spec, plan.folder)
+        except MskqpError as exc:
+            raise plan.error(f"models[{i}]", str(exc)) from None
+        if plan.sample is None:
+            samples: list[tuple[tuple[tuple[str, float], ...], list[adapter.Setting]]] = \
+                [((), [])]
+        else:
+            dims = dimensions(plan, spec, adapter.mtu_names(base))
+            drawn = points(plan.sample, dims, spec, plan)
+            samples = [(tuple((d.column, float(x)) for d, x in zip(dims, row)),
+                        [s for d, x in zip(dims, row) for s in d.settings(float(x))])
+                       for row in drawn]
+        for parameters, settings in samples:
+            case = adapter.apply_parameters(base, settings)
+            tid = trial_id(case, "", plan.options)
+            if tid not in seen:
+                seen.add(tid)
+                trials.append(Trial(tid, spec, "", parameters, case, plan.options))
+    return trials

@@ -1,0 +1,129 @@
+"""What a worker does: solve trials and hand back everything their folders hold.
+
+A worker writes nothing the batch keeps: it returns each trial's data report, its
+long-form values (Parquet) and its numbers as an :class:`Outcome`, and the process
+that runs the batch writes them. So the same trial gives the same bytes whether it
+ran in this process, a local worker process or a Dask worker on another machine, and
+a worker killed mid-trial leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
+
+import numpy as np
+from threadpoolctl import ThreadpoolController
+
+from ..errors import MskqpError
+from ..io.version import __version__
+from ..model import Case
+from . import adapter
+from .values import VALUES, table_bytes, values_table
+
+STATUSES = ("ok", "failed", "error")  # all frames certified; some not; no answer at all
+
+
+@dataclass(frozen=True)
+class Task:
+    """A trial as a worker gets it: its id, the model with its parameters, and the keyword
+    arguments of :func:`mskqp.solve`."""
+
+    id: str
+    case: Case
+    options: dict[str, Any]
+
+
+@dataclass
+class Outcome:
+    """One trial's answer. ``status``: one of :data:`STATUSES`; ``reason``: one line for
+    a failed or refused trial; ``peak_a``: peak activation per MTU over certified frames;
+    ``objective_max``: Pa²; ``solve_s``: wall time of the solve, ``wall_s`` of the whole
+    trial (solve, report and values), s; ``files``: the trial folder's files."""
+
+    id: str
+    status: str
+    reason: str = ""
+    frames: int = 0
+    certified: int = 0
+    mtus: tuple[str, ...] = ()
+    peak_a: tuple[float, ...] = ()
+    objective_max: float = math.nan
+    solve_s: float = math.nan
+    wall_s: float = math.nan
+    files: dict[str, bytes] = field(default_factory=dict)
+    mskqp: str = __version__
+    detail: str = ""  # the traceback of an unexpected error, for a bug report
+
+
+@cache
+def _threadpools() -> ThreadpoolController:
+    return ThreadpoolController()  # inspecting the loaded libraries is the costly part
+
+
+def run_chunk(tasks: list[Task], parent: int | None = None) -> list[Outcome]:
+    """Every task of a chunk, in order (the unit of work an engine sends to a worker), with
+    one BLAS and OpenMP thread: the engine runs one chunk per core. ``parent``: the pid of
+    the batch process, when the worker is a local process it started."""
+    if parent is not None and os.getppid() == parent:
+        _follow(parent)
+    with _threadpools().limit(limits=1):
+        return [run_trial(task) for task in tasks]
+
+
+@cache
+def _follow(parent: int) -> None:
+    """End this worker process once the batch process that started it is gone (killed
+    without the chance to stop its workers, which would otherwise wait for work forever)."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="mskqp-follow-parent", daemon=True).start()
+
+
+def run_trial(task: Task) -> Outcome:
+    """One trial; a trial mskqp refuses or cannot solve is an outcome, not an exception."""
+    start = time.perf_counter()
+    try:
+        result = adapter.solve_case(task.case, task.options)
+        solve_s = time.perf_counter() - start
+        files = adapter.report_files(result)
+        names = tuple(adapter.mtu_names(task.case))
+        files[VALUES] = table_bytes(values_table(task.id, result.t, names,
+                                                 adapter.quantities(result)))
+    except MemoryError:
+        raise
+    except MskqpError as exc:
+        return Outcome(task.id, "error", _one_line(str(exc)),
+                       wall_s=time.perf_counter() - start)
+    except Exception as exc:  # a bug: the batch goes on, the trial says what happened
+        return Outcome(task.id, "error", _one_line(f"internal error: {type(exc).__name__}: "
+                                                   f"{exc}"),
+                       wall_s=time.perf_counter() - start, detail=traceback.format_exc())
+    ok = np.asarray(result.certified, dtype=bool)
+    frames, certified = int(ok.size), int(ok.sum())
+    if certified:
+        peak = tuple(float(v) for v in np.nanmax(result.a[ok], axis=0))
+        objective_max = float(np.nanmax(adapter.objective(result)[ok]))
+    else:
+        peak, objective_max = tuple(math.nan for _ in names), math.nan
+    reason = ""
+    if certified < frames:
+        first = adapter.failure_lines(result)[0]
+        reason = _one_line(f"{frames - certified} of {frames} frames failed certification; "
+                           f"first: {first}")
+    return Outcome(task.id, "ok" if certified == frames else "failed", reason, frames,
+                   certified, names, peak, objective_max, solve_s,
+                   time.perf_counter() - start, files)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())

@@ -15,7 +15,8 @@ from ..io.version import __version__
 from ..errors import MskqpError
 
 # the command modules, in the order of the help; each names its own command
-COMMAND_MODULES = ("run", "bench", "compare_formulations", "plot", "cases", "show", "export")
+COMMAND_MODULES = ("run", "batch", "bench", "compare_formulations", "plot", "cases", "show",
+                   "export")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 

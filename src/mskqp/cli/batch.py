@@ -1,0 +1,62 @@
+"""``mskqp batch``: run every trial of a plan, on all cores or on a Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from . import progress
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("batch", help="run a study: every model and parameter sample of a plan",
+                       description="Solve every trial of a plan (models × parameter samples, "
+                                   "docs/batch.md) on all cores or on a Dask cluster; each "
+                                   "trial's data report goes to OUT/trials/<id>/, the study to "
+                                   "OUT/trials.csv, OUT/results.parquet and OUT/figures/. A "
+                                   "killed batch resumes with the same command. Exit code 1 if "
+                                   "any trial failed, 2 for a bad plan or usage error.")
+    p.add_argument("plan", type=Path, help="the plan file (TOML)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="the batch folder (created; reused to resume)")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="trials at once in local worker processes (default: every core)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run the trials on the Dask scheduler at ADDRESS (tcp://HOST:PORT)")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..batch import run as run_batch
+
+    def on_trial(record: dict[str, Any]) -> None:
+        if record["status"] != "ok":  # tqdm.write keeps a bar on the terminal intact
+            tqdm.write(f"  FAILED trial {record['id']} [{record['model']}]: "
+                       f"{record['reason']}", file=sys.stderr)
+
+    def bar(total: int):
+        return progress.progress(total, "mskqp batch", progress.wanted(args.quiet), "trial")
+
+    s = run_batch(args.plan, out=args.out, jobs=args.jobs, dask=args.dask, progress=bar,
+                  on_trial=on_trial)
+    if not args.quiet:
+        if s.nothing_to_do:
+            print(f"{s.name}: all {s.trials} trials are done in {s.out}; nothing to do")
+        else:
+            where = f"on {args.dask}" if args.dask else \
+                f"{s.workers} worker{'s' if s.workers != 1 else ''}"
+            print(f"{s.name}: {s.trials} trials, {s.ran} run now"
+                  + (f" ({where})" if s.ran else "")
+                  + f", {s.reused} already done, in {s.seconds:.2f} s")
+            for path in s.outputs:
+                print(f"  -> {path}")
+    if s.failed:
+        print(f"mskqp: {len(s.failed)} of {s.trials} trial(s) failed or could not be solved; "
+              f"see the status and reason columns of {s.out / 'trials.csv'}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,270 @@
+"""mskqp batch: sampling, trial names, the tables, and bit-identical results on every engine.
+
+The engines are real: joblib's loky processes and a Dask LocalCluster on the loopback
+interface. The values a batch stores are checked against direct solves of the same
+models, built here without the batch layer.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mskqp
+import mskqp.batch
+from mskqp.cli import main
+from mskqp.batch import figures
+from mskqp.batch.store import RECORD
+
+pa = pytest.importorskip("pyarrow")
+pq = pytest.importorskip("pyarrow.parquet")
+
+N = 8
+F0_PLAN = f"""
+name = "f0-sweep"
+models = ["case5"]
+
+[sample]
+method = "lhs"
+n = {N}
+seed = 7
+
+[[sample.vary]]
+mtus = "*"
+parameter = "F0"
+scale = [0.9, 1.1]
+"""
+RUN_RECORD = "optimization.txt"  # the one report file holding wall times (see output-files.md)
+TIMING_KEYS = ("wall_s", "solve_s")
+
+
+def write_plan(folder: Path, text: str, name: str = "plan.toml") -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def rows(out: Path) -> list[dict[str, str]]:
+    with open(out / "trials.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def without_timings(out: Path) -> str:
+    """trials.csv without its wall_s column: everything that must be bit-identical."""
+    with open(out / "trials.csv", newline="") as fh:
+        table = list(csv.reader(fh))
+    k = table[0].index("wall_s")
+    return "\n".join(",".join(r[:k] + r[k + 1:]) for r in table)
+
+
+def trial_contents(out: Path) -> dict[str, bytes]:
+    """Every file of every trial folder except the run record and the timings."""
+    found = {}
+    for path in sorted((out / "trials").rglob("*")):
+        if not path.is_file() or path.name == RUN_RECORD:
+            continue
+        data = path.read_bytes()
+        if path.name == RECORD:
+            record = json.loads(data)
+            for key in TIMING_KEYS:
+                record.pop(key)
+            data = json.dumps(record, sort_keys=True).encode()
+        found[path.relative_to(out).as_posix()] = data
+    return found
+
+
+def assert_same_results(a: Path, b: Path) -> None:
+    assert (a / "results.parquet").read_bytes() == (b / "results.parquet").read_bytes()
+    assert without_timings(a) == without_timings(b)
+    assert trial_contents(a) == trial_contents(b)
+
+
+@pytest.fixture(scope="module")
+def f0(tmp_path_factory):
+    """The F0 plan run once in this process (--jobs 1): (plan path, batch folder, summary)."""
+    folder = tmp_path_factory.mktemp("f0")
+    plan = write_plan(folder, F0_PLAN)
+    summary = mskqp.batch.run(plan, out=folder / "jobs1", jobs=1)
+    return plan, folder / "jobs1", summary
+
+
+def test_every_trial_holds_what_a_direct_solve_of_its_model_gives(f0):
+    _, out, summary = f0
+    assert (summary.trials, summary.ran, summary.reused, summary.failed) == (N, N, 0, [])
+    base = mskqp.load_case("case5")
+    names = [m.name for m in base.mtus]
+    table = pq.read_table(out / "results.parquet").to_pandas()
+    listed = rows(out)
+    assert len(listed) == N and len({r["id"] for r in listed}) == N
+    assert len(table) == N * 201 * len(names) * 4  # trials × frames × MTUs × quantities
+    for row in listed:
+        # the model rebuilt here from the factors trials.csv lists
+        mtus = tuple(dataclasses.replace(m, F0=m.F0 * float(row[f"F0_scale[{m.name}]"]))
+                     for m in base.mtus)
+        direct = mskqp.solve(dataclasses.replace(base, mtus=mtus))
+        assert direct.ok and row["status"] == "ok" and row["certified"] == "201"
+        mine = table[table.trial == row["id"]]
+        for quantity, expected in (("a", direct.a), ("F_MT", direct.F_mt),
+                                   ("F_CE", direct.F_ce), ("F_PE", direct.F_pe)):
+            got = mine[mine.quantity == quantity].pivot(index="frame", columns="mtu",
+                                                       values="value")[names].to_numpy()
+            np.testing.assert_array_equal(got, expected)  # bit-identical
+        for j, name in enumerate(names):
+            assert float(row[f"peak_a[{name}]"]) == np.max(direct.a[:, j])
+        # the objective from the reported forces matches the backend's own (to its accuracy)
+        backend = max(m.objective for m in direct.metrics)
+        assert float(row["objective_max_Pa2"]) == pytest.approx(backend, rel=1e-9)
+        np.testing.assert_array_equal(mine[mine.quantity == "a"].t.unique(), direct.t)
+        # the trial's data report is the model's own report
+        report = out / "trials" / row["id"]
+        assert json.loads((report / "summary.json").read_text())["case"] == "case5"
+        for name in names:
+            assert (report / f"{name}.txt").is_file()
+
+
+def test_latin_hypercube_puts_one_sample_in_each_stratum_of_every_parameter(f0):
+    listed = rows(f0[1])
+    for name in ("F1", "E1", "F2", "E2", "E12"):
+        factors = np.array([float(r[f"F0_scale[{name}]"]) for r in listed])
+        assert np.all((factors >= 0.9) & (factors <= 1.1))
+        strata = np.floor((factors - 0.9) / 0.2 * N).astype(int)
+        assert sorted(strata) == list(range(N))
+
+
+def test_sampling_is_reproducible_from_the_seed_and_changes_with_it(tmp_path, f0):
+    again = mskqp.batch.expand(mskqp.batch.load_plan(f0[0]))
+    assert [t.id for t in again] == [r["id"] for r in rows(f0[1])]
+    other = mskqp.batch.expand(mskqp.batch.load_plan(
+        write_plan(tmp_path, F0_PLAN.replace("seed = 7", "seed = 8"))))
+    assert not {t.id for t in other} & {t.id for t in again}
+
+
+def test_trial_ids_are_the_same_in_every_process(f0):
+    # str hashes differ between processes with different PYTHONHASHSEED; the ids must not
+    program = ("import sys, mskqp.batch; print(' '.join(t.id for t in "
+               "mskqp.batch.expand(mskqp.batch.load_plan(sys.argv[1]))))")
+    seed = "1" if os.environ.get("PYTHONHASHSEED") != "1" else "2"
+    ids = subprocess.run([sys.executable, "-c", program, str(f0[0])], check=True, text=True,
+                         capture_output=True, env={**os.environ, "PYTHONHASHSEED": seed}
+                         ).stdout.split()
+    assert ids == [r["id"] for r in rows(f0[1])]
+
+
+def test_a_trial_id_changes_with_every_input(tmp_path):
+    plan = mskqp.batch.parse_plan({"models": ["case5"]}, "p.toml", tmp_path)
+    (base,) = mskqp.batch.expand(plan)
+    changed = [
+        mskqp.batch.parse_plan({"models": ["case5"], "formulation": "euler"}, "p.toml",
+                               tmp_path),
+        mskqp.batch.parse_plan({"models": ["case5"], "reserves": 1.0}, "p.toml", tmp_path),
+        mskqp.batch.parse_plan({"models": ["case4"]}, "p.toml", tmp_path),
+        mskqp.batch.parse_plan({"models": ["case5"], "sample": {
+            "method": "grid", "vary": [{"parameter": "specific_tension",
+                                        "values": [0.6e6 * (1 + 2**-52)]}]}}, "p.toml",
+                               tmp_path),
+    ]
+    ids = {mskqp.batch.expand(p)[0].id for p in changed}
+    assert len(ids) == len(changed) and base.id not in ids
+    # a default written out names the same trial
+    explicit = mskqp.batch.parse_plan({"models": ["case5"], "solver": "exact",
+                                       "form": "reduced"}, "p.toml", tmp_path)
+    assert mskqp.batch.expand(explicit)[0].id == base.id
+
+
+def test_two_local_workers_give_bit_identical_results(f0, tmp_path):
+    plan, jobs1, _ = f0
+    summary = mskqp.batch.run(plan, out=tmp_path / "jobs2", jobs=2)
+    assert summary.workers == 2 and summary.ran == N
+    assert_same_results(jobs1, tmp_path / "jobs2")
+
+
+def test_another_joblib_backend_runs_the_same_trials(f0, tmp_path):
+    joblib = pytest.importorskip("joblib")
+    plan, jobs1, _ = f0
+    with joblib.parallel_config(backend="threading"):  # as Ray's backend would be chosen
+        summary = mskqp.batch.run(plan, out=tmp_path / "threads", jobs=2)
+    assert summary.workers == 2 and summary.ran == N
+    assert_same_results(jobs1, tmp_path / "threads")
+
+
+def test_a_dask_cluster_gives_bit_identical_results(f0, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    plan, jobs1, _ = f0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        summary = mskqp.batch.run(plan, out=tmp_path / "dask", dask=cluster.scheduler_address)
+    assert summary.workers == 2 and summary.ran == N
+    assert_same_results(jobs1, tmp_path / "dask")
+
+
+def test_a_finished_plan_is_not_run_again_and_nothing_is_rewritten(f0, capsys):
+    plan, out, _ = f0
+    before = {p: (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes())
+              for p in out.rglob("*") if p.is_file()}
+    assert main(["batch", str(plan), "--out", str(out), "--jobs", "2"]) == 0
+    assert "all 8 trials are done" in capsys.readouterr().out
+    after = {p: (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes())
+             for p in out.rglob("*") if p.is_file()}
+    assert after == before
+
+
+def test_failing_trials_are_listed_and_do_not_stop_the_batch(tmp_path, capsys):
+    # case 1's muscles at 1 % of F0 cannot hold the motion (frames fail certification);
+    # doubling l_s puts it above the MTU length (the model is refused); the rest solve
+    plan = write_plan(tmp_path, """
+models = ["case1"]
+[sample]
+method = "grid"
+[[sample.vary]]
+mtus = "F"
+parameter = "F0"
+values = [1.0, 100.0]
+[[sample.vary]]
+mtus = "E"
+parameter = "l_s"
+values = [0.825, 1.65]
+""")
+    code = main(["batch", str(plan), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    err = capsys.readouterr().err
+    assert code == 1
+    by = {(r["F0[F]"], r["l_s[E]"]): r for r in rows(tmp_path / "out")}
+    assert len(by) == 4
+    assert by["100.0", "0.825"]["status"] == "ok" and by["100.0", "0.825"]["reason"] == ""
+    weak = by["1.0", "0.825"]
+    assert weak["status"] == "failed" and int(weak["failed"]) > 0
+    assert int(weak["certified"]) + int(weak["failed"]) == 201
+    assert "frames failed certification" in weak["reason"] and "infeasible" in weak["reason"]
+    for F0 in ("1.0", "100.0"):
+        refused = by[F0, "1.65"]
+        assert refused["status"] == "error" and "tendon slack length" in refused["reason"]
+        assert refused["frames"] == refused["peak_a[F]"] == ""
+        assert f"FAILED trial {refused['id']}" in err
+    assert f"FAILED trial {weak['id']}" in err
+    assert "3 of 4 trial(s) failed" in err
+    # only trials with answers have values; the refused ones have none
+    table = pq.read_table(tmp_path / "out" / "results.parquet")
+    assert set(table.column("trial").to_pylist()) == {by["100.0", "0.825"]["id"], weak["id"]}
+    assert (tmp_path / "out" / "figures" / "case1-activation.png").is_file()
+
+
+def test_bands_are_the_5th_50th_and_95th_percentiles_over_trials():
+    # 101 trials with values 0, 0.01, …, 1 in shuffled order: the percentiles are exact
+    values = np.random.default_rng(3).permutation(np.linspace(0.0, 1.0, 101))
+    a = np.broadcast_to(values[:, None, None], (101, 4, 2)).copy()
+    a[:50, 3, 1] = np.nan  # a frame certified by half the trials: NaN left out
+    a[:, 2, 0] = np.nan  # a frame no trial certified: a gap
+    p5, p50, p95 = figures.bands(a)
+    assert p5[0, 0] == pytest.approx(0.05) and p50[1, 1] == pytest.approx(0.5)
+    assert p95[3, 0] == pytest.approx(0.95)
+    kept = np.sort(values[50:])
+    assert p50[3, 1] == pytest.approx(np.median(kept))
+    assert math.isnan(p50[2, 0]) and math.isnan(p95[2, 0])

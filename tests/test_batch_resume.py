@@ -1,0 +1,108 @@
+"""A batch killed mid-run (Ctrl-C, SIGKILL) resumes with the same command: every trial is
+run exactly once, nothing is lost, and the trials finished before the kill stay untouched."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import mskqp.batch
+from mskqp.cli import main
+
+from test_batch import assert_same_results, rows
+
+N = 16
+PLAN = f"""
+name = "resume"
+models = ["case5"]
+[sample]
+method = "lhs"
+n = {N}
+seed = 3
+[[sample.vary]]
+mtus = "*"
+parameter = "F0"
+scale = [0.8, 1.2]
+"""
+CLI = "import sys; from mskqp.cli import main; sys.exit(main())"
+
+
+def finished(out: Path) -> dict[str, tuple[int, int, str]]:
+    """Each finished trial folder: (inode, mtime, hash of every file in it)."""
+    trials = out / "trials"
+    found = {}
+    for folder in sorted(trials.iterdir()) if trials.is_dir() else ():
+        if folder.name.startswith("."):
+            continue
+        digest = hashlib.sha256()
+        for path in sorted(folder.rglob("*")):
+            digest.update(path.name.encode() + path.read_bytes())
+        stat = folder.stat()
+        found[folder.name] = (stat.st_ino, stat.st_mtime_ns, digest.hexdigest())
+    return found
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The plan run without interruption."""
+    folder = tmp_path_factory.mktemp("resume")
+    plan = folder / "plan.toml"
+    plan.write_text(PLAN)
+    mskqp.batch.run(plan, out=folder / "whole", jobs=1)
+    return plan, folder / "whole"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_a_killed_batch_resumes_and_runs_every_trial_once(reference, tmp_path, sig):
+    plan, whole = reference
+    out = tmp_path / "out"
+    with open(tmp_path / "stderr", "w") as err:  # a file: orphans could hold a pipe open
+        proc = subprocess.Popen([sys.executable, "-c", CLI, "batch", str(plan), "--out",
+                                 str(out), "--jobs", "2"], stdout=subprocess.DEVNULL,
+                                stderr=err)
+        deadline = time.monotonic() + 120
+        while not finished(out) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        proc.send_signal(sig)
+        code = proc.wait(timeout=60)
+    message = (tmp_path / "stderr").read_text()
+    if sig == signal.SIGINT:
+        assert code == 130 and message == "mskqp: interrupted\n", message
+    else:
+        assert code == -signal.SIGKILL
+    before = finished(out)
+    assert 0 < len(before) < N, "the kill came after the batch ended: nothing was tested"
+    assert not (out / "trials.csv").exists()
+
+    summary = mskqp.batch.run(plan, out=out, jobs=1)  # resumed with other --jobs: no matter
+    assert (summary.ran, summary.reused, summary.failed) == (N - len(before), len(before), [])
+    after = finished(out)
+    assert len(after) == N
+    assert {k: after[k] for k in before} == before  # not rewritten, not even touched
+    assert [r["id"] for r in rows(out)] == [r["id"] for r in rows(whole)]
+    assert_same_results(whole, out)
+
+
+def test_half_written_leftovers_are_cleared_and_the_tables_remade(reference, tmp_path, capsys):
+    plan, whole = reference
+    out = tmp_path / "out"
+    shutil.copytree(whole, out)
+    # what a kill between a trial's files, or before the tables, leaves behind
+    first = rows(out)[0]["id"]
+    stage = out / "trials" / f".{first}.partial-x1y2z3"
+    stage.mkdir()
+    (stage / "E1.txt").write_text("half")
+    (out / "trials.csv").unlink()
+    before = finished(out)
+    assert main(["batch", str(plan), "--out", str(out)]) == 0
+    assert f"{N} trials, 0 run now" in capsys.readouterr().out
+    assert not stage.exists()
+    assert finished(out) == before
+    assert_same_results(whole, out)

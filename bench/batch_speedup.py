@@ -1,0 +1,149 @@
+"""Speed of mskqp batch: --jobs 1 against --jobs 2 and a Dask LocalCluster, same results.
+
+Run on purpose, not in CI::
+
+    python bench/batch_speedup.py                  # 64 trials of case 5, 3 rounds
+    python bench/batch_speedup.py --trials 64 --rounds 5 --large 2048
+
+Each run is a fresh process (``python -c 'mskqp.batch.run(...)'``, what ``mskqp batch``
+does), timed from outside, so interpreter start, imports, worker start-up, the tables
+and the figure are all in the figure. Rounds alternate the engines, so a change of the
+machine's load (the machine may be shared) affects all alike; the load average is
+printed with each round. The Dask cluster (2 workers of 1 thread, loopback interface) is
+started once, as a running cluster would be; its first batch imports mskqp in the
+workers, later ones find it imported.
+
+Reported per engine: the wall time of the whole command and of running the trials
+(reaching the engine to the last trial written), the speed-up against --jobs 1, and the
+per-trial overhead: for --jobs 1 the command's time minus the summed solve times, per
+trial; for parallel runs the worker time not spent solving, (workers × trial phase −
+Σ solve) / trials. Every engine's results must be bit-identical to --jobs 1's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+PLAN = """
+name = "f0-sweep"
+models = ["case5"]
+[sample]
+method = "lhs"
+n = {n}
+seed = 7
+[[sample.vary]]
+mtus = "*"
+parameter = "F0"
+scale = [0.9, 1.1]
+"""
+PROGRAM = """
+import json, sys
+import mskqp.batch
+kwargs = json.loads(sys.argv[3])
+s = mskqp.batch.run(sys.argv[1], out=sys.argv[2], **kwargs)
+print(json.dumps({"trials_s": s.trials_s, "solve_s": s.solve_s, "ran": s.ran,
+                  "workers": s.workers, "failed": len(s.failed)}))
+"""
+
+
+def run_batch(plan: Path, out: Path, **kwargs) -> dict:
+    shutil.rmtree(out, ignore_errors=True)
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", PROGRAM, str(plan), str(out),
+                           json.dumps(kwargs)], check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    info = json.loads(done.stdout.strip().splitlines()[-1])
+    info["wall_s"] = wall
+    return info
+
+
+def fingerprint(out: Path) -> tuple[bytes, str]:
+    """results.parquet and trials.csv without wall_s: what must be bit-identical."""
+    with open(out / "trials.csv", newline="") as fh:
+        table = list(csv.reader(fh))
+    k = table[0].index("wall_s")
+    return (out / "results.parquet").read_bytes(), "\n".join(",".join(r[:k] + r[k + 1:])
+                                                             for r in table)
+
+
+def overhead_ms(info: dict, trials: int) -> float:
+    if info["workers"] == 1:
+        return 1e3 * (info["wall_s"] - info["solve_s"]) / trials
+    return 1e3 * (info["workers"] * info["trials_s"] - info["solve_s"]) / trials
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", type=int, default=64)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--large", type=int, default=0,
+                    help="also run one plan of this many trials with --jobs 2")
+    ap.add_argument("--no-dask", action="store_true")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="mskqp-batch-bench-"))
+    plan = tmp / "plan.toml"
+    plan.write_text(PLAN.format(n=args.trials))
+    engines = {"jobs 1": {"jobs": 1}, "jobs 2": {"jobs": 2}}
+    cluster = None
+    if not args.no_dask:
+        from distributed import LocalCluster
+
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        engines["dask 2x1"] = {"dask": cluster.scheduler_address}
+    times: dict[str, list[dict]] = {name: [] for name in engines}
+    reference = None
+    try:
+        for r in range(args.rounds):
+            for name, kwargs in engines.items():
+                out = tmp / name.replace(" ", "")
+                info = run_batch(plan, out, **kwargs)
+                assert info["ran"] == args.trials and info["failed"] == 0, info
+                fp = fingerprint(out)
+                reference = reference or fp
+                assert fp == reference, f"{name}: results differ from the first run"
+                times[name].append(info)
+                print(f"round {r + 1} {name:9s} wall {info['wall_s']:6.2f} s  trials "
+                      f"{info['trials_s']:6.2f} s  solve {info['solve_s']:5.2f} s  load "
+                      f"{os.getloadavg()[0]:.2f}", flush=True)
+    finally:
+        if cluster is not None:
+            cluster.close()
+    print(f"\n{args.trials} trials of case 5, LHS over F0 (scale [0.9, 1.1], every MTU); "
+          f"{os.cpu_count()} cores; median of {args.rounds} rounds (min in brackets); "
+          "results bit-identical across engines: yes")
+    base = statistics.median(i["wall_s"] for i in times["jobs 1"])
+    base_trials = statistics.median(i["trials_s"] for i in times["jobs 1"])
+    print(f"{'engine':9s} {'command s':>14s} {'speed-up':>8s} {'trials s':>14s} "
+          f"{'speed-up':>8s} {'overhead ms/trial':>18s}")
+    for name, runs in times.items():
+        wall = statistics.median(i["wall_s"] for i in runs)
+        phase = statistics.median(i["trials_s"] for i in runs)
+        over = statistics.median(overhead_ms(i, args.trials) for i in runs)
+        print(f"{name:9s} {wall:7.2f} ({min(i['wall_s'] for i in runs):5.2f}) "
+              f"{base / wall:7.2f}x {phase:7.2f} ({min(i['trials_s'] for i in runs):5.2f}) "
+              f"{base_trials / phase:7.2f}x {over:18.1f}")
+    solve = statistics.median(i["solve_s"] for i in times["jobs 1"]) / args.trials
+    print(f"solve time per trial (jobs 1): {1e3 * solve:.1f} ms")
+    if args.large:
+        plan.write_text(PLAN.format(n=args.large))
+        info = run_batch(plan, tmp / "large", jobs=2)
+        size = sum(p.stat().st_size for p in (tmp / "large").rglob("*") if p.is_file())
+        print(f"largest plan: {args.large} trials, --jobs 2: {info['wall_s']:.1f} s "
+              f"(trials {info['trials_s']:.1f} s, solve {info['solve_s']:.1f} s), "
+              f"{size / 1e9:.2f} GB written, {info['failed']} failed")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -23,6 +23,7 @@ import mskqp
 import mskqp.batch
 from mskqp.cli import main
 from mskqp.batch import figures
+from mskqp.batch.engines import chunks
 from mskqp.batch.store import RECORD
 
 pa = pytest.importorskip("pyarrow")
@@ -256,6 +257,18 @@ values = [0.825, 1.65]
     assert (tmp_path / "out" / "figures" / "case1-activation.png").is_file()
 
 
+@pytest.mark.parametrize("tasks, workers, sizes", [
+    (64, 2, [8] * 8),  # four chunks per worker
+    (1000, 2, [16] * 62 + [8]),  # at most 16 trials a chunk
+    (3, 2, [1, 1, 1]),
+    (10, 1, [3, 3, 3, 1]),
+])
+def test_trials_travel_in_chunks_in_plan_order(tasks, workers, sizes):
+    parts = chunks(list(range(tasks)), workers)
+    assert [len(p) for p in parts] == sizes
+    assert [t for p in parts for t in p] == list(range(tasks))
+
+
 def test_bands_are_the_5th_50th_and_95th_percentiles_over_trials():
     # 101 trials with values 0, 0.01, …, 1 in shuffled order: the percentiles are exact
     values = np.random.default_rng(3).permutation(np.linspace(0.0, 1.0, 101))
@@ -268,3 +281,17 @@ def test_bands_are_the_5th_50th_and_95th_percentiles_over_trials():
     kept = np.sort(values[50:])
     assert p50[3, 1] == pytest.approx(np.median(kept))
     assert math.isnan(p50[2, 0]) and math.isnan(p95[2, 0])
+
+
+def test_progress_bar_with_eta_only_on_a_terminal(tmp_path, capsys, monkeypatch):
+    plan = write_plan(tmp_path, F0_PLAN.replace(f"n = {N}", "n = 3"))
+    assert main(["batch", str(plan), "--out", str(tmp_path / "a"), "--jobs", "1"]) == 0
+    assert "mskqp batch" not in capsys.readouterr().err  # captured stderr is no terminal
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert main(["batch", str(plan), "--out", str(tmp_path / "b"), "--jobs", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "mskqp batch" in err and "/3 [" in err and "trial/s" in err
+    assert "<00:" in err  # the time left
+    assert main(["batch", str(plan), "--out", str(tmp_path / "c"), "--jobs", "1", "-q"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == captured.out == ""

@@ -4,6 +4,7 @@ run exactly once, nothing is lost, and the trials finished before the kill stay 
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
 import signal
 import subprocess
@@ -59,24 +60,30 @@ def reference(tmp_path_factory):
     return plan, folder / "whole"
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
-def test_a_killed_batch_resumes_and_runs_every_trial_once(reference, tmp_path, sig):
+@pytest.mark.parametrize("sig, group", [(signal.SIGINT, False), (signal.SIGINT, True),
+                                        (signal.SIGKILL, False)],
+                         ids=["SIGINT", "Ctrl-C (SIGINT to the process group)", "SIGKILL"])
+def test_a_killed_batch_resumes_and_runs_every_trial_once(reference, tmp_path, sig, group):
     plan, whole = reference
     out = tmp_path / "out"
     with open(tmp_path / "stderr", "w") as err:  # a file: orphans could hold a pipe open
         proc = subprocess.Popen([sys.executable, "-c", CLI, "batch", str(plan), "--out",
                                  str(out), "--jobs", "2"], stdout=subprocess.DEVNULL,
-                                stderr=err)
+                                stderr=err, start_new_session=True)
         deadline = time.monotonic() + 120
         while not finished(out) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.005)
-        proc.send_signal(sig)
+        if group:  # what a terminal does: the batch and its workers get the signal
+            os.killpg(proc.pid, sig)
+        else:
+            proc.send_signal(sig)
         code = proc.wait(timeout=60)
+    time.sleep(1.0)  # the workers' own ends (they follow the batch within 0.5 s)
     message = (tmp_path / "stderr").read_text()
     if sig == signal.SIGINT:
         assert code == 130 and message == "mskqp: interrupted\n", message
     else:
-        assert code == -signal.SIGKILL
+        assert code == -signal.SIGKILL and message == "", message
     before = finished(out)
     assert 0 < len(before) < N, "the kill came after the batch ended: nothing was tested"
     assert not (out / "trials.csv").exists()

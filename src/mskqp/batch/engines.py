@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Protocol
 
 from ..errors import MskqpError
-from .worker import Outcome, Task, run_chunk
+from .worker import Outcome, Task, ready, run_chunk
 
 CHUNKS_PER_WORKER = 4  # several chunks per worker: an uneven chunk delays the end less
 MAX_CHUNK = 16  # trials per chunk at most: steady progress, little work lost on a kill
@@ -56,13 +57,15 @@ def default_jobs() -> int:
 
 
 class InProcess:
-    """One worker: this process (``--jobs 1``), no process started."""
+    """One worker: this process (``--jobs 1``), no process started. Nothing travels, so
+    each trial is handed back as it finishes (steady progress, a kill loses one trial)."""
 
     workers = 1
 
     def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
         for chunk in chunks:
-            yield run_chunk(chunk)
+            for task in chunk:
+                yield run_chunk([task])
 
 
 class Local:
@@ -71,16 +74,35 @@ class Local:
     def __init__(self, jobs: int) -> None:
         self.workers = jobs
         self.joblib = joblib()
+        # joblib keeps its worker processes for the next call: started now, they import
+        # mskqp while this process reads and samples the plan
+        self._starting = threading.Thread(target=self._start, name="mskqp-start-workers",
+                                          daemon=True)
+        self._starting.start()
+
+    def _parallel(self):
+        # joblib's active backend: loky processes unless the caller chose another with
+        # joblib.parallel_config (Ray's, for instance). One chunk handed out per worker,
+        # the next as one finishes: nothing waits in loky's queue when Ctrl-C stops the
+        # workers (stopping them while it hands out queued work can trip loky's manager
+        # thread, which then prints a traceback)
+        return self.joblib.Parallel(n_jobs=self.workers, return_as="generator_unordered",
+                                    batch_size=1, pre_dispatch="n_jobs")
+
+    def _start(self) -> None:
+        try:
+            parent, delayed = os.getpid(), self.joblib.delayed
+            for _ in self._parallel()(delayed(ready)(parent) for _ in range(self.workers)):
+                pass
+        except Exception:  # only a head start: results() meets and reports the same fault
+            pass
 
     def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
-        # joblib's active backend: loky processes unless the caller chose another with
-        # joblib.parallel_config (Ray's, for instance)
-        delayed = self.joblib.delayed
-        parallel = self.joblib.Parallel(n_jobs=self.workers, return_as="generator_unordered",
-                                        batch_size=1, pre_dispatch="all")
+        self._starting.join()
+        delayed, parallel = self.joblib.delayed, self._parallel()
         with warnings.catch_warnings():  # an interrupted batch cancels its chunks, as meant
-            warnings.filterwarnings("ignore", "[0-9]+ tasks which were still being processed",
-                                    UserWarning)
+            warnings.filterwarnings("ignore", r"\d+ tasks (have been successfully executed|"
+                                    "which were still being processed)", UserWarning)
             yield from parallel(delayed(run_chunk)(chunk, os.getpid()) for chunk in chunks)
 
 
@@ -121,16 +143,18 @@ class Dask:
         self.client.close()
 
 
-@contextmanager
-def engine(jobs: int | None, dask: str | None) -> Iterator[Engine]:
-    """The engine of ``--jobs``/``--dask``: a Dask cluster, else ``jobs`` local workers
-    (default: every core), in this process for one."""
-    if dask is not None:
-        cluster = Dask(dask)
-        try:
-            yield cluster
-        finally:
-            cluster.close()
-        return
+def local(jobs: int | None) -> Engine:
+    """``jobs`` local workers (default: every core), this process for one; local worker
+    processes start at once, in the background."""
     n = default_jobs() if jobs is None else jobs
-    yield InProcess() if n == 1 else Local(n)
+    return InProcess() if n == 1 else Local(n)
+
+
+@contextmanager
+def dask_cluster(address: str) -> Iterator[Engine]:
+    """The workers of the Dask scheduler at ``address``, connected for the context."""
+    cluster = Dask(address)
+    try:
+        yield cluster
+    finally:
+        cluster.close()

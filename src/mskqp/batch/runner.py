@@ -12,7 +12,7 @@ from typing import Any, Protocol
 from ..errors import MskqpError
 from ..io.version import __version__
 from . import figures
-from .engines import Engine, chunks, engine
+from .engines import Engine, chunks, dask_cluster, local
 from .plan import Plan, load_plan
 from .store import BatchFolder
 from .trials import Trial, expand
@@ -69,6 +69,7 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
     arrow()  # what the batch needs, checked before it starts
     figures.require()
     plan = plan if isinstance(plan, Plan) else load_plan(plan)
+    here = local(jobs) if dask is None else None  # local workers start while trials are made
     trials = expand(plan)
     folder = BatchFolder(Path(out))
     folder.check()
@@ -76,8 +77,11 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
     if len(records) == len(trials) and folder.up_to_date(plan, trials):
         return _summary(plan, folder, trials, records, 0, len(trials), True, start)
     with ExitStack() as stack:
+        def engine() -> Engine:
+            return here or stack.enter_context(dask_cluster(dask))
+
         # the engine first: a cluster that is not there leaves nothing written
-        eng = stack.enter_context(engine(jobs, dask)) if len(records) < len(trials) else None
+        eng = engine() if len(records) < len(trials) else None
         stack.enter_context(folder.locked())
         records = folder.records(trials)  # again, now that no other batch writes here
         pending = [t for t in trials if t.id not in records]
@@ -87,7 +91,7 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
         solve_s, workers = 0.0, 0
         if pending:
             if eng is None:  # a trial folder went missing since the first look
-                eng = stack.enter_context(engine(jobs, dask))
+                eng = engine()
             workers = eng.workers
             solve_s = _run_pending(folder, eng, pending, records, progress, on_trial)
         trials_s = time.perf_counter() - started

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import threading
 import time
 import traceback
@@ -62,6 +63,13 @@ class Outcome:
     detail: str = ""  # the traceback of an unexpected error, for a bug report
 
 
+def ready(parent: int) -> int:
+    """Nothing but what unpickling it does (import mskqp in a new worker process) and
+    what a local worker does first (:func:`_serve`)."""
+    _serve(parent)
+    return os.getpid()
+
+
 @cache
 def _threadpools() -> ThreadpoolController:
     return ThreadpoolController()  # inspecting the loaded libraries is the costly part
@@ -71,16 +79,24 @@ def run_chunk(tasks: list[Task], parent: int | None = None) -> list[Outcome]:
     """Every task of a chunk, in order (the unit of work an engine sends to a worker), with
     one BLAS and OpenMP thread: the engine runs one chunk per core. ``parent``: the pid of
     the batch process, when the worker is a local process it started."""
-    if parent is not None and os.getppid() == parent:
-        _follow(parent)
+    if parent is not None:
+        _serve(parent)
     with _threadpools().limit(limits=1):
         return [run_trial(task) for task in tasks]
 
 
 @cache
-def _follow(parent: int) -> None:
-    """End this worker process once the batch process that started it is gone (killed
-    without the chance to stop its workers, which would otherwise wait for work forever)."""
+def _serve(parent: int) -> None:
+    """In a worker process the batch process ``parent`` started (nothing otherwise):
+
+    - leave Ctrl-C to the batch, which stops its workers itself (a worker stopped by the
+      terminal's SIGINT halfway through sending an answer leaves loky waiting for the rest);
+    - end once the batch is gone, killed without the chance to stop its workers (which
+      would otherwise wait for work forever)."""
+    if os.getppid() != parent:
+        return
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     def watch() -> None:
         while os.getppid() == parent:
             time.sleep(0.5)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,10 +30,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+# After a batch is interrupted or killed, loky's resource tracker (a process of its own)
+# removes the semaphores the batch's worker pool left and says so on stderr: nothing for
+# the user to do, so the command's child processes keep that to themselves.
+QUIET_TRACKER = "ignore:resource_tracker:UserWarning:joblib.externals.loky.backend.resource_tracker"
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ..batch import run as run_batch
+
+    warnings = os.environ.get("PYTHONWARNINGS", "")
+    if QUIET_TRACKER not in warnings:
+        os.environ["PYTHONWARNINGS"] = f"{warnings},{QUIET_TRACKER}" if warnings else QUIET_TRACKER
 
     def on_trial(record: dict[str, Any]) -> None:
         if record["status"] != "ok":  # tqdm.write keeps a bar on the terminal intact

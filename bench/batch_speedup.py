@@ -18,6 +18,11 @@ Reported per engine: the wall time of the whole command and of running the trial
 per-trial overhead: for --jobs 1 the command's time minus the summed solve times, per
 trial; for parallel runs the worker time not spent solving, (workers × trial phase −
 Σ solve) / trials. Every engine's results must be bit-identical to --jobs 1's.
+
+On a shared machine, wall times include waiting for a core; the CPU times (of the batch
+process, and of each trial's thread) do not. From them, an estimate of the wall time on
+idle cores: the batch process's CPU time for --jobs 1; for --jobs 2 that of the batch
+process (as if none of it overlapped the workers) plus half the trials' CPU time.
 """
 
 from __future__ import annotations
@@ -47,12 +52,18 @@ parameter = "F0"
 scale = [0.9, 1.1]
 """
 PROGRAM = """
-import json, sys
+import json, resource, sys
+from pathlib import Path
 import mskqp.batch
 kwargs = json.loads(sys.argv[3])
 s = mskqp.batch.run(sys.argv[1], out=sys.argv[2], **kwargs)
+me = resource.getrusage(resource.RUSAGE_SELF)
+records = [json.loads(p.read_text()) for p in Path(sys.argv[2]).glob("trials/*/trial.json")]
 print(json.dumps({"trials_s": s.trials_s, "solve_s": s.solve_s, "ran": s.ran,
-                  "workers": s.workers, "failed": len(s.failed)}))
+                  "workers": s.workers, "failed": len(s.failed),
+                  "batch_cpu_s": me.ru_utime + me.ru_stime,
+                  "trial_cpu_s": sum(r["cpu_s"] for r in records),
+                  "solve_cpu_s": sum(r["solve_cpu_s"] for r in records)}))
 """
 
 
@@ -135,6 +146,27 @@ def main() -> None:
               f"{base_trials / phase:7.2f}x {over:18.1f}")
     solve = statistics.median(i["solve_s"] for i in times["jobs 1"]) / args.trials
     print(f"solve time per trial (jobs 1): {1e3 * solve:.1f} ms")
+    # CPU accounting, unaffected by other processes on the machine: the batch process's
+    # own CPU time (everything for --jobs 1; for --jobs 2 the plan, the writing and the
+    # tables, counted as if none of it overlapped the workers) and each trial's CPU time
+    print("\nCPU time (what the machine's load does not change), median over rounds:")
+    print(f"{'engine':9s} {'batch process s':>15s} {'trials s':>9s} {'solve s':>8s} "
+          f"{'per trial ms':>12s} {'idle 2-core estimate s':>23s}")
+    estimate = {}
+    for name, runs in times.items():
+        batch = statistics.median(i["batch_cpu_s"] for i in runs)
+        trial = statistics.median(i["trial_cpu_s"] for i in runs)
+        solve_cpu = statistics.median(i["solve_cpu_s"] for i in runs)
+        local = name.startswith("jobs")
+        estimate[name] = batch if runs[0]["workers"] == 1 else batch + trial / 2
+        print(f"{name:9s} {batch:15.2f} {trial:9.2f} {solve_cpu:8.2f} "
+              f"{1e3 * trial / args.trials:12.1f} "
+              f"{estimate[name] if local else float('nan'):23.2f}")
+    trials_1, trials_2 = (statistics.median(i["trial_cpu_s"] for i in times[name])
+                          for name in ("jobs 1", "jobs 2"))
+    print(f"estimated speed-up of --jobs 2 on two idle cores (worker start-up left out): "
+          f"{estimate['jobs 1'] / estimate['jobs 2']:.2f}x for the command, "
+          f"{trials_1 / (trials_2 / 2):.2f}x for the trials")
     if args.large:
         plan.write_text(PLAN.format(n=args.large))
         info = run_batch(plan, tmp / "large", jobs=2)

@@ -45,7 +45,7 @@ parameter = "F0"
 scale = [0.9, 1.1]
 """
 RUN_RECORD = "optimization.txt"  # the one report file holding wall times (see output-files.md)
-TIMING_KEYS = ("wall_s", "solve_s")
+TIMING_KEYS = ("wall_s", "solve_s", "cpu_s", "solve_cpu_s")
 
 
 def write_plan(folder: Path, text: str, name: str = "plan.toml") -> Path:

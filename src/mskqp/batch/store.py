@@ -206,7 +206,8 @@ def _record(trial: Trial, o: Outcome) -> dict[str, Any]:
         "frames": o.frames, "certified": o.certified, "failed": o.frames - o.certified,
         "peak_a": {m: _finite(v) for m, v in zip(o.mtus, o.peak_a)},
         "objective_max_Pa2": _finite(o.objective_max), "solve_s": _finite(o.solve_s),
-        "wall_s": _finite(o.wall_s), "mskqp": o.mskqp,
+        "wall_s": _finite(o.wall_s), "solve_cpu_s": _finite(o.solve_cpu_s),
+        "cpu_s": _finite(o.cpu_s), "mskqp": o.mskqp,
     }
     if o.detail:
         record["detail"] = o.detail

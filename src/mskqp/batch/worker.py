@@ -46,7 +46,9 @@ class Outcome:
     """One trial's answer. ``status``: one of :data:`STATUSES`; ``reason``: one line for
     a failed or refused trial; ``peak_a``: peak activation per MTU over certified frames;
     ``objective_max``: Pa²; ``solve_s``: wall time of the solve, ``wall_s`` of the whole
-    trial (solve, report and values), s; ``files``: the trial folder's files."""
+    trial (solve, report and values), ``solve_cpu_s`` and ``cpu_s`` the CPU time of the
+    same (of the thread that ran them: on a busy machine wall time includes waiting for a
+    core, CPU time does not), s; ``files``: the trial folder's files."""
 
     id: str
     status: str
@@ -58,6 +60,8 @@ class Outcome:
     objective_max: float = math.nan
     solve_s: float = math.nan
     wall_s: float = math.nan
+    solve_cpu_s: float = math.nan
+    cpu_s: float = math.nan
     files: dict[str, bytes] = field(default_factory=dict)
     mskqp: str = __version__
     detail: str = ""  # the traceback of an unexpected error, for a bug report
@@ -107,10 +111,10 @@ def _serve(parent: int) -> None:
 
 def run_trial(task: Task) -> Outcome:
     """One trial; a trial mskqp refuses or cannot solve is an outcome, not an exception."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     try:
         result = adapter.solve_case(task.case, task.options)
-        solve_s = time.perf_counter() - start
+        solve_s, solve_cpu_s = time.perf_counter() - start, time.thread_time() - cpu
         files = adapter.report_files(result)
         names = tuple(adapter.mtu_names(task.case))
         files[VALUES] = table_bytes(values_table(task.id, result.t, names,
@@ -119,11 +123,12 @@ def run_trial(task: Task) -> Outcome:
         raise
     except MskqpError as exc:
         return Outcome(task.id, "error", _one_line(str(exc)),
-                       wall_s=time.perf_counter() - start)
+                       wall_s=time.perf_counter() - start, cpu_s=time.thread_time() - cpu)
     except Exception as exc:  # a bug: the batch goes on, the trial says what happened
         return Outcome(task.id, "error", _one_line(f"internal error: {type(exc).__name__}: "
                                                    f"{exc}"),
-                       wall_s=time.perf_counter() - start, detail=traceback.format_exc())
+                       wall_s=time.perf_counter() - start, cpu_s=time.thread_time() - cpu,
+                       detail=traceback.format_exc())
     ok = np.asarray(result.certified, dtype=bool)
     frames, certified = int(ok.size), int(ok.sum())
     if certified:
@@ -138,7 +143,7 @@ def run_trial(task: Task) -> Outcome:
                            f"first: {first}")
     return Outcome(task.id, "ok" if certified == frames else "failed", reason, frames,
                    certified, names, peak, objective_max, solve_s,
-                   time.perf_counter() - start, files)
+                   time.perf_counter() - start, solve_cpu_s, time.thread_time() - cpu, files)
 
 
 def _one_line(text: str) -> str:

@@ -1,18 +1,19 @@
 """The trials of a plan, each named by its content.
 
 A trial is one model, one motion, one set of parameter values and the solver options.
-Its id is the first 16 hex digits of the SHA-256 of a canonical text of all four
-(the model with its parameters applied, as :func:`~.adapter.model_text` writes it)
-and of the mskqp version: the same trial gets the same id in every process on every
-machine, a changed model file, option or parameter gets a new one, and a trial is
-never mistaken for another (2⁶⁴ names; a study of a million trials collides with
-probability about 3·10⁻⁸).
+Its id is the first 16 hex digits of the SHA-256 of a canonical text of all four (the
+model as :func:`~.adapter.model_text` writes it, the parameter settings sorted by MTU
+and parameter, numbers written exactly) and of the mskqp version: the same trial gets
+the same id in every process on every machine, a changed model file, option or
+parameter gets a new one, and a trial is never mistaken for another (2⁶⁴ names; a study
+of a million trials collides with probability about 3·10⁻⁸).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,10 +41,19 @@ class Trial:
     options: dict[str, Any]
 
 
-def trial_id(case: Case, motion: str, options: dict[str, Any]) -> str:
-    document = {"mskqp": __version__, "model": adapter.model_text(case), "motion": motion,
-                "options": {k: list(v) if isinstance(v, tuple) else v
-                            for k, v in sorted(options.items())}}
+def model_digest(case: Case) -> str:
+    """The SHA-256 of a model's canonical text (computed once per model of a plan)."""
+    return hashlib.sha256(adapter.model_text(case).encode("utf-8")).hexdigest()
+
+
+def trial_id(model: str, settings: Sequence[adapter.Setting], motion: str,
+             options: dict[str, Any]) -> str:
+    """The id of a trial of the model of :func:`model_digest` ``model``."""
+    parameters = sorted([s.mtu or "", s.parameter, "scale" if s.scale else "value", s.value]
+                        for s in settings)
+    document = {"mskqp": __version__, "model": model, "parameters": parameters,
+                "motion": motion, "options": {k: list(v) if isinstance(v, tuple) else v
+                                              for k, v in sorted(options.items())}}
     text = json.dumps(document, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:ID_DIGITS]
 
@@ -68,10 +78,11 @@ def expand(plan: Plan) -> list[Trial]:
             samples = [(tuple((d.column, float(x)) for d, x in zip(dims, row)),
                         [s for d, x in zip(dims, row) for s in d.settings(float(x))])
                        for row in drawn]
+        digest = model_digest(base)
         for parameters, settings in samples:
-            case = adapter.apply_parameters(base, settings)
-            tid = trial_id(case, "", plan.options)
+            tid = trial_id(digest, settings, "", plan.options)
             if tid not in seen:
                 seen.add(tid)
-                trials.append(Trial(tid, spec, "", parameters, case, plan.options))
+                trials.append(Trial(tid, spec, "", parameters,
+                                    adapter.apply_parameters(base, settings), plan.options))
     return trials

@@ -59,8 +59,9 @@ def band_figure(path: Path, plan: str, model: str,
         ax.set_ylim(bottom=0.0)
         if j % cols == 0:
             ax.set_ylabel("activation a [-]")
-        if j >= len(mtus) - cols:
+        if j >= len(mtus) - cols:  # the lowest panel of its column
             ax.set_xlabel("t [s]")
+            ax.xaxis.set_tick_params(labelbottom=True)
     for ax in list(axes.flat)[len(mtus):]:
         ax.set_visible(False)
     axes.flat[0].legend(loc="upper left", fontsize="small")

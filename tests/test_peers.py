@@ -12,7 +12,8 @@ import pytest
 from mskqp import Tolerances, solve
 from mskqp.cli import main
 from mskqp.bench import nlp, peers
-from mskqp.bench.peers_report import README_END, README_START, summary
+from mskqp.bench.files import read_peers
+from mskqp.bench.peers_report import README_END, README_START, summary, write_peers_report
 from support import solved
 
 
@@ -41,10 +42,14 @@ def test_slsqp_reaches_the_certified_optimum(name):
 def test_nlp_objective_is_the_stress_objective_and_its_gradient_is_exact():
     r = solved("case5")
     so, frames, a_opt = _frames("case5", 3)
+    F0 = np.array([100.0] * 5)  # N, every MTU of case 5 (benchmark description, Table 5)
+    sigma = 0.6e6  # Pa, case 5's specific tension: PCSA = F0/σ
     for k, fr in enumerate(frames):
-        # mskqp reports Σ (F_M/PCSA)² in Pa²; the NLP states it in (N/cm²)² = (1e4 Pa)²
-        assert fr.objective(a_opt[k]) * nlp.STRESS_UNIT**2 == pytest.approx(
-            r.metrics[k].objective, rel=1e-12)
+        # Σ (F_M/PCSA)² by hand, F_M = F_CE + F_PE: mskqp reports it in Pa², the NLP states
+        # it in (N/cm²)², 1 N/cm² = 1e4 Pa
+        stress = (r.F_ce[k] + r.F_pe[k]) * sigma / F0
+        assert r.metrics[k].objective == pytest.approx(np.sum(stress**2), rel=1e-12)
+        assert fr.objective(a_opt[k]) == pytest.approx(np.sum((stress / 1e4) ** 2), rel=1e-12)
         x = np.concatenate([a_opt[k], np.zeros(so.m)]) + 0.01
         h = 1e-6  # central differences of a quadratic: exact up to rounding ~1e-16·f/h
         fd = [(fr.objective(x + h * e) - fr.objective(x - h * e)) / (2 * h) for e in np.eye(x.size)]
@@ -70,16 +75,20 @@ def peers_run(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("cwd")
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(cwd)
-        report = peers.run_peers(out, ["case1", "case5"], repeat=2, frames=6, command="test")
+        peers.run_peers(out, ["case1", "case5"], repeat=2, frames=6, command="test")
+        report = write_peers_report(out)
     return out, report, cwd
 
 
 def test_peers_writes_its_data_and_report(peers_run):
     out, report, cwd = peers_run
     assert list(cwd.iterdir()) == []  # OpenSim's files and logs stay in a temporary folder
-    times, accuracy, meta = peers.read_peers(out)
+    times, accuracy, meta = read_peers(out)
     stages = {(r["peer"], r["stage"]) for r in times}
-    assert stages == {(p, s) for p, ss in peers.STAGES.items() for s in ss}
+    # docs/performance.md: mskqp solving (and with loading), SLSQP's minimize calls, and
+    # OpenSim's model loading, tool setup and run, each timed apart
+    assert stages == {("mskqp", "solve"), ("mskqp", "load+solve"), ("slsqp", "optimize"),
+                      ("opensim", "load"), ("opensim", "setup"), ("opensim", "run")}
     assert len(times) == 2 * 2 * 6  # repeats × cases × stages
     assert all(r["seconds"] > 0 and r["frames"] == 6 for r in times)
     assert meta["blas_threads"] == 1 and meta["versions"]["opensim"].startswith("4.6")
@@ -91,7 +100,7 @@ def test_peers_writes_its_data_and_report(peers_run):
     s = summary(times)
     assert [label for label, _ in s["ratios"]][0].startswith("mskqp / OpenSim")
     text = report.read_text()
-    assert "Target (issue 7)" in text and "| case5 | 6 |" in text
+    assert "Target: mskqp ≥ 100× OpenSim" in text and "| case5 | 6 |" in text
 
 
 def test_peers_report_is_regenerated_and_written_into_the_readme(peers_run, tmp_path):
@@ -112,7 +121,7 @@ def test_without_opensim_its_part_is_skipped(tmp_path, monkeypatch, capsys):
     assert main(["bench", "peers", "--cases", "case1", "--frames", "3", "--repeat", "1",
                  "--out", str(tmp_path), "--no-progress"]) == 0
     assert "OpenSim is not installed" in capsys.readouterr().err
-    times, _, meta = peers.read_peers(tmp_path)
+    times, _, meta = read_peers(tmp_path)
     assert {r["peer"] for r in times} == {"mskqp", "slsqp"}
     assert "pip install" in meta["opensim_skipped"]
     assert "OpenSim skipped" in (tmp_path / "report.md").read_text()
@@ -138,6 +147,6 @@ def test_generated_chains_are_peers_cases_too(tmp_path):
     spec = "chain:bodies=2,mtus=2,seed=3"  # its commas are not a list of cases
     assert main(["bench", "peers", "--cases", spec, "case1", "--frames", "3", "--repeat", "1",
                  "--peers", "mskqp", "slsqp", "--out", str(tmp_path), "--no-progress"]) == 0
-    times, accuracy, _ = peers.read_peers(tmp_path)
+    times, accuracy, _ = read_peers(tmp_path)
     assert [r["case"] for r in accuracy] == [spec, "case1"]
     assert all(r["slsqp_max_activation_error"] <= r["slsqp_min_bound"] for r in accuracy)

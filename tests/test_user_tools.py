@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import mskqp
+
 import csv
 import json
 import sys
@@ -25,7 +27,7 @@ def reports(tmp_path_factory):
     """case1 and case5 as 'mskqp run' writes them."""
     out = tmp_path_factory.mktemp("results")
     for name in ("case1", "case5"):
-        solved(name).write(out)
+        mskqp.write_report(solved(name), out)
     return out
 
 
@@ -106,7 +108,7 @@ def test_tidy_table_and_to_frame(tmp_path):
     assert np.array_equal(cols["value"][sel], r.F_mt[:, 1])
     assert set(cols["unit"][cols["quantity"] == "alpha"]) == {"rad"}
     pd = pytest.importorskip("pandas", reason="to_frame needs the [pandas] extra")
-    df = r.to_frame()
+    df = mskqp.to_frame(r)
     assert list(df.columns) == list(TIDY_COLUMNS) and len(df) == n
     peak = df[df.quantity == "a"].groupby("mtu")["value"].max()
     assert peak["F"] == pytest.approx(np.max(r.a[:, 0]), abs=0)
@@ -130,9 +132,12 @@ def test_run_summary_table_quiet_and_json(tmp_path, capsys):
     out = capsys.readouterr().out
     r = solved("case5")
     assert "case5: 201 frames, 0 failed" in out and "max residuals: EOM" in out
+    # the table's E12 row: its peak activation (4 decimals) and when it occurs (0.01 s)
     i = r.mtu_names.index("E12")
     k = int(np.argmax(r.a[:, i]))
-    assert f"  E12   {r.a[k, i]:6.4f}  {r.t[k]:8.2f}" in out
+    row = next(ln.split() for ln in out.splitlines() if ln.split()[:1] == ["E12"])
+    assert float(row[1]) == pytest.approx(r.a[k, i], abs=5e-5)
+    assert float(row[2]) == pytest.approx(r.t[k], abs=5e-3)
     assert main(["run", "case1", "--out", str(tmp_path), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
     assert main(["run", "case1", "--out", str(tmp_path), "--json"]) == 0
@@ -157,7 +162,7 @@ def test_cases_lists_every_shipped_case(capsys):
     assert main(["cases"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [ln.split()[0] for ln in lines[:len(CASES)]] == list(CASES)
-    assert load_case("case5").description in lines[4]
+    assert load_case("case5").model.description in lines[4]
     assert lines[len(CASES):] == ["", "generated chains: chain:bodies=N,mtus=K[,seed=S,…] "
                                   "(N bodies, K MTUs per joint; docs/model-format.md)"]
 

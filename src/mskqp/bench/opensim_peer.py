@@ -1,6 +1,6 @@
 """OpenSim's StaticOptimization on the models mskqp exports, timed (the ``[opensim]`` extra).
 
-The model is written by :func:`~mskqp.interop.osim.export_osim` and the prescribed
+The model is written by :func:`~mskqp.export.osim.export_osim` and the prescribed
 coordinates as a ``.mot``; an ``AnalyzeTool`` with a ``StaticOptimization`` analysis
 runs over the case's window, as docs/opensim.md shows. Timed separately: loading
 (``Model`` from the file and ``initSystem``), the tool's setup (states from the
@@ -47,7 +47,7 @@ def export(case: Case, folder: Path) -> OpenSimFiles:
     """The case's ``.osim`` model and ``.mot`` motion in ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     model = export_osim(case, folder / f"{case.name}.osim")
-    motion = write_storage(folder / f"{case.name}.mot", motion_storage(case, case.analysis.times))
+    motion = write_storage(folder / f"{case.name}.mot", motion_storage(case, case.motion.times))
     return OpenSimFiles(model, motion)
 
 
@@ -64,9 +64,10 @@ class OpenSimRun:
 
 
 def static_optimization(osim: ModuleType, case: Case, files: OpenSimFiles,
-                        results: Path) -> OpenSimRun:
-    """Run OpenSim's StaticOptimization on the exported case, writing into ``results``."""
-    t = case.analysis.times
+                        results: Path, criterion: float | None = None) -> OpenSimRun:
+    """Run OpenSim's StaticOptimization on the exported case, writing into ``results``;
+    ``criterion``: its optimizer_convergence_criterion (None: OpenSim's default, 1e-4)."""
+    t = case.motion.analysis.times
     results.mkdir(parents=True, exist_ok=True)  # OpenSim makes one missing level only
     sink, error = osim.StringLogSink(), ""
     osim.Logger.addSink(sink)
@@ -85,6 +86,9 @@ def static_optimization(osim: ModuleType, case: Case, files: OpenSimFiles,
         so = osim.StaticOptimization()
         so.setStartTime(float(t[0]))
         so.setEndTime(float(t[-1]))
+        if criterion is not None:
+            so.setConvergenceCriterion(criterion)
+            so.setMaxIterations(1000)
         model.addAnalysis(so)
         tool.setResultsDir(str(results))
         ready = time.perf_counter()
@@ -109,7 +113,7 @@ def path_lengths(osim: ModuleType, case: Case, files: OpenSimFiles) -> np.ndarra
     state = model.initSystem()
     motion = read_storage(files.motion)
     coords = [model.getCoordinateSet().get(name) for name in motion.labels]
-    muscles = [model.getMuscles().get(m.name) for m in case.mtus]
+    muscles = [model.getMuscles().get(m.name) for m in case.model.mtus]
     out = np.zeros((motion.data.shape[0], len(muscles)))
     for k, row in enumerate(motion.data):
         for coord, value in zip(coords, row):

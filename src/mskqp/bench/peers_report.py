@@ -15,12 +15,11 @@ import numpy as np
 
 from ..io.files import atomic_write
 from . import machine
-from .peers import read_peers
-from .report import update_readme
+from .files import read_peers, update_readme
 
 README_START = "<!-- mskqp-peers:start -->"
 README_END = "<!-- mskqp-peers:end -->"
-TARGET = 100.0  # issue 7: mskqp at least 100 times OpenSim's frames per second
+TARGET = 100.0  # mskqp at least 100 times OpenSim's frames per second
 
 # (label, peer, stages summed) of every row of the totals table
 MEASURES = (
@@ -138,7 +137,7 @@ def _target(s: dict[str, Any]) -> str:
     if ratio is None:
         return "OpenSim was not measured: no ratio to the target."
     verdict = "met" if ratio >= TARGET else "not met"
-    return (f"Target (issue 7): mskqp ≥ {TARGET:.0f}× OpenSim's frames per second: "
+    return (f"Target: mskqp ≥ {TARGET:.0f}× OpenSim's frames per second: "
             f"**{ratio:,.1f}×, {verdict}**.")
 
 
@@ -156,7 +155,7 @@ def build_report(times, accuracy, meta) -> str:
     lines += ["## Accuracy", "",
               "mskqp: frames certified (activations to 1e-9 of the KKT-verified optimum). "
               "SLSQP: its activations against mskqp's; the bound is what its tolerance allows "
-              "(`comparison/nlp.py`); f − f* is its objective above mskqp's optimum (negative: "
+              "(`bench/nlp.py`); f − f* is its objective above mskqp's optimum (negative: "
               "it lies within its 1e-6 constraint tolerance). OpenSim: frames its "
               "StaticOptimization wrote, and its MTU path lengths against mskqp's (its curves "
               "and objective differ, so its activations are not compared).", ""]

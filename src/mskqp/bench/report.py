@@ -20,6 +20,7 @@ import numpy as np
 from ..backends import known_backends
 from ..io.files import atomic_write
 from . import machine
+from .files import PROFILE_ORDER, profiles_in, update_readme
 from .store import Store
 
 SHIFT_US = 10.0
@@ -27,17 +28,11 @@ PERCENTILES = (50, 99, 100)
 README_START = "<!-- mskqp-bench:start -->"
 README_END = "<!-- mskqp-bench:end -->"
 README_PROFILE = "high"
-PROFILE_ORDER = ("default", "low", "mid", "high", "tight")
 
 
 def shifted_geometric_mean(values: list[float], shift: float = SHIFT_US) -> float:
     v = np.asarray(values, dtype=float)
     return float(np.exp(np.mean(np.log(v + shift))) - shift)
-
-
-def _profiles(rows: list[dict[str, Any]]) -> list[str]:
-    names = {r["profile"] for r in rows}
-    return [p for p in PROFILE_ORDER if p in names] + sorted(names - set(PROFILE_ORDER))
 
 
 def _group(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
@@ -194,13 +189,17 @@ def build_report(store: Store) -> str:
         lines.append(f"| {case} | {int(ref['frames'])} | {_e(ref['max_error_bound'])} | "
                      f"{_e(ref['median_error_bound'])} |")
     lines += ["", "## Profiles", ""] + profile_table(rows) + [""]
-    for profile in _profiles(rows):
-        sub = [r for r in rows if r["profile"] == profile]
-        tol = sorted({r["tolerance"] for r in sub})
-        lines += [f"## Profile `{profile}` (judged at {', '.join(f'{t:g}' for t in tol)})", ""]
-        lines += main_table(sub) + ["", "Residual percentiles over every frame (p50 · p99 · max):",
-                                    ""]
-        lines += accuracy_table(store, sub) + [""]
+    objectives = objectives_in(rows)
+    for objective in objectives:
+        named = f", objective `{objective}`" if objectives != ["stress"] else ""
+        for profile in profiles_in([r for r in rows if r["objective"] == objective]):
+            sub = [r for r in rows if r["profile"] == profile and r["objective"] == objective]
+            tol = sorted({r["tolerance"] for r in sub})
+            lines += [f"## Profile `{profile}`{named} (judged at "
+                      f"{', '.join(f'{t:g}' for t in tol)})", ""]
+            lines += main_table(sub) + ["", "Residual percentiles over every frame "
+                                            "(p50 · p99 · max):", ""]
+            lines += accuracy_table(store, sub) + [""]
     lines += ["## Native path vs qpsolvers path", "",
               "Median over cases of the median µs per frame, both paths in the same run.", ""]
     lines += native_vs_qpsolvers(rows) + ["", "## Failed frames", ""] + failures(store, rows)
@@ -208,9 +207,16 @@ def build_report(store: Store) -> str:
     return "\n".join(lines)
 
 
+def objectives_in(rows: list[dict[str, Any]]) -> list[str]:
+    """The objectives of ``rows``, ``stress`` (mskqp's default) first."""
+    names = {r["objective"] for r in rows}
+    return (["stress"] if "stress" in names else []) + sorted(names - {"stress"})
+
+
 def readme_block(store: Store, profile: str = README_PROFILE) -> str:
-    """The README's results table: success and median µs per frame at one profile."""
-    rows = [r for r in store.rows() if r["profile"] == profile]
+    """The README's results table: success and median µs per frame at one profile, of
+    the default objective."""
+    rows = [r for r in store.rows() if r["profile"] == profile and r["objective"] == "stress"]
     sessions = store.sessions()
     forms = sorted({r["form"] for r in rows})
     cases = sorted({r["case"] for r in rows})
@@ -235,17 +241,6 @@ def readme_block(store: Store, profile: str = README_PROFILE) -> str:
     return "\n".join(out + [README_END])
 
 
-def update_readme(readme: Path, block: str, start: str = README_START,
-                  end: str = README_END) -> None:
-    """Replace the README's ``start`` … ``end`` block (markers included) by ``block``."""
-    text = readme.read_text(encoding="utf-8")
-    if start not in text or end not in text:
-        raise ValueError(f"{readme}: no {start} … {end} block to replace")
-    head, rest = text.split(start, 1)
-    tail = rest.split(end, 1)[1]
-    atomic_write(readme, head + block + tail)
-
-
 def write_report(out: str | Path, readme: Path | None = None) -> Path:
     """Write ``report.md`` and the plots of a comparison folder; optionally the README block."""
     from .plots import error_vs_time, time_per_frame
@@ -257,5 +252,5 @@ def write_report(out: str | Path, readme: Path | None = None) -> Path:
     time_per_frame(store, store.out / "time_per_frame.png")
     error_vs_time(store, store.out / "error_vs_time.png")
     if readme is not None:
-        update_readme(readme, readme_block(store))
+        update_readme(readme, readme_block(store), README_START, README_END)
     return store.out / "report.md"

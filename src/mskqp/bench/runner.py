@@ -1,18 +1,21 @@
-"""Solve and judge: one run is a case's 201 frames through one solver, path, profile, form.
+"""Solve and judge: one run is a case's 201 frames through one solver, path, profile, form
+and objective.
 
 Kinematics, muscle states and every frame's QP are computed once per case and
-form, before any timing; the time of a frame is that of the backend call
-(``FrameSolver.solve``, the solver's data handling included), the median over
-``repeat`` passes through the whole sequence, each pass with a fresh solver so
-warm starts run as they would in one analysis. Every frame of the first pass is
-judged by :func:`~mskqp.qp.certify.certify` with every check at the profile's
-tolerance; a frame succeeds only if the solver claims success *and* every check
-passes, so a solver that claims success wrongly is counted as such.
+form, before any timing. Each pass hands the whole batch to a fresh solver, as
+:func:`mskqp.solve` does (so warm starts run as they would in one analysis); the time
+of a frame is that of its backend call, the solver's data handling included (a
+batched call's time shared evenly), the median over ``repeat`` passes. Every frame of
+the first pass is judged by :func:`~mskqp.pipeline.certify.certify` with every check at
+the profile's tolerance; a frame succeeds only if the solver claims success *and* every
+check passes, so a solver that claims success wrongly is counted as such. An objective
+that is not quadratic runs as :func:`mskqp.solve` runs it, a sequence of QPs through the
+solver (:mod:`mskqp.pipeline.sequence`); a backend runs only the objectives it can take
+(rows G x ≤ h on one of its ``inequalities`` paths).
 """
 
 from __future__ import annotations
 
-import time
 
 from dataclasses import dataclass
 from functools import cached_property
@@ -25,10 +28,14 @@ from ..backends import available_backends, backend_paths, known_backends, make_s
 from ..errors import MskqpError
 from ..pipeline.cases import shipped_cases
 from ..problem.static_optimization import FORMS
-from ..pipeline.certify import Tolerances, certify_frame
-from ..qp.exact import error_bound, exact_solve
-from ..qp.problem import QP, QPSolution
-from ..pipeline.solve import prepare
+from ..backends.base import Answers
+from ..pipeline.certify import Tolerances, certify
+from ..qp.bound import error_bound
+from ..qp.exact import exact_solve
+from ..model.objective import parse_objective
+from ..pipeline.prepare import prepare
+from ..pipeline.sequence import SequenceSolver
+from ..problem.objectives import adds_inequalities
 from . import machine
 from .store import Store, row_key
 
@@ -47,6 +54,7 @@ class Config:
     path: str
     profile: str
     form: str
+    objective: str = "stress"
 
     @property
     def fields(self) -> dict[str, str]:
@@ -68,18 +76,26 @@ def default_solvers() -> list[str]:
 
 def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = None,
            profiles: Iterable[str] | None = None,
-           forms: Iterable[str] | None = None) -> list[Config]:
-    """Every run of the comparison, ordered case, form, solver, path, profile.
+           forms: Iterable[str] | None = None,
+           objectives: Iterable[str] | None = None) -> list[Config]:
+    """Every run of the comparison, ordered case, form, objective, solver, path, profile.
 
     ``solvers``: backend names (every path it has here) or ``backend/path``;
     default every installed backend but the references. ``profiles``: default
-    every profile of each backend.
+    every profile of each backend. ``objectives``: names (default ``stress``); a run is
+    made only where the backend's path takes the objective's inequality rows, if any.
     """
     cases = list(cases or shipped_cases())
     forms = list(forms or FORMS)
     for form in forms:
         if form not in FORMS:
             raise MskqpError(f"unknown form '{form}'; forms: {', '.join(FORMS)}")
+    names = []
+    for objective in objectives or ["stress"]:
+        try:
+            names.append(parse_objective(objective).name)
+        except ValueError as exc:
+            raise MskqpError(str(exc)) from None
     runs = []
     for item in solvers or default_solvers():
         name, _, path = item.partition("/")
@@ -89,53 +105,48 @@ def expand(cases: Iterable[str] | None = None, solvers: Iterable[str] | None = N
             for one in paths:
                 parse_spec(f"{name}/{one}:{p}")
                 runs.append((name, one, p))
-    return [Config(case, name, path, profile, form)
-            for case in cases for form in forms for name, path, profile in runs
-            if form in known_backends()[name].forms]
+    return [Config(case, name, path, profile, form, objective)
+            for case in cases for form in forms for objective in names
+            for name, path, profile in runs
+            if form in known_backends()[name].forms
+            and (path in known_backends()[name].inequalities or not adds_inequalities(objective))]
 
 
 class CaseData:
-    """A case's frames in one form, built once: every QP, as the backends get them."""
+    """A case's frames in one form and objective, built once: the batch of QPs the
+    backends get."""
 
-    def __init__(self, case: str, form: str):
-        self.so = prepare(case, form=form)
-        self.qps: list[QP] = [self.so.build(k) for k in range(self.so.frames)]
+    def __init__(self, case: str, form: str, objective: str = "stress"):
+        self.form = form
+        self.so = prepare(case, form=form, objective=objective)
+        self.batch = self.so.batch(form)
 
     @cached_property
     def reference(self) -> dict[str, Any]:
-        """The accuracy of the reference optimum (exact active set) over every frame."""
-        so = self.so
-        bounds = []
-        for k in range(so.frames):
-            reduced = so.reduced(k)
-            ref = exact_solve(reduced)
-            bounds.append(error_bound(reduced, ref) if ref.found else np.inf)
-        return {"frames": so.frames, "max_error_bound": max(bounds),
+        """The accuracy of the reference optimum (exact active set, enumerated) over every
+        frame: the a-posteriori bound of its distance to the true optimum."""
+        reduced = self.so.batch("reduced")
+        F, n, me = reduced.frames, reduced.n, reduced.A.shape[1]
+        x, mu, z = np.full((F, n), np.nan), np.full((F, me), np.nan), np.full((F, n), np.nan)
+        for k in range(F):
+            ref = exact_solve(reduced.frame(k))
+            if ref.found:
+                x[k], mu[k], z[k] = ref.x, ref.y, ref.z_box
+        bounds = error_bound(reduced, x, mu, z)
+        return {"frames": F, "max_error_bound": float(bounds.max()),
                 "median_error_bound": float(np.median(bounds))}
 
 
-def _sequence(config: Config, data: CaseData) -> tuple[list[QPSolution], np.ndarray, int]:
-    """One pass through every frame with a fresh solver: answers, times (s), setups.
-
-    A backend that takes every frame at once (``solve_frames``) gets them so, as
-    :func:`mskqp.solve` runs it, and its time is shared evenly between the frames."""
+def _sequence(config: Config, data: CaseData) -> tuple[Answers, int]:
+    """One pass through every frame with a fresh solver, as :func:`mskqp.solve` runs it: the
+    answers (with each frame's time) and the number of solver setups."""
     solver = make_solver(config.spec)
-    if hasattr(solver, "solve_frames"):
-        start = time.perf_counter()
-        batch = solver.solve_frames(data.so.reduced_frames())
-        per_frame = (time.perf_counter() - start) / len(data.qps)
-        sols = [QPSolution(batch.x[k], batch.mu[k], batch.z[k], bool(batch.converged[k]),
-                           "optimal (KKT verified)" if batch.converged[k] else "not found",
-                           int(batch.iterations[k]), per_frame) for k in range(len(data.qps))]
-        return sols, np.full(len(data.qps), per_frame), 1
-    x0, sols, times = None, [], np.empty(len(data.qps))
-    for k, qp in enumerate(data.qps):
-        sol = solver.solve(qp, x0)
-        times[k] = sol.solve_time
-        if sol.x is not None and sol.x.shape == (qp.n,) and np.all(np.isfinite(sol.x)):
-            x0 = sol.x
-        sols.append(sol)
-    return sols, times, getattr(solver, "setups", len(data.qps))
+    driver = solver if data.so.objective.quadratic else SequenceSolver(solver, data.so)
+    answers = driver.solve_batch(data.batch, np.arange(data.batch.frames))
+    # a native path counts its setups; a batch is set up once, the qpsolvers path every frame
+    if solver.setups is not None:
+        return answers, solver.setups
+    return answers, 1 if known_backends()[config.solver].batch else data.batch.frames
 
 
 def run_config(config: Config, data: CaseData,
@@ -143,16 +154,18 @@ def run_config(config: Config, data: CaseData,
     """Solve and judge one run: its results row and its frame rows."""
     tolerance = known_backends()[config.solver].profiles[config.profile].tolerance
     tol = Tolerances.uniform(tolerance)
-    sols, first, setups = _sequence(config, data)
-    times = [first] + [_sequence(config, data)[1] for _ in range(repeat - 1)]
+    answers, setups = _sequence(config, data)
+    times = [answers.seconds] + [_sequence(config, data)[0].seconds for _ in range(repeat - 1)]
     solve_us = np.median(np.array(times), axis=0) * 1e6
     so = data.so
+    checks = certify(so, config.form, answers, tol)
     frames = []
-    for k, (qp, sol) in enumerate(zip(data.qps, sols)):
-        c = certify_frame(so, k, qp, sol, tol)[2]
+    for k in range(data.batch.frames):
+        c = checks.frame(k)
         frames.append({
-            "frame": k, "t": float(so.motion.t[k]), "status": sol.status, "found": sol.found,
-            "iterations": sol.iterations, "solve_us": float(solve_us[k]),
+            "frame": k, "t": float(so.motion.t[k]), "status": answers.status[k],
+            "found": bool(answers.found[k]), "iterations": int(answers.iterations[k]),
+            "solve_us": float(solve_us[k]),
             "eom_residual": c.eom_residual, "primal_residual": c.primal_residual,
             "dual_residual": c.dual_residual, "duality_gap": c.duality_gap,
             "bound_violation": c.bound_violation, "lambda_star_max": c.lambda_star_max,
@@ -206,12 +219,12 @@ def run_bench(out: str, configs: list[Config], repeat: int = 1,
             if progress:
                 progress(config)
             continue
-        case_form = (config.case, config.form)
+        case_form = (config.case, config.form, config.objective)
         if case_form not in data:
-            data.clear()  # configs come ordered by case and form: keep one in memory
+            data.clear()  # configs come ordered by case, form, objective: keep one in memory
             data[case_form] = CaseData(*case_form)
             label = case_label(config.case)
-            if label not in references:
+            if label not in references and config.objective == "stress":
                 references[label] = {**data[case_form].reference, "case": label}
                 store.add_reference(references[label])
         row, frames = run_config(config, data[case_form], repeat)

@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import MskqpError
+from ..model.objective import NAMES as OBJECTIVE_NAMES
 from ..problem.static_optimization import FORMS
 from . import progress
 
@@ -73,7 +74,8 @@ def _progress(total: int, unit: str, args: argparse.Namespace) -> Iterator[Calla
 def register_solvers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solvers", help="compare QP backends on the cases (default mode)",
-        description="Solve every case × solver × path × profile × form, judge every frame, "
+        description="Solve every case × solver × path × profile × form × objective, judge "
+                    "every frame, "
                     "write OUT/results.csv, OUT/frames/, OUT/report.md and the plots. "
                     "Resumable: runs already in OUT/results.csv are kept and skipped.")
     _cases_option(p)
@@ -83,6 +85,9 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--profiles", nargs="+", metavar="PROFILE",
                    help="default, low, mid, high, tight (default: all)")
     p.add_argument("--forms", nargs="+", metavar="FORM", help=f"{', '.join(FORMS)} (default: both)")
+    p.add_argument("--objectives", nargs="+", metavar="OBJECTIVE",
+                   help=f"{OBJECTIVE_NAMES} (default: stress); each runs on the backends that "
+                        "can take it")
     p.add_argument("--repeat", type=int, default=1,
                    help="passes through each sequence; times are per-frame medians (default 1)")
     _output_options(p, "results")
@@ -95,7 +100,7 @@ def run_solvers(args: argparse.Namespace) -> int:
 
     _needs("matplotlib")
     configs = expand(_names(args.cases), _names(args.solvers), _names(args.profiles),
-                     _names(args.forms))
+                     _names(args.forms), _names(args.objectives))
     with _progress(len(configs), "run", args) as step:
         store = run_bench(args.out, configs, args.repeat, lambda config: step(config.key),
                           command=_command())
@@ -138,14 +143,16 @@ def run_peers(args: argparse.Namespace) -> int:
               file=sys.stderr)
     with _progress(total, "pass", args) as step:
         try:
-            report = peers.run_peers(args.out, cases, args.repeat, tuple(args.peers), args.frames,
-                                     args.threads or None, step, _command(), args.readme)
+            peers.run_peers(args.out, cases, args.repeat, tuple(args.peers), args.frames,
+                            args.threads or None, step, _command())
         except (peers.PeerFailure, peers.nlp.BaselineFailure) as exc:
             print(f"mskqp: error: {exc}", file=sys.stderr)
             return 1
-    from ..bench.peers_report import summary
+    from ..bench.files import read_peers
+    from ..bench.peers_report import summary, write_peers_report
 
-    for label, ratio in summary(peers.read_peers(args.out)[0])["ratios"]:
+    report = write_peers_report(args.out, args.readme)
+    for label, ratio in summary(read_peers(args.out)[0])["ratios"]:
         print(f"{label}: {ratio:,.1f}x")
     print(f"-> {report}")
     return 0
@@ -191,13 +198,14 @@ def run_scaling(args: argparse.Namespace) -> int:
     points = sc.grid(args.bodies, args.mtus_per_joint, args.size_frames, args.frames,
                      args.frames_model, args.seed)
     with _progress(len(points), "point", args) as step:
-        report = sc.run_scaling(args.out, points, args.repeat, args.budget,
-                                None if args.profile == "none" else args.profile,
-                                args.threads or None, lambda point: step(point.spec),
-                                _command(), args.readme)
-    from ..bench.scaling_report import verdicts
+        sc.run_scaling(args.out, points, args.repeat, args.budget,
+                       None if args.profile == "none" else args.profile,
+                       args.threads or None, lambda point: step(point.spec), _command())
+    from ..bench.files import read_scaling
+    from ..bench.scaling_report import verdicts, write_scaling_report
 
-    rows = sc.read_scaling(args.out)[0]
+    report = write_scaling_report(args.out, args.readme)
+    rows = read_scaling(args.out)[0]
     for line in verdicts(rows):
         print(line.replace("**", ""))
     print(f"-> {report}")

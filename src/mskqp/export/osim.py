@@ -10,11 +10,17 @@ Mapping (docs/opensim.md):
                axis1 and axis2 driver angles
   spherical    BallJoint, frames parallel to the body frames
   driver       the joint coordinate it drives, named after the driver
-  MTU          Millard2012EquilibriumMuscle, rigid tendon (ignore_tendon_compliance), no
-               activation dynamics, its path points as PathPoints
+  MTU          the OpenSim muscle of its curve set (:attr:`~mskqp.curves.CurveSet.opensim`:
+               DeGrooteFregly2016Muscle for degroote2016, Thelen2003Muscle for thelen2003)
+               with the properties that reproduce its curves; silva2003, which no OpenSim
+               muscle has, as a Millard2012EquilibriumMuscle with its default curves; rigid
+               tendon (ignore_tendon_compliance) and no activation dynamics where the class
+               allows them; its path points as PathPoints
   point force  PrescribedForce: constant force in ground at a body-fixed point
+  recorded load  an ExternalForce of an ExternalLoads file beside the model
+               (:func:`export_loads`): OpenSim applies loads from such a file, not the model
 What OpenSim cannot express (curve set, objective, λ*) is written as comments in the
-file (:data:`DIFFERENCES`). Joints must form a tree from the ground with ``body1`` on
+file (:func:`differences`). Joints must form a tree from the ground with ``body1`` on
 the ground side, as OpenSim's parent-child joints require.
 """
 
@@ -27,36 +33,55 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.version import __version__
+from ..curves import CURVE_SETS
+from ..curves.base import mtu_properties
 from ..errors import ModelError
-from ..motion.laws import driver_angle
-from ..kinematics.rotations import rotation_from_euler_parameters
-from ..model.schema import GROUND, Case, Driver, Joint
+from ..io.external_loads import ExternalForce, write_external_loads
 from ..io.files import atomic_write
 from ..io.storage import number_text
+from ..io.version import __version__
+from ..model.joint_types import JOINT_TYPES
+from ..model.schema import GROUND, Case, Joint
+from ..model.tree import tree_order
+from ..motion.laws import Law
 
 OSIM_DOCUMENT_VERSION = "40600"  # OpenSim 4.6
-_JOINT_CLASS = {"fixed": "WeldJoint", "revolute": "PinJoint", "universal": "UniversalJoint",
-                "spherical": "BallJoint"}
-_COORDINATE_AXES = {"fixed": (), "revolute": ("axis1",), "universal": ("axis1", "axis2"),
-               "spherical": ("rx", "ry", "rz")}
 
-DIFFERENCES = (
-    "Differences from the mskqp model that OpenSim cannot express:",
-    "- Curves: mskqp uses the 'Silva 2003' active force-length, force-velocity and passive "
-    "curves; OpenSim's Millard2012EquilibriumMuscle uses its own curve shapes (defaults here). "
-    "Forces and activations computed by OpenSim will therefore differ.",
+HEADING = "Differences from the mskqp model that OpenSim cannot express:"
+CURVE_NOTES = {
+    "silva2003": "- Curves: mskqp uses the 'Silva 2003' active force-length, force-velocity and "
+    "passive curves; OpenSim's Millard2012EquilibriumMuscle uses its own curve shapes (defaults "
+    "here). Forces and activations computed by OpenSim will therefore differ.",
+    "degroote2016": "- Curves: DeGrooteFregly2016Muscle has mskqp's 'De Groote 2016' curves. "
+    "OpenSim's StaticOptimization takes its rigid-tendon active fibre force a*F0*f_l*f_v as the "
+    "force along the path, without the cos(alpha) of the pennation that mskqp's MTU force "
+    "(F_CE + F_PE)*cos(alpha) and the muscle's own tendon force have (mskqp's option cos-alpha "
+    "off solves that problem).",
+    "thelen2003": "- Curves: Thelen2003Muscle has mskqp's 'Thelen 2003' curves at full "
+    "activation; OpenSim refuses a rigid tendon for this class, so its tendon stays compliant "
+    "(its StaticOptimization uses the rigid-tendon force, with cos(alpha), as mskqp), and its "
+    "activations are at least 0.01.",
+}
+COMMON_NOTES = (
     "- Fibre damping is set to 0 (mskqp's Hill model has none).",
     "- v0: max_contraction_velocity is v0/l0 in optimal fibre lengths per second "
     "(mskqp: v0 in m/s).",
-    "- Objective: mskqp minimises the total squared muscle stress sum (F_M/PCSA)^2 with "
-    "PCSA = F0/specific_tension, F_M = F_CE + F_PE; OpenSim's StaticOptimization minimises "
-    "sum a^activation_exponent.",
+    "- Objective: mskqp minimises the objective the run names (by default the total squared "
+    "muscle stress sum (F_M/PCSA)^2 with PCSA = F0/specific_tension, F_M = F_CE + F_PE); "
+    "OpenSim's StaticOptimization minimises sum a^activation_exponent, passive forces "
+    "ignored (mskqp's options objective activation, passive off).",
     "- Muscle-driven joints: mskqp bounds the driver multipliers (lambda*) of muscle-spanned "
     "joints to +-1e-15; in OpenSim give those coordinates no reserve (or coordinate) actuator.",
     "- Geometry, masses, joints, path points, gravity and the external forces are the same; "
     "path lengths and moment arms agree with mskqp's to rounding error.",
 )
+
+
+def differences(case: Case) -> tuple[str, ...]:
+    """The comment lines of the exported file: what OpenSim cannot express of ``case``
+    (XML comments: no '--' in them)."""
+    used = dict.fromkeys(m.curves for m in case.model.mtus)
+    return (HEADING, *(CURVE_NOTES[name] for name in used), *COMMON_NOTES)
 
 
 @dataclass(frozen=True)
@@ -66,17 +91,18 @@ class Coordinate:
     name: str
     joint: str
     axis: str
-    driver: Driver | None
+    law: Law | None  # the motion law of its driver; None when no driver prescribes it
 
 
 def coordinates(case: Case) -> list[Coordinate]:
     """The exported model's coordinates in joint order, named after their drivers."""
-    drivers = {(d.joint, d.coordinate): d for d in case.drivers}
+    drivers = {(d.joint, d.coordinate): k for k, d in enumerate(case.model.drivers)}
     out = []
-    for joint in case.joints:
-        for axis in _COORDINATE_AXES[joint.type]:
-            d = drivers.get((joint.name, axis))
-            out.append(Coordinate(d.name if d else f"{joint.name}_{axis}", joint.name, axis, d))
+    for joint in case.model.joints:
+        for axis in JOINT_TYPES[joint.type].opensim_coordinates:
+            k = drivers.get((joint.name, axis))
+            name = case.model.drivers[k].name if k is not None else f"{joint.name}_{axis}"
+            out.append(Coordinate(name, joint.name, axis, None if k is None else case.law(k)))
     return out
 
 
@@ -86,54 +112,19 @@ def coordinate_values(case: Case, t: np.ndarray) -> tuple[list[str], np.ndarray]
     coords = coordinates(case)
     values = np.zeros((np.size(t), len(coords)))
     for k, c in enumerate(coords):
-        if c.driver is not None:
-            values[:, k] = driver_angle(c.driver, np.asarray(t, dtype=float))[0]
+        if c.law is not None:
+            values[:, k] = c.law.angles(np.asarray(t, dtype=float))[0]
     return [c.name for c in coords], values
 
 
-def _tree_order(case: Case) -> list[Joint]:
+def _tree_order(case: Case) -> tuple[Joint, ...]:
     """Joints in parent-before-child order; ModelError when they are no such tree."""
-    where = case.source or case.name
-    placed, order, pending = {GROUND}, [], list(case.joints)
-    while pending:
-        ready = [j for j in pending if j.body1 in placed]
-        if not ready:
-            j = pending[0]
-            if j.body2 in placed:
-                raise ModelError(where, f"joints.{j.name}", "OpenSim export needs body1 on the "
-                                 "ground side of every joint; swap body1 and body2 (and their "
-                                 "points and axes)")
-            raise ModelError(where, f"joints.{j.name}", f"body '{j.body1}' is not connected to "
-                             "the ground: OpenSim needs every body in one tree from the ground")
-        for j in ready:
-            if j.body2 in placed:
-                raise ModelError(where, f"joints.{j.name}", "this joint closes a loop; OpenSim "
-                                 "export handles only tree-shaped models")
-            placed.add(j.body2)
-            order.append(j)
-            pending.remove(j)
-    missing = [b.name for b in case.bodies if b.name not in placed]
-    if missing:
-        raise ModelError(where, f"bodies.{missing[0]}", "has no joint: OpenSim needs every body "
-                         "connected to the ground")
-    return order
-
-
-def _frames(joint: Joint) -> tuple[np.ndarray, np.ndarray]:
-    """Orientations (columns: frame axes in body coordinates) of the parent and child
-    joint frames, chosen so that they coincide when every joint angle is zero."""
-    def basis(x, y):
-        x, y = np.asarray(x, float), np.asarray(y, float)
-        return np.column_stack([x, y, np.cross(x, y)])
-
-    if joint.type == "revolute":  # x = ref, z = axis: y = axis × ref
-        return (basis(joint.ref1, np.cross(joint.axis1, joint.ref1)),
-                basis(joint.ref2, np.cross(joint.axis2, joint.ref2)))
-    if joint.type == "universal":
-        return basis(joint.axis1, joint.ref1), basis(joint.ref2, joint.axis2)
-    if joint.type == "fixed":
-        return np.eye(3), rotation_from_euler_parameters(np.asarray(joint.rotation)).T
-    return np.eye(3), np.eye(3)
+    order = tree_order(case.model)
+    if order.problem is not None:
+        key, why = order.problem
+        raise ModelError(case.model.source or case.name, key,
+                         f"{why}: OpenSim models are trees of parent-child joints from the ground")
+    return order.joints
 
 
 def body_fixed_xyz(R: np.ndarray) -> tuple[float, float, float]:
@@ -168,7 +159,7 @@ def _offset_frame(frames: ET.Element, name: str, body: str, point, R: np.ndarray
 
 def _joint(parent: ET.Element, joint: Joint, coords: list[Coordinate],
            ranges: dict[str, tuple[float, float]], defaults: dict[str, float]) -> None:
-    e = _sub(parent, _JOINT_CLASS[joint.type], name=joint.name)
+    e = _sub(parent, JOINT_TYPES[joint.type].opensim_class, name=joint.name)
     p_name, c_name = f"{joint.name}_{joint.body1}_frame", f"{joint.name}_{joint.body2}_frame"
     _sub(e, "socket_parent_frame", p_name)
     _sub(e, "socket_child_frame", c_name)
@@ -183,7 +174,7 @@ def _joint(parent: ET.Element, joint: Joint, coords: list[Coordinate],
             _sub(ce, "clamped", "false")
             _sub(ce, "locked", "false")
     frames = _sub(e, "frames")
-    R1, R2 = _frames(joint)
+    R1, R2 = JOINT_TYPES[joint.type].opensim_frames(joint)
     _offset_frame(frames, p_name, joint.body1, joint.point1, R1)
     _offset_frame(frames, c_name, joint.body2, joint.point2, R2)
 
@@ -205,18 +196,34 @@ def _body(parent: ET.Element, body) -> None:
 
 
 def _muscle(parent: ET.Element, mtu) -> None:
-    e = _sub(parent, "Millard2012EquilibriumMuscle", name=mtu.name)
-    _sub(e, "min_control", "0")
-    _sub(e, "max_control", "1")
-    path = _sub(e, "GeometryPath", name="path")
+    spec = CURVE_SETS[mtu.curves].opensim
+    if spec is None:
+        _millard(parent, mtu)
+        return
+    muscle = spec(mtu)
+    e = _sub(parent, muscle.class_name, name=mtu.name)
+    _path_points(e, mtu)
+    for tag, value in muscle.properties.items():
+        _sub(e, tag, ("true" if value else "false") if isinstance(value, bool)
+             else number_text(value))
+
+
+def _path_points(muscle: ET.Element, mtu) -> None:
+    path = _sub(muscle, "GeometryPath", name="path")
     points = _sub(_sub(path, "PathPointSet"), "objects")
     for k, p in enumerate(mtu.points):
         pe = _sub(points, "PathPoint", name=f"{mtu.name}-P{k + 1}")
         _sub(pe, "socket_parent_frame", _path(p.body))
         _sub(pe, "location", _vec(p.local))
-    for tag, value in (("max_isometric_force", mtu.F0), ("optimal_fiber_length", mtu.l0),
-                       ("tendon_slack_length", mtu.l_s), ("pennation_angle_at_optimal", mtu.alpha0),
-                       ("max_contraction_velocity", mtu.v0 / mtu.l0)):
+
+
+def _millard(parent: ET.Element, mtu) -> None:
+    """A Millard2012EquilibriumMuscle with its default curves, rigid tendon."""
+    e = _sub(parent, "Millard2012EquilibriumMuscle", name=mtu.name)
+    _sub(e, "min_control", "0")
+    _sub(e, "max_control", "1")
+    _path_points(e, mtu)
+    for tag, value in mtu_properties(mtu).items():
         _sub(e, tag, number_text(value))
     _sub(e, "ignore_tendon_compliance", "true")
     _sub(e, "ignore_activation_dynamics", "true")
@@ -239,32 +246,32 @@ def osim_document(case: Case) -> str:
     """The OpenSim model of ``case`` as XML text (see the module docstring)."""
     joints = _tree_order(case)
     coords = coordinates(case)
-    names, values = coordinate_values(case, case.analysis.times)
+    names, values = coordinate_values(case, case.motion.analysis.times)
     ranges = {n: (min(-math.pi, float(values[:, k].min())), max(math.pi, float(values[:, k].max())))
               for k, n in enumerate(names)}
     defaults = {n: float(values[0, k]) for k, n in enumerate(names)}
 
     root = ET.Element("OpenSimDocument", Version=OSIM_DOCUMENT_VERSION)
     root.append(ET.Comment(f" Written by mskqp {__version__} from case '{case.name}'"
-                           + (f" ({case.source})" if case.source else "") + ". "))
-    for line in DIFFERENCES:
+                           + (f" ({case.model.source})" if case.model.source else "") + ". "))
+    for line in differences(case):
         root.append(ET.Comment(f" {line} "))
     model = _sub(root, "Model", name=case.name)
     _sub(model, "credits", f"mskqp {__version__}")
-    _sub(model, "publications", case.description or "-")
+    _sub(model, "publications", case.model.description or "-")
     _sub(model, "length_units", "meters")
     _sub(model, "force_units", "N")
-    _sub(model, "gravity", _vec(case.gravity))
+    _sub(model, "gravity", _vec(case.model.gravity))
     bodies = _sub(_sub(model, "BodySet", name="bodyset"), "objects")
-    for body in case.bodies:
+    for body in case.model.bodies:
         _body(bodies, body)
     joint_set = _sub(_sub(model, "JointSet", name="jointset"), "objects")
     for joint in joints:
         _joint(joint_set, joint, coords, ranges, defaults)
     forces = _sub(_sub(model, "ForceSet", name="forceset"), "objects")
-    for mtu in case.mtus:
+    for mtu in case.model.mtus:
         _muscle(forces, mtu)
-    for force in case.forces:
+    for force in case.model.forces:
         _force(forces, force)
     ET.indent(root, space="\t")
     header = '<?xml version="1.0" encoding="UTF-8" ?>\n'
@@ -276,3 +283,25 @@ def export_osim(case: Case, path: str | Path) -> Path:
     path = Path(path)
     atomic_write(path, osim_document(case))
     return path
+
+
+def export_loads(case: Case, path: str | Path) -> tuple[Path, Path] | None:
+    """Write the recorded loads of ``case`` as an OpenSim ExternalLoads file at ``path`` and
+    its data file beside it (``<stem>.mot``); returns both paths, or None without loads.
+
+    Loads recorded at the same times keep their own samples (OpenSim's ExternalForce then
+    interpolates them as mskqp does: natural cubic splines); loads at different times are
+    written sampled at the analysis grid."""
+    loads = case.motion.loads
+    if not loads:
+        return None
+    same = all(np.array_equal(x.time, loads[0].time) for x in loads)
+    time = loads[0].time if same else case.motion.times
+    forces = []
+    for load in loads:
+        parts = {"force": load.force, "point": load.point, "torque": load.torque} if same \
+            else load.at(time)
+        forces.append(ExternalForce.tabulated(load.name, load.body, parts.get("force"),
+                                              parts.get("point"), parts.get("torque"),
+                                              load.force_frame, load.point_frame))
+    return write_external_loads(path, time, forces)

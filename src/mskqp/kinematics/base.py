@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 if TYPE_CHECKING:
-    from .constraints import VectorMap
     from .tree import BodyMotion
 
 
@@ -37,6 +36,26 @@ class ConstraintInfo:
     kind: str
     owner: str
     unit: str
+
+
+class VectorMap(Protocol):
+    """The body-fixed vectors of a :class:`~.constraints.VectorTable` as functions of q (F, n)."""
+
+    def values(self, q: np.ndarray) -> np.ndarray:
+        """x (F, nv, 3)."""
+
+    def jacobians(self, q: np.ndarray) -> np.ndarray:
+        """X = ∂x/∂q (F, nv, 3, n)."""
+
+    def velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """ẋ = X q̇ (F, nv, 3)."""
+
+    def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """h = Ẋ q̇ (F, nv, 3): the part of ẍ that q̈ does not give."""
+
+    @property
+    def constant_jacobians(self) -> np.ndarray | None:
+        """X (nv, 3, n) when it does not depend on q (FCC-GRB), else None."""
 
 
 class Formulation(Protocol):
@@ -81,8 +100,10 @@ class Formulation(Protocol):
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """q made to satisfy the body normalisation constraints (a Newton start)."""
 
-    def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance."""
+    def known_forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     t: np.ndarray | None = None) -> np.ndarray:
+        """Q_ext + gravity - M q̈ - velocity terms: what joints and muscles must balance.
+        ``t`` (F,) s: the frames' times, which the case's recorded loads need."""
 
     def point_map(self, bodies: np.ndarray, local: np.ndarray) -> "VectorMap":
         """The body-fixed points as functions of q: values, Jacobians (constant ones

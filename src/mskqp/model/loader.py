@@ -11,30 +11,37 @@ import difflib
 import math
 import tomllib
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
+from ..curves import CURVE_SETS
 from ..errors import ModelError
+from ..io.tables import AngleUnit
+from ..motion.laws import Constant, HalfSine, Law, Sine
+from ..motion.loads import TabulatedLoad, table_load
+from ..motion.processing import METHODS
+from .joint_types import JOINT_TYPES
+from .recorded import MAX_FRAMES, Inputs, drive
+from .objective import DEFAULT_OBJECTIVE, parse_objective
 from .schema import (
-    DRIVER_LAWS,
     GROUND,
-    JOINT_TYPES,
     MTU,
+    RESERVED_MTU_NAMES,
     Analysis,
     Body,
     Case,
     Driver,
     Joint,
+    Model,
+    Motion,
     PathPoint,
     PointForce,
-    RESERVED_MTU_NAMES,
 )
 
 _MISSING = object()
-MAX_FRAMES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -142,12 +149,18 @@ _TOP = {
     "gravity": _Key("vec3", default=(0.0, 0.0, -9.81)),
     "specific_tension": _Key("number", default=0.6e6),
     "analysis": _Key("table", default={}),
+    "motion": _Key("table"),
     "bodies": _Key("table-list", required=True),
     "joints": _Key("table-list", required=True),
     "drivers": _Key("table-list", default=[]),
     "forces": _Key("table-list", default=[]),
     "mtus": _Key("table-list", default=[]),
+    "objective": _Key("string", default=DEFAULT_OBJECTIVE),
+    "curves": _Key("string", default="silva2003"),
+    "weights": _Key("string"),
 }
+# the weights a model file may name for all its MTUs at once (``weights = "volume"``)
+WEIGHT_RULES = {"volume": lambda m: m.F0 * m.l0}  # F0·l0, N·m: volume-weighted criteria
 _ANALYSIS = {
     "t_start": _Key("number", default=0.0),
     "t_end": _Key("number", default=2.0),
@@ -192,6 +205,24 @@ _FORCE = {
     "point": _Key("vec3", required=True),
     "vector": _Key("vec3", required=True),
 }
+# a force read from a table: the prefixes of its columns, and the frames they are in
+_TABLE_FORCE = {
+    "name": _Key("string", required=True),
+    "body": _Key("string", required=True),
+    "file": _Key("string", required=True),
+    "force_identifier": _Key("string"),
+    "point_identifier": _Key("string"),
+    "torque_identifier": _Key("string"),
+    "force_expressed_in": _Key("string", default=GROUND),
+    "point_expressed_in": _Key("string", default=GROUND),
+}
+_MOTION = {
+    "file": _Key("string", required=True),
+    "lowpass": _Key("number"),
+    "processing": _Key("string"),
+    "angles": _Key("string"),
+}
+ANGLE_UNITS: tuple[AngleUnit, ...] = get_args(AngleUnit)
 _MTU = {
     "name": _Key("string", required=True),
     "F0": _Key("number", required=True),
@@ -200,17 +231,19 @@ _MTU = {
     "l_s": _Key("number"),
     "alpha0_deg": _Key("number", required=True),
     "v0": _Key("number"),
-    "curves": _Key("string", default="silva2003"),
+    "curves": _Key("string"),
+    "weight": _Key("number"),
     "points": _Key("table-list", required=True),
 }
 _POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=True)}
 
-_JOINT_AXES = {"fixed": 0, "spherical": 0, "revolute": 1, "universal": 2}
-_COORDINATES = {"revolute": ("axis1",), "universal": ("axis1", "axis2")}
+# the motion laws of model files, by the name of their ``law`` key
+LAWS = {"sine": Sine, "half_sine": HalfSine, "constant": Constant}
 
 
-def load_case_file(path: str | Path) -> Case:
-    """Read the case file at ``path``; raise :class:`ModelError` for any mistake."""
+def load_case_file(path: str | Path, inputs: Inputs | None = None) -> Case:
+    """Read the case file at ``path``, driven by recorded ``inputs`` over its own
+    ``[motion]`` (:func:`~.recorded.drive`); raise :class:`ModelError` for any mistake."""
     path = Path(path)
     source = str(path)
     try:
@@ -223,14 +256,15 @@ def load_case_file(path: str | Path) -> Case:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(source, "", f"malformed TOML: {exc}") from None
-    return parse_case(data, source=source, default_name=path.stem, path=path)
+    return parse_case(data, source=source, default_name=path.stem, path=path, inputs=inputs)
 
 
 def parse_case(
     data: dict[str, Any], source: str = "<model>", default_name: str = "model",
-    path: Path | None = None,
+    path: Path | None = None, inputs: Inputs | None = None,
 ) -> Case:
-    """Validate an already-parsed TOML document into a :class:`Case`."""
+    """Validate an already-parsed TOML document into a :class:`Case`; files it names
+    (``[motion]``, tables of ``[[forces]]``) are relative to ``path``'s folder."""
     top = _Reader(source, "", data, _TOP)
     a = _Reader(source, "analysis", top.get("analysis"), _ANALYSIS)
     analysis = Analysis(a.get("t_start"), a.get("t_end"), a.get("rate"))
@@ -251,13 +285,12 @@ def parse_case(
         top.fail("bodies", "at least one body is needed")
     names = _unique(source, "bodies", [b.name for b in bodies], reserved={GROUND})
 
-    joints = tuple(_joint(source, i, t, names) for i, t in enumerate(top.get("joints")))
+    joints = tuple(parse_joint(source, i, t, names) for i, t in enumerate(top.get("joints")))
     joint_by_name = {j.name: j for j in joints}
     _unique(source, "joints", [j.name for j in joints])
 
-    drivers = tuple(
-        _driver(source, i, t, joint_by_name) for i, t in enumerate(top.get("drivers"))
-    )
+    prescribed = [_driver(source, i, t, joint_by_name) for i, t in enumerate(top.get("drivers"))]
+    drivers = tuple(d for d, _ in prescribed)
     _unique(source, "drivers", [d.name for d in drivers])
     driven = [(d.joint, d.coordinate) for d in drivers]
     for i, key in enumerate(driven):
@@ -265,9 +298,23 @@ def parse_case(
             raise ModelError(source, f"drivers.{drivers[i].name}",
                              f"coordinate {key[1]} of joint '{key[0]}' is driven twice")
 
-    forces = tuple(_force(source, i, t, names) for i, t in enumerate(top.get("forces")))
-    _unique(source, "forces", [f.name for f in forces])
-    mtus = tuple(_mtu(source, i, t, names) for i, t in enumerate(top.get("mtus")))
+    folder = path.parent if path is not None else Path()
+    entries = [_force(source, i, t, names, folder) for i, t in enumerate(top.get("forces"))]
+    _unique(source, "forces", [f.name for f in entries])
+    forces = tuple(f for f in entries if isinstance(f, PointForce))
+    table_loads = tuple(f for f in entries if isinstance(f, TabulatedLoad))
+    objective = top.get("objective")
+    try:
+        parse_objective(objective)
+    except ValueError as exc:
+        top.fail("objective", str(exc))
+    curves = _curve_set(top, top.get("curves"))
+    weights = top.get("weights")
+    if weights is not None and weights not in WEIGHT_RULES:
+        top.fail("weights", f"unknown weights '{weights}'; available: {', '.join(WEIGHT_RULES)} "
+                 "(or a weight key on each MTU)")
+    mtus = tuple(_mtu(source, i, t, names, curves, weights)
+                 for i, t in enumerate(top.get("mtus")))
     if not mtus:
         top.fail("mtus", "at least one MTU is needed: static optimization shares the joint "
                  "moments among muscles")
@@ -276,7 +323,7 @@ def parse_case(
     name = top.get("name") or default_name
     _file_names(source, "name", [name], ())
 
-    return Case(
+    model = Model(
         name=name,
         description=top.get("description"),
         bodies=bodies,
@@ -284,11 +331,39 @@ def parse_case(
         drivers=drivers,
         forces=forces,
         mtus=mtus,
-        analysis=analysis,
         gravity=top.get("gravity"),
         specific_tension=sigma,
         source=path,
+        objective=objective,
     )
+    own = _motion(source, top.get("motion"), folder)
+    case = Case(model, Motion(tuple(law for _, law in prescribed), analysis))
+    return drive(case, inputs.over(own) if inputs else own, frozenset(a.table), table_loads)
+
+
+def _motion(source: str, table: dict[str, Any] | None, folder: Path) -> Inputs:
+    """The recorded motion a model file's ``[motion]`` table names (empty without one)."""
+    if table is None:
+        return Inputs()
+    r = _Reader(source, "motion", table, _MOTION)
+    lowpass = r.get("lowpass")
+    if lowpass is not None and lowpass <= 0:
+        r.fail("lowpass", f"the cut-off must be a frequency above 0 Hz, got {lowpass:g}")
+    processing, angles = r.get("processing"), r.get("angles")
+    if processing is not None and processing not in METHODS:
+        r.fail("processing", f"unknown processing '{processing}'; choose one of "
+               f"{', '.join(METHODS)}")
+    if angles is not None and angles not in ANGLE_UNITS:
+        r.fail("angles", f"'{angles}': say deg or rad")
+    return Inputs(motion=_data_file(r, "file", folder), lowpass=lowpass,
+                  processing=processing, angles=angles)
+
+
+def _data_file(r: _Reader, key: str, folder: Path) -> Path:
+    path = folder / r.get(key)
+    if not path.is_file():
+        r.fail(key, f"'{r.get(key)}' not found (looked in {path.parent.resolve()})")
+    return path
 
 
 def _where(section: str, index: int, table: Any) -> str:
@@ -371,99 +446,87 @@ def _body(source: str, index: int, table: Any) -> Body:
                 r.get("length"), r.get("radius"))
 
 
-def _joint(source: str, index: int, table: Any, bodies: set[str]) -> Joint:
+def parse_joint(source: str, index: int, table: Any, bodies: set[str]) -> Joint:
+    """Joint ``index`` of a model file's ``joints``, checked against the body names."""
     r = _Reader(source, _where("joints", index, table), table, _JOINT)
     kind = r.get("type")
     if kind not in JOINT_TYPES:
         r.fail("type", f"unknown joint type '{kind}'; choose one of {', '.join(JOINT_TYPES)}")
+    joint_type = JOINT_TYPES[kind]
     body1, body2 = _body_ref(r, "body1", bodies), _body_ref(r, "body2", bodies)
     if body1 == body2:
         r.fail("body2", f"a joint needs two different bodies, both are '{body1}'")
     axes = {k: _unit(r, k, r.get(k)) for k in ("axis1", "axis2", "ref1", "ref2")}
-    needed = _JOINT_AXES[kind]
-    if needed and axes["axis1"] is None:
-        r.fail("axis1", f"a {kind} joint needs axis1")
-    if needed == 0:
-        for key, value in axes.items():
-            if value is not None:
-                r.fail(key, f"a {kind} joint takes no axes")
-    if kind == "universal" and axes["axis2"] is None:
-        r.fail("axis2", "a universal joint needs axis2 (the cross arm fixed in body2)")
+    joint_type.resolve_axes(axes, r.fail)
     rotation = _unit(r, "rotation", r.get("rotation"))
-    if kind != "fixed" and "rotation" in r.table:
+    if not joint_type.takes_rotation and "rotation" in r.table:
         r.fail("rotation", "only fixed joints take a rotation")
-    if needed:
-        _resolve_axes(r, kind, axes)
     return Joint(r.get("name"), kind, body1, body2, r.get("point1"), r.get("point2"),
                  axes["axis1"], axes["axis2"], axes["ref1"], axes["ref2"], rotation)
 
 
-def _perpendicular(axis: tuple[float, ...]) -> tuple[float, ...]:
-    """The local base vector least aligned with ``axis``, made perpendicular to it."""
-    a = np.asarray(axis)
-    e = np.eye(3)[int(np.argmin(np.abs(a)))]
-    p = e - a * (a @ e)
-    return tuple(float(v) for v in p / np.linalg.norm(p))
-
-
-def _resolve_axes(r: _Reader, kind: str, axes: dict[str, tuple[float, ...] | None]) -> None:
-    """Fill the defaults of axis2, ref1 and ref2 and check their geometry.
-
-    Defaults assume the two bodies' frames are parallel at zero joint angle.
-    """
-    if kind == "revolute":
-        if axes["axis2"] is None:
-            axes["axis2"] = axes["axis1"]
-        if axes["ref1"] is None:
-            axes["ref1"] = _perpendicular(axes["axis1"])
-        if axes["ref2"] is None:
-            if not np.allclose(axes["axis1"], axes["axis2"], atol=1e-12):
-                r.fail("ref2", "give ref2 (the body-2 vector that matches ref1 at zero "
-                       "angle) when axis2 differs from axis1")
-            axes["ref2"] = axes["ref1"]
-    else:  # universal: refs are the other arm's direction at zero angle
-        if axes["ref1"] is None:
-            axes["ref1"] = axes["axis2"]
-        if axes["ref2"] is None:
-            axes["ref2"] = axes["axis1"]
-    for ref, axis in (("ref1", "axis1"), ("ref2", "axis2")):
-        if abs(float(np.dot(axes[ref], axes[axis]))) > 1e-9:
-            r.fail(ref, f"must be perpendicular to {axis}")
-
-
-def _driver(source: str, index: int, table: Any, joints: dict[str, Joint]) -> Driver:
+def _driver(source: str, index: int, table: Any,
+            joints: dict[str, Joint]) -> tuple[Driver, Law]:
     r = _Reader(source, _where("drivers", index, table), table, _DRIVER)
     joint_name = r.get("joint")
     if joint_name not in joints:
         r.fail("joint", f"no joint named '{joint_name}'{_suggestion(joint_name, joints)}")
     joint = joints[joint_name]
     coordinate = r.get("coordinate")
-    allowed = _COORDINATES.get(joint.type, ())
+    allowed = JOINT_TYPES[joint.type].coordinates
     if not allowed:
         r.fail("joint", f"joint '{joint_name}' is {joint.type}: it has no angle to drive")
     if coordinate not in allowed:
         r.fail("coordinate", f"a {joint.type} joint has coordinates {', '.join(allowed)}")
     law = r.get("law")
-    if law not in DRIVER_LAWS:
-        r.fail("law", f"unknown law '{law}'; choose one of {', '.join(DRIVER_LAWS)}")
+    if law not in LAWS:
+        r.fail("law", f"unknown law '{law}'; choose one of {', '.join(LAWS)}")
     period = r.get("period")
     if period <= 0:
         r.fail("period", "must be positive (s)")
-    return Driver(
-        name=r.get("name"), joint=joint_name, law=law, coordinate=coordinate,
-        amplitude=math.radians(r.get("amplitude_deg")), period=period,
-        offset=math.radians(r.get("offset_deg")), phase=math.radians(r.get("phase_deg")),
-        muscle_driven=r.get("muscle_driven"),
-    )
+    offset = math.radians(r.get("offset_deg"))
+    driver = Driver(name=r.get("name"), joint=joint_name, coordinate=coordinate,
+                    muscle_driven=r.get("muscle_driven"))
+    if LAWS[law] is Constant:
+        return driver, Constant(offset)
+    return driver, LAWS[law](amplitude=math.radians(r.get("amplitude_deg")), period=period,
+                             offset=offset, phase=math.radians(r.get("phase_deg")))
 
 
-def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:
+def _force(source: str, index: int, table: Any, bodies: set[str],
+           folder: Path) -> PointForce | TabulatedLoad:
+    if isinstance(table, dict) and "file" in table:
+        return _table_force(source, index, table, bodies, folder)
     r = _Reader(source, _where("forces", index, table), table, _FORCE)
     return PointForce(r.get("name"), _body_ref(r, "body", bodies, allow_ground=False),
                       r.get("point"), r.get("vector"))
 
 
-def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
+def _table_force(source: str, index: int, table: dict[str, Any], bodies: set[str],
+                 folder: Path) -> TabulatedLoad:
+    r = _Reader(source, _where("forces", index, table), table, _TABLE_FORCE)
+    body = _body_ref(r, "body", bodies, allow_ground=False)
+    frames = [_body_ref(r, key, bodies) for key in ("force_expressed_in", "point_expressed_in")]
+    ids = {part: r.get(f"{part}_identifier") for part in ("force", "point", "torque")}
+    if ids["force"] is None and ids["torque"] is None:
+        r.fail("force_identifier", "give force_identifier, torque_identifier or both: the "
+               "prefixes of the three columns (x, y, z) of the force (N) and torque (N·m)")
+    if ids["point"] is not None and ids["force"] is None:
+        r.fail("point_identifier", "a point is given for no force")
+    return table_load(_data_file(r, "file", folder), r.get("name"), body,
+                      {part: prefix for part, prefix in ids.items() if prefix is not None},
+                      *frames)
+
+
+def _curve_set(r: _Reader, name: str) -> str:
+    """``name`` if it is a curve set's, else the table's ``curves`` key fails."""
+    if name not in CURVE_SETS:
+        r.fail("curves", f"unknown curve set '{name}'; available: {', '.join(CURVE_SETS)}")
+    return name
+
+
+def _mtu(source: str, index: int, table: Any, bodies: set[str], default_curves: str,
+         weights: str | None) -> MTU:
     r = _Reader(source, _where("mtus", index, table), table, _MTU)
     F0 = r.get("F0")
     if F0 <= 0:
@@ -490,11 +553,13 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
         v0 = 10.0 * l0
     elif v0 <= 0:
         r.fail("v0", "must be positive (m/s)")
-    curves = r.get("curves")
-    from ..muscles.curves import CURVE_SETS  # late: the muscle layer owns the names
-
-    if curves not in CURVE_SETS:
-        r.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    curves = _curve_set(r, r.get("curves") or default_curves)
+    weight = r.get("weight")
+    if weight is not None and weights is not None:
+        r.fail("weight", f"the model gives weights = \"{weights}\" for every MTU: "
+               "give either that or a weight on each MTU")
+    if weight is not None and weight <= 0:
+        r.fail("weight", f"must be positive, got {weight}")
     raw_points = r.get("points")
     if len(raw_points) < 2:
         r.fail("points", "an MTU needs at least an origin and an insertion")
@@ -508,5 +573,8 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
         if a.body == b.body and np.allclose(a.local, b.local, rtol=0, atol=1e-12):
             r.fail(f"points[{k}]", f"coincides with points[{k - 1}] on body '{a.body}': "
                    "consecutive path points must differ")
-    return MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
-               float(v0), tuple(points), curves)
+    mtu = MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
+              float(v0), tuple(points), curves)
+    if weights is not None:
+        return replace(mtu, weight=float(WEIGHT_RULES[weights](mtu)))
+    return mtu if weight is None else replace(mtu, weight=float(weight))

@@ -5,8 +5,11 @@ and settings, certification, then the column names with units), one row per fram
 ``<dir>/<case>/optimization.txt``: per-frame solver and certification metrics.
 ``<dir>/<case>/summary.json``: the case in one document (peaks, maxima, failures).
 ``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
-the same results as OpenSim storage files (:mod:`mskqp.interop.results`).
+the same results as OpenSim storage files (:mod:`.storage`).
 ``<dir>/<case>/reserves.txt``: with reserves, their moments per frame (N·m).
+``<dir>/<case>/reactions.txt``, ``joint_moments.txt``, ``moment_arms.txt``: joint
+reactions, net joint moments and moment arms per frame (:mod:`.loads`), and the
+reactions as ``<case>_JointReaction_ReactionLoads.sto``.
 
 Determinism: ``optimization.txt`` is the run record, the one file that holds what
 was measured while solving: wall times, and the residuals of each backend's own
@@ -29,8 +32,10 @@ from ..io.version import __version__
 from .storage import storage_names, write_result_storage
 from ..io.files import atomic_write
 from .folder import SUMMARY, staged
+from .loads import TABLES
 
 if TYPE_CHECKING:
+    from ..model.schema import Case
     from ..pipeline.result import Result
 
 MTU_COLUMNS = (
@@ -40,7 +45,7 @@ MTU_COLUMNS = (
 BODY_COLUMNS = (("x", "m"), ("y", "m"), ("z", "m"), ("v_x", "m/s"), ("v_y", "m/s"), ("v_z", "m/s"))
 OPTIMIZATION_COLUMNS = (
     ("frame", "-"), ("t", "s"), ("solver", "-"), ("status", "-"), ("iterations", "-"),
-    ("solve_time", "s"), ("objective", "Pa^2"), ("eom_residual", "N|N*m"),
+    ("solve_time", "s"), ("objective", "{objective}"), ("eom_residual", "N|N*m"),
     ("max_abs_lambda_star", "N*m"), ("bound_violation", "-"), ("primal_residual", "-"),
     ("dual_residual", "-"), ("duality_gap", "-"), ("activation_error", "-"),
     ("phi", "-"), ("phi_dot", "-"), ("phi_ddot", "-"), ("newton_iterations", "-"),
@@ -52,6 +57,12 @@ BACKEND_MAXIMA = ("eom_residual", "lambda_star_max", "bound_violation", "primal_
                   "dual_residual", "duality_gap", "activation_error")
 
 
+def optimization_columns(result: "Result") -> list[tuple[str, str]]:
+    """The columns of ``optimization.txt``: the objective in its own unit."""
+    unit = result.problem.objective.unit
+    return [(n, unit if u == "{objective}" else u) for n, u in OPTIMIZATION_COLUMNS]
+
+
 def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
 
@@ -61,8 +72,9 @@ def provenance(result: "Result") -> list[str]:
     case = result.case
     ok = int(result.certified.sum())
     return [
-        f"mskqp {__version__} data report, case {case.name}: {case.description}",
-        f"model file: {case.source}" if case.source else f"model: {case.name}",
+        f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
+        f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
+        *recorded_data(case),
         f"solver: {result.spec} ({result.solver_version()}); options: "
         + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
         f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
@@ -72,12 +84,59 @@ def provenance(result: "Result") -> list[str]:
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
            else "") + "; reported: "
         + _answer(result) + "; reserves: "
-        + (f"weight {result.problem.reserve_weight:g} /(N*m)^2 on {', '.join(result.reserve_names)}"
-           if result.problem.nr else "none"),
+        + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
+           f"{', '.join(result.reserve_names)}" if result.problem.nr else "none")
+        + "".join(f"; {key}: {value}" for key, value in settings(result).items()),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
     ]
+
+
+def recorded_data(case: "Case") -> list[str]:
+    """Header lines naming the recorded motion and loads of ``case``, with their rows, time
+    ranges and processing (none for a case of analytic laws only)."""
+    motion = case.motion
+    lines = [motion.recording.text()] if motion.recording else []
+    if motion.recording or motion.loads:
+        lines.append(f"analysis grid: {len(motion.times)} frames, t = {motion.times[0]:.9g} "
+                     f"to {motion.times[-1]:.9g} s")
+    return lines + [load.text() for load in motion.loads]
+
+
+def recorded_summary(case: "Case") -> dict[str, Any]:
+    """``motion`` and ``loads`` of the summary document, when the case has them."""
+    rec, loads = case.motion.recording, case.motion.loads
+    out: dict[str, Any] = {}
+    if rec:
+        out["motion"] = {"file": str(rec.source), "rows": rec.rows, "start_s": rec.start,
+                         "end_s": rec.end, "processing": rec.processing,
+                         "drivers": list(rec.drivers), "ignored_columns": list(rec.ignored)}
+    if loads:
+        out["loads"] = [{"name": x.name, "body": x.body, "file": str(x.source),
+                         "loads_file": str(x.loads_file) if x.loads_file else None,
+                         "rows": int(x.time.shape[0]), "start_s": x.start, "end_s": x.end}
+                        for x in loads]
+    return out
+
+
+def settings(result: "Result") -> dict[str, str]:
+    """The objective and muscle settings of the run that differ from the defaults (stress,
+    unit weights, silva2003 curves, passive force on, cos α on), as text: the header and
+    ``summary.json`` name them only then."""
+    so, mtus = result.problem, result.case.model.mtus
+    out = {}
+    if so.objective.name != "stress":
+        out["objective"] = so.objective.name
+    if any(m.weight != 1.0 for m in mtus):
+        out["weights"] = ", ".join(f"{m.name} {m.weight:g}" for m in mtus)
+    if any(m.curves != "silva2003" for m in mtus):
+        out["curves"] = ", ".join(f"{m.name} {m.curves}" for m in mtus)
+    if not so.muscles.passive:
+        out["passive force"] = "off"
+    if not so.muscles.projected:
+        out["cos alpha"] = "off (fibre force along the path)"
+    return out
 
 
 def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
@@ -162,8 +221,9 @@ def summary(result: "Result") -> dict[str, Any]:
     return {
         "mskqp_version": __version__,
         "case": result.case.name,
-        "description": result.case.description,
-        "model_file": str(result.case.source) if result.case.source else None,
+        "description": result.case.model.description,
+        "model_file": str(result.case.model.source) if result.case.model.source else None,
+        **recorded_summary(result.case),
         "frames": len(result.t),
         "certified_frames": int(result.certified.sum()),
         "ok": result.ok,
@@ -185,10 +245,11 @@ def summary(result: "Result") -> dict[str, Any]:
                    "frames_after_rejection": sum(1 for m in result.metrics
                                                  if m.rejected and m.check.ok)},
         "reserves": None if not result.problem.nr else {
-            "weight_per_Nm2": result.problem.reserve_weight,
+            "weight_per_Nm2": result.problem.reserves.weight,
             "coordinates": flags,
             "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },
+        **({"settings": settings(result)} if settings(result) else {}),
         "form": result.form,
         "formulation": result.formulation,
         "lambda_star": result.problem.lambda_star,
@@ -220,14 +281,14 @@ def _nanmax(values: np.ndarray) -> float:
 def report_files(result: "Result") -> list[str]:
     """Every file of the case's folder, summary included."""
     return sorted([f"{n}.txt" for n in result.mtu_names] + [OPTIMIZATION, SUMMARY]
-                  + list(storage_names(result.case.name).values())
+                  + list(TABLES) + list(storage_names(result.case.name).values())
                   + ([RESERVES] if result.problem.nr else []))
 
 
-def write_case(result: "Result", directory: Path) -> Path:
+def write_case(result: "Result", directory: str | Path) -> Path:
     """Write the whole data report of ``result`` into ``directory/<case>/``, replacing an
     earlier report of mskqp's there as a whole (:mod:`.folder`); returns that folder."""
-    out = directory / result.case.name
+    out = Path(directory) / result.case.name
     head = provenance(result)
     with staged(out) as stage:
         columns, tables = mtu_tables(result)
@@ -235,13 +296,16 @@ def write_case(result: "Result", directory: Path) -> Path:
             atomic_write(stage / f"{name}.txt",
                          _header(head + [f"MTU {name}"], columns) + _table_text(rows))
         atomic_write(stage / OPTIMIZATION, _header(head + run_record(result),
-                                                   list(OPTIMIZATION_COLUMNS))
+                                                   optimization_columns(result))
                      + _rows_text(optimization_rows(result)))
         if result.problem.nr:
             columns, rows = reserve_table(result)
             atomic_write(stage / RESERVES, _header(
                 head + ["reserve moments, positive along each driven angle; nan on failed frames"],
                 columns) + _table_text(rows))
+        for name, (table, what) in TABLES.items():
+            columns, rows = table(result)
+            atomic_write(stage / name, _header(head + [what], columns) + _table_text(rows))
         write_result_storage(result, stage, head)
         # summary.json last: a folder with it is a complete report
         atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")

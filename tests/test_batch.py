@@ -25,6 +25,7 @@ from mskqp.cli import main
 from mskqp.batch import figures
 from mskqp.batch.engines import chunks
 from mskqp.batch.store import RECORD
+from mskqp.io.storage import Storage, write_storage
 
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
@@ -102,7 +103,7 @@ def test_every_trial_holds_what_a_direct_solve_of_its_model_gives(f0):
     _, out, summary = f0
     assert (summary.trials, summary.ran, summary.reused, summary.failed) == (N, N, 0, [])
     base = mskqp.load_case("case5")
-    names = [m.name for m in base.mtus]
+    names = [m.name for m in base.model.mtus]
     table = pq.read_table(out / "results.parquet").to_pandas()
     listed = rows(out)
     assert len(listed) == N and len({r["id"] for r in listed}) == N
@@ -110,8 +111,9 @@ def test_every_trial_holds_what_a_direct_solve_of_its_model_gives(f0):
     for row in listed:
         # the model rebuilt here from the factors trials.csv lists
         mtus = tuple(dataclasses.replace(m, F0=m.F0 * float(row[f"F0_scale[{m.name}]"]))
-                     for m in base.mtus)
-        direct = mskqp.solve(dataclasses.replace(base, mtus=mtus))
+                     for m in base.model.mtus)
+        model = dataclasses.replace(base.model, mtus=mtus)
+        direct = mskqp.solve(dataclasses.replace(base, model=model))
         assert direct.ok and row["status"] == "ok" and row["certified"] == "201"
         mine = table[table.trial == row["id"]]
         for quantity, expected in (("a", direct.a), ("F_MT", direct.F_mt),
@@ -121,9 +123,14 @@ def test_every_trial_holds_what_a_direct_solve_of_its_model_gives(f0):
             np.testing.assert_array_equal(got, expected)  # bit-identical
         for j, name in enumerate(names):
             assert float(row[f"peak_a[{name}]"]) == np.max(direct.a[:, j])
-        # the objective from the reported forces matches the backend's own (to its accuracy)
+        # the stress objective Σ ((F_CE + F_PE)·σ/F0)² of the reported forces, and the
+        # backend's own (to its accuracy)
+        F0 = np.array([m.F0 for m in mtus])
+        stress = np.sum(((direct.F_ce + direct.F_pe) * model.specific_tension / F0) ** 2, axis=1)
         backend = max(m.objective for m in direct.metrics)
-        assert float(row["objective_max_Pa2"]) == pytest.approx(backend, rel=1e-9)
+        assert (row["objective"], row["objective_unit"]) == ("stress", "Pa^2")
+        assert float(row["objective_max"]) == pytest.approx(stress.max(), rel=1e-12)
+        assert float(row["objective_max"]) == pytest.approx(backend, rel=1e-9)
         np.testing.assert_array_equal(mine[mine.quantity == "a"].t.unique(), direct.t)
         # the trial's data report is the model's own report
         report = out / "trials" / row["id"]
@@ -295,3 +302,36 @@ def test_progress_bar_with_eta_only_on_a_terminal(tmp_path, capsys, monkeypatch)
     assert main(["batch", str(plan), "--out", str(tmp_path / "c"), "--jobs", "1", "-q"]) == 0
     captured = capsys.readouterr()
     assert captured.err == captured.out == ""
+
+
+def test_motions_and_run_options_reach_every_trial(tmp_path):
+    # case 1 driven by two recorded motions of its own law (sampled at 100 Hz, one of them
+    # slowed down), the activation objective and the low-pass filter for every trial: each
+    # trial holds what load_case and solve give for the same inputs directly
+    case = mskqp.load_case("case1")
+    t = np.linspace(-0.1, 2.1, 221)
+    theta = np.column_stack([law.angles(t)[0] for law in case.motion.laws])
+    names = [d.name for d in case.model.drivers]
+    for name, factor in (("fast.mot", 1.0), ("slow.mot", 0.5)):
+        write_storage(tmp_path / name, Storage("m", names, t, np.degrees(theta * factor),
+                                               in_degrees=True))
+    plan = write_plan(tmp_path, """
+models = ["case1"]
+motions = ["fast.mot", "slow.mot"]
+objective = "activation"
+lowpass = 6.0
+""")
+    summary = mskqp.batch.run(plan, out=tmp_path / "out", jobs=1)
+    assert (summary.trials, summary.ran, summary.failed) == (2, 2, [])
+    listed = rows(tmp_path / "out")
+    assert [r["motion"] for r in listed] == ["fast.mot", "slow.mot"]
+    assert {r["objective"] for r in listed} == {"activation"}
+    table = pq.read_table(tmp_path / "out" / "results.parquet").to_pandas()
+    for row in listed:
+        direct = mskqp.solve(mskqp.load_case("case1", motion=tmp_path / row["motion"],
+                                             lowpass=6.0), objective="activation")
+        mine = table[(table.trial == row["id"]) & (table.quantity == "a")]
+        got = mine.pivot(index="frame", columns="mtu", values="value")[direct.mtu_names]
+        np.testing.assert_array_equal(got.to_numpy(), direct.a)
+        assert float(row["objective_max"]) == np.max(np.sum(direct.a ** 2, axis=1))
+    assert listed[0]["id"] != listed[1]["id"]

@@ -8,6 +8,7 @@ pipeline's entry points is a change of one function in this module.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import tempfile
@@ -18,19 +19,20 @@ from typing import Any
 
 import numpy as np
 
-from .. import DEFAULT_FORM, DEFAULT_SOLVER, Case, Result, load_case, solve
+from .. import DEFAULT_FORM, Case, Result, load_case, solve, write_report
 
 # Parameters a plan may vary: plan name -> (schema field, factor from plan units to SI).
 # Plan units are the model file's (docs/model-format.md): N, m, degrees, m/s, Pa.
 MTU_PARAMETERS: dict[str, tuple[str, float]] = {
     "F0": ("F0", 1.0), "l0": ("l0", 1.0), "l_s": ("l_s", 1.0),
-    "alpha0_deg": ("alpha0", math.pi / 180.0), "v0": ("v0", 1.0),
+    "alpha0_deg": ("alpha0", math.pi / 180.0), "v0": ("v0", 1.0), "weight": ("weight", 1.0),
 }
-CASE_PARAMETERS: dict[str, tuple[str, float]] = {"specific_tension": ("specific_tension", 1.0)}
+MODEL_PARAMETERS: dict[str, tuple[str, float]] = {"specific_tension": ("specific_tension", 1.0)}
 # Bounds of each parameter in plan units (lower exclusive unless listed as inclusive).
 PARAMETER_BOUNDS: dict[str, tuple[float, float]] = {
     "F0": (0.0, math.inf), "l0": (0.0, math.inf), "l_s": (0.0, math.inf),
-    "alpha0_deg": (0.0, 90.0), "v0": (0.0, math.inf), "specific_tension": (0.0, math.inf),
+    "alpha0_deg": (0.0, 90.0), "v0": (0.0, math.inf), "weight": (0.0, math.inf),
+    "specific_tension": (0.0, math.inf),
 }
 INCLUSIVE_LOWER = {"alpha0_deg"}  # a pennation angle of 0 is a parallel-fibred muscle
 
@@ -38,11 +40,20 @@ INCLUSIVE_LOWER = {"alpha0_deg"}  # a pennation angle of 0 is a parallel-fibred 
 # report's column names).
 QUANTITIES: dict[str, str] = {"a": "-", "F_MT": "N", "F_CE": "N", "F_PE": "N"}
 
+# The recorded-data options of a plan (keyword arguments of load_case), and the options of
+# mskqp.solve, with their defaults: every option of mskqp run that a trial can take.
+INPUT_OPTIONS = ("lowpass", "processing", "angles", "loads", "start", "end")
+SOLVE_DEFAULTS: dict[str, Any] = {
+    "solver": None, "fallback": (), "form": DEFAULT_FORM, "formulation": "fcc",
+    "reserves": None, "time_limit": None, "objective": None, "curves": None,
+    "passive": True, "cos_alpha": True,
+}
+
 
 @dataclass(frozen=True)
 class Setting:
     """One parameter of one trial: ``mtu`` (None for a parameter of the whole model),
-    ``parameter`` (a key of :data:`MTU_PARAMETERS` or :data:`CASE_PARAMETERS`) and
+    ``parameter`` (a key of :data:`MTU_PARAMETERS` or :data:`MODEL_PARAMETERS`) and
     ``value``, a factor on the model's own value if ``scale`` else a value in plan units."""
 
     mtu: str | None
@@ -51,30 +62,35 @@ class Setting:
     scale: bool
 
 
-def load_model(spec: str, base: Path) -> Case:
-    """The model a plan names: a file relative to the plan's folder, a shipped case name or
-    a generated chain spec (``chain:…``)."""
-    if not spec.startswith("chain:") and (base / spec).exists():
-        return load_case(base / spec)
-    return load_case(spec)
+def load_model(spec: str, base: Path, motion: str | None = None,
+               inputs: dict[str, Any] | None = None) -> Case:
+    """The model a plan names (a file relative to the plan's folder, a shipped case name or
+    a generated chain spec ``chain:…``), driven by ``motion`` (a file relative to the
+    plan's folder, None: the model's own) and the recorded-data ``inputs``."""
+    def local(name: str) -> str | Path:
+        return base / name if (base / name).exists() else name
+
+    given = {k: (local(v) if k == "loads" else v) for k, v in (inputs or {}).items()}
+    model = spec if spec.startswith("chain:") else local(spec)
+    return load_case(model, motion=local(motion) if motion else None, **given)
 
 
 def mtu_names(case: Case) -> list[str]:
-    return [m.name for m in case.mtus]
+    return [m.name for m in case.model.mtus]
 
 
-def solver_choices() -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The QP forms and the multibody formulations :func:`mskqp.solve` accepts."""
-    from ..pipeline.solve import FORMULATIONS
+def solver_choices() -> dict[str, tuple[str, ...]]:
+    """The choices of the options of :func:`mskqp.solve` and :func:`mskqp.load_case`
+    that take a name from a list."""
+    from ..curves import CURVE_SETS
+    from ..kinematics.formulations import FORMULATIONS
+    from ..model.loader import ANGLE_UNITS
+    from ..motion.processing import METHODS
     from ..problem.static_optimization import FORMS
 
-    return tuple(FORMS), tuple(FORMULATIONS)
-
-
-def solve_defaults() -> dict[str, Any]:
-    """The options of :func:`mskqp.solve` a plan may set, with their default values."""
-    return {"solver": DEFAULT_SOLVER, "fallback": (), "form": DEFAULT_FORM,
-            "formulation": "fcc", "reserves": None, "time_limit": None}
+    return {"form": tuple(FORMS), "formulation": tuple(FORMULATIONS),
+            "curves": tuple(CURVE_SETS), "processing": tuple(METHODS),
+            "angles": tuple(ANGLE_UNITS)}
 
 
 def canonical_solver(spec: str) -> str:
@@ -85,35 +101,87 @@ def canonical_solver(spec: str) -> str:
     return str(parse_spec(spec))
 
 
+def canonical_objective(name: str) -> str:
+    """The canonical name of an objective; ValueError for one that is unknown."""
+    from ..model.objective import parse_objective
+
+    return parse_objective(name).name
+
+
+def settled(case: Case, options: dict[str, Any]) -> tuple[Case, dict[str, Any]]:
+    """``case`` and ``options`` with every default an option leaves to the model made
+    explicit (the curve set applied to the MTUs, the objective and solver named), so that
+    the same computation always has the same case and options, however the plan says it."""
+    from ..pipeline.prepare import objective_name, with_curves
+    from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER
+    from ..problem.objectives import adds_inequalities
+
+    settled = dict(options, curves=None)
+    settled["objective"] = objective_name(case, options["objective"])
+    if options["solver"] is None:
+        rows = adds_inequalities(settled["objective"])
+        settled["solver"] = canonical_solver(DEFAULT_INEQUALITY_SOLVER if rows
+                                             else DEFAULT_SOLVER)
+    return with_curves(case, options["curves"]), settled
+
+
 def apply_parameters(case: Case, settings: Sequence[Setting]) -> Case:
-    """``case`` with every setting applied (a new case; ``case`` is unchanged)."""
+    """``case`` with every setting applied: a new model made with the schema's own types
+    (``case`` is unchanged)."""
     if not settings:
         return case
+    model = case.model
     mtu_changes: dict[str, dict[str, float]] = {}
-    case_changes: dict[str, float] = {}
-    by_name = {m.name: m for m in case.mtus}
+    model_changes: dict[str, float] = {}
+    by_name = {m.name: m for m in model.mtus}
     for s in settings:
         if s.mtu is None:
-            field, unit = CASE_PARAMETERS[s.parameter]
-            base = getattr(case, field)
-            case_changes[field] = base * s.value if s.scale else s.value * unit
+            field, unit = MODEL_PARAMETERS[s.parameter]
+            base = getattr(model, field)
+            model_changes[field] = base * s.value if s.scale else s.value * unit
         else:
             field, unit = MTU_PARAMETERS[s.parameter]
             base = getattr(by_name[s.mtu], field)
             mtu_changes.setdefault(s.mtu, {})[field] = base * s.value if s.scale \
                 else s.value * unit
     mtus = tuple(dataclasses.replace(m, **mtu_changes[m.name]) if m.name in mtu_changes else m
-                 for m in case.mtus)
-    return dataclasses.replace(case, mtus=mtus, **case_changes,
-                               description=f"{case.description} (parameters varied by a batch "
-                                           "plan: see trial.json)")
+                 for m in model.mtus)
+    varied = dataclasses.replace(model, mtus=mtus, **model_changes,
+                                 description=f"{model.description} (parameters varied by a "
+                                             "batch plan: see trial.json)")
+    return dataclasses.replace(case, model=varied)
 
 
-def model_text(case: Case) -> str:
-    """A canonical text of everything a case holds except where it was read from, for
-    naming trials by content: the same model gives the same text in any process on any
-    machine (floats are written exactly, keys sorted)."""
-    content = dataclasses.asdict(dataclasses.replace(case, source=None))
+def _canonical(value: Any) -> Any:
+    """A JSON value standing for ``value``: dataclasses field by field (with their type),
+    arrays and recorded data by a digest of their content, floats exactly."""
+    digest = getattr(value, "digest", None)
+    if isinstance(digest, bytes):  # recorded tables and loads: equal by their content
+        return {"digest": digest.hex()}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {"type": type(value).__name__,
+                **{f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}}
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value)
+        return {"array": hashlib.sha256(data.tobytes()).hexdigest(), "shape": data.shape,
+                "dtype": str(data.dtype)}
+    if isinstance(value, (tuple, list)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in value.items()}
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def case_text(case: Case) -> str:
+    """A canonical text of everything a case holds except where its model was read from,
+    for naming trials by content: the same case gives the same text in any process (floats
+    are written exactly, keys sorted)."""
+    content = _canonical(dataclasses.replace(case, model=dataclasses.replace(case.model,
+                                                                             source=None)))
     return json.dumps(content, sort_keys=True, separators=(",", ":"))
 
 
@@ -124,10 +192,10 @@ def solve_case(case: Case, options: dict[str, Any]) -> Result:
 
 def report_files(result: Result) -> dict[str, bytes]:
     """The data report of a solved case as file name -> content, written by
-    :meth:`Result.write` into a private temporary folder (a worker need not see the
+    :func:`mskqp.write_report` into a private temporary folder (a worker need not see the
     batch's folder: the process that gathers the results writes them)."""
     with tempfile.TemporaryDirectory(prefix="mskqp-trial-") as tmp:
-        folder = result.write(tmp)
+        folder = write_report(result, tmp)
         return {p.relative_to(folder).as_posix(): p.read_bytes()
                 for p in sorted(folder.rglob("*")) if p.is_file()}
 
@@ -137,12 +205,12 @@ def quantities(result: Result) -> dict[str, np.ndarray]:
     return {"a": result.a, "F_MT": result.F_mt, "F_CE": result.F_ce, "F_PE": result.F_pe}
 
 
-def objective(result: Result) -> np.ndarray:
-    """(frames,) Σ ((F_CE + F_PE)/PCSA)² in Pa², PCSA = F0/σ: the stress objective of the
-    reported answer (NaN on failed frames)."""
-    case = result.case
-    F0 = np.array([m.F0 for m in case.mtus])
-    return np.sum(((result.F_ce + result.F_pe) * case.specific_tension / F0) ** 2, axis=1)
+def objective(result: Result) -> tuple[str, str, np.ndarray]:
+    """The objective's name, its unit and its value (frames,) at the reported
+    activations (NaN on failed frames)."""
+    term = result.problem.objective
+    with np.errstate(invalid="ignore"):
+        return term.name, term.unit, np.asarray(term.value(result.muscles, result.a), float)
 
 
 def failure_lines(result: Result) -> list[str]:

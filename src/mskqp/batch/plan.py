@@ -18,12 +18,12 @@ from ..errors import MskqpError
 from . import adapter
 
 METHODS = ("lhs", "random", "grid")
-OPTION_KEYS = ("solver", "fallback", "form", "formulation", "reserves", "time_limit")
-PLAN_KEYS = ("name", "models", "motions", *OPTION_KEYS, "sample")
+OPTION_KEYS = tuple(adapter.SOLVE_DEFAULTS)
+PLAN_KEYS = ("name", "models", "motions", *OPTION_KEYS, *adapter.INPUT_OPTIONS, "sample")
 SAMPLE_KEYS = ("method", "n", "seed", "vary")
 VARY_KEYS = ("mtus", "parameter", "scale", "range", "values", "per_mtu")
 RANGE_KINDS = ("scale", "range", "values")
-PARAMETERS = (*adapter.MTU_PARAMETERS, *adapter.CASE_PARAMETERS)
+PARAMETERS = (*adapter.MTU_PARAMETERS, *adapter.MODEL_PARAMETERS)
 
 
 class PlanError(MskqpError):
@@ -64,15 +64,20 @@ class Sample:
 
 @dataclass(frozen=True)
 class Plan:
-    """A parsed plan. ``options``: keyword arguments of :func:`mskqp.solve` for every trial,
-    defaults filled in and solver names canonical (so equal settings name equal trials)."""
+    """A parsed plan. ``motions``: motion files driving every model (empty: each model's
+    own motion); ``inputs``: the other recorded-data keyword arguments of
+    :func:`mskqp.load_case`; ``options``: keyword arguments of :func:`mskqp.solve` for
+    every trial, defaults filled in and names canonical (so equal settings name equal
+    trials)."""
 
     name: str
     source: str  # the plan file as given, for messages
-    folder: Path  # model paths are relative to it
+    folder: Path  # model and motion paths are relative to it
     models: tuple[str, ...]
     options: dict[str, Any] = field(default_factory=dict)
     sample: Sample | None = None
+    motions: tuple[str, ...] = ()
+    inputs: dict[str, Any] = field(default_factory=dict)
 
     def error(self, item: str, message: str) -> PlanError:
         return PlanError(self.source, item, message)
@@ -98,9 +103,6 @@ def parse_plan(table: dict[str, Any], source: str = "<plan>", folder: Path = Pat
     relative to ``folder``."""
     r = _Reader(source)
     r.keys("", table, PLAN_KEYS)
-    if "motions" in table:
-        raise r.error("motions", "this mskqp cannot read recorded motions; each model is "
-                                 "solved over its own prescribed motion: remove 'motions'")
     name = r.string("name", table.get("name", default_name))
     models = table.get("models", None)
     if models is None:
@@ -109,14 +111,45 @@ def parse_plan(table: dict[str, Any], source: str = "<plan>", folder: Path = Pat
         raise r.error("models", f"must be a non-empty array of model names or files, got "
                                 f"{_kind(models)}")
     models = tuple(r.string(f"models[{i}]", m) for i, m in enumerate(models))
+    motions: tuple[str, ...] = ()
+    if "motions" in table:
+        value = table["motions"]
+        if not isinstance(value, list) or not value:
+            raise r.error("motions", f"must be a non-empty array of motion files, got "
+                                     f"{_kind(value)}")
+        motions = tuple(r.string(f"motions[{i}]", m) for i, m in enumerate(value))
+        for i, m in enumerate(motions):
+            if not ((folder / m).is_file() or Path(m).is_file()):
+                raise r.error(f"motions[{i}]", f"{m}: no such file (a motion file's path is "
+                                               f"relative to the plan's folder, {folder})")
     sample = _sample(r, table["sample"]) if "sample" in table else None
-    return Plan(name, source, folder, models, _options(r, table), sample)
+    return Plan(name, source, folder, models, _options(r, table), sample, motions,
+                _inputs(r, table))
+
+
+def _inputs(r: "_Reader", table: dict[str, Any]) -> dict[str, Any]:
+    choices = adapter.solver_choices()
+    inputs: dict[str, Any] = {}
+    for key in adapter.INPUT_OPTIONS:
+        if key not in table:
+            continue
+        value = table[key]
+        if key in choices:
+            inputs[key] = r.choice(key, value, choices[key])
+        elif key == "loads":
+            inputs[key] = r.string(key, value)
+        elif key == "lowpass":
+            inputs[key] = r.positive(key, value)
+        else:
+            inputs[key] = r.number(key, value)
+    return inputs
 
 
 def _options(r: "_Reader", table: dict[str, Any]) -> dict[str, Any]:
-    options = adapter.solve_defaults()
-    forms, formulations = adapter.solver_choices()
-    options["solver"] = r.solver("solver", table.get("solver", options["solver"]))
+    options = dict(adapter.SOLVE_DEFAULTS)
+    choices = adapter.solver_choices()
+    if "solver" in table:
+        options["solver"] = r.solver("solver", table["solver"])
     if "fallback" in table:
         value = table["fallback"]
         names = value.split(",") if isinstance(value, str) else value
@@ -124,12 +157,21 @@ def _options(r: "_Reader", table: dict[str, Any]) -> dict[str, Any]:
             raise r.error("fallback", f"must be an array of solver names, got {_kind(value)}")
         options["fallback"] = tuple(r.solver(f"fallback[{i}]", s.strip() if isinstance(s, str)
                                              else s) for i, s in enumerate(names))
-    for key, choices in (("form", forms), ("formulation", formulations)):
+    for key in ("form", "formulation", "curves"):
         if key in table:
-            options[key] = r.choice(key, table[key], choices)
+            options[key] = r.choice(key, table[key], choices[key])
     for key in ("reserves", "time_limit"):
         if key in table:
             options[key] = r.positive(key, table[key])
+    for key in ("passive", "cos_alpha"):
+        if key in table:
+            options[key] = r.boolean(key, table[key])
+    if "objective" in table:
+        try:
+            options["objective"] = adapter.canonical_objective(r.string("objective",
+                                                                        table["objective"]))
+        except ValueError as exc:
+            raise r.error("objective", str(exc)) from None
     return options
 
 
@@ -162,7 +204,7 @@ def _vary(r: "_Reader", item: str, table: Any) -> Vary:
     if "parameter" not in table:
         raise r.error(f"{item}.parameter", f"missing: one of {', '.join(PARAMETERS)}")
     parameter = r.choice(f"{item}.parameter", table["parameter"], PARAMETERS, "parameter")
-    if parameter in adapter.CASE_PARAMETERS:
+    if parameter in adapter.MODEL_PARAMETERS:
         if "mtus" in table:
             raise r.error(f"{item}.mtus", f"{parameter} is a parameter of the whole model, "
                                           "not of an MTU: remove 'mtus'")

@@ -1,8 +1,8 @@
 """A batch's folder: one folder per finished trial, and the tables and figures of them all.
 
 ``DIR/trials/<id>/`` holds a trial's data report, its ``values.parquet`` and
-``trial.json`` (its row of trials.csv). It is written aside as
-``DIR/trials/.<id>.partial-*`` and renamed into place whole, so a trial folder
+``trial.json`` (its row of trials.csv). It is written aside and swapped into place whole
+(:mod:`mskqp.report.folder`, as ``mskqp run`` writes a case folder), so a trial folder
 exists only once everything in it is written: its presence is the mark of a finished
 trial, whatever killed an earlier run and whenever. ``DIR/batch.json`` records the
 plan the tables were last made for; the tables (``trials.csv``, ``results.parquet``)
@@ -20,16 +20,15 @@ import json
 import math
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from ..errors import MskqpError
-from ..io.files import atomic_write
+from ..io.files import atomic_write, remove, temporary
 from ..io.version import __version__
+from ..report.folder import recover, staged
 from . import figures
 from .plan import Plan
 from .trials import Trial
@@ -43,7 +42,7 @@ FIGURES = "figures"
 STATE = "batch.json"
 LOCK = ".lock"
 RECORD = "trial.json"
-STAGING = re.compile(r"^\.[0-9a-f]+\.(partial|old)-")
+STAGING = re.compile(r"^\.([0-9a-f]+)\.[a-z]+-")  # a trial folder's temporaries
 
 
 class BatchFolder:
@@ -101,34 +100,28 @@ class BatchFolder:
     def begin(self, plan: Plan, trials: Sequence[Trial]) -> None:
         """Mark the tables stale and remove what a killed run left half-written."""
         self.trials.mkdir(parents=True, exist_ok=True)
-        for p in self.trials.iterdir():
-            if STAGING.match(p.name):
-                shutil.rmtree(p, ignore_errors=True)
+        for name in {m[1] for p in self.trials.iterdir() if (m := STAGING.match(p.name))}:
+            recover(self.trials, name)
         earlier = self._read_state().get("outputs")  # kept: aggregate removes stale figures
         self._state(plan, trials, "running", earlier if isinstance(earlier, list) else [])
 
     def write_trial(self, trial: Trial, outcome: Outcome) -> dict[str, Any]:
-        """Write a finished trial's folder whole; returns its record."""
+        """Write a finished trial's folder whole (:func:`mskqp.report.folder.staged`: staged
+        aside, swapped into place in one step); returns its record."""
         record = _record(trial, outcome)
-        stage = Path(tempfile.mkdtemp(prefix=f".{trial.id}.partial-", dir=self.trials))
-        try:
+        target = self.trials / trial.id
+        if os.path.lexists(target):
+            # a folder of this trial without a readable record: the batch's own files go,
+            # so the folder swap replaces what is left only if it is wholly mskqp's report
+            for name in (RECORD, VALUES):
+                remove(target / name)
+        with staged(target) as stage:
             for name, data in outcome.files.items():
                 path = stage / name
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_bytes(data)
-            (stage / RECORD).write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
-            os.chmod(stage, 0o755)  # mkdtemp makes the folder private; results are for reading
-            target = self.trials / trial.id
-            if target.exists():  # an unreadable folder of this trial: replaced whole
-                old = Path(tempfile.mkdtemp(prefix=f".{trial.id}.old-", dir=self.trials))
-                os.replace(target, old / trial.id)
-                os.replace(stage, target)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(stage, target)
-        finally:
-            if stage.exists():
-                shutil.rmtree(stage, ignore_errors=True)
+            # trial.json last: a trial folder with it is a finished trial
+            atomic_write(stage / RECORD, json.dumps(record, indent=1) + "\n")
         return record
 
     # -- tables and figures ----------------------------------------------------------
@@ -164,9 +157,9 @@ class BatchFolder:
                                                                    activations(table, mtus)))
                 yield table
 
-        tmp = self.out / f".{RESULTS}.partial"
-        write_results(tmp, tables())
-        os.replace(tmp, self.out / RESULTS)
+        with temporary(self.out, RESULTS, "tmp") as tmp:
+            write_results(tmp, tables())
+            os.replace(tmp, self.out / RESULTS)
         outputs = [Path(TRIALS_CSV), Path(RESULTS)]
         (self.out / FIGURES).mkdir(exist_ok=True)
         names: set[str] = set()
@@ -205,7 +198,8 @@ def _record(trial: Trial, o: Outcome) -> dict[str, Any]:
         "parameters": dict(trial.parameters), "status": o.status, "reason": o.reason,
         "frames": o.frames, "certified": o.certified, "failed": o.frames - o.certified,
         "peak_a": {m: _finite(v) for m, v in zip(o.mtus, o.peak_a)},
-        "objective_max_Pa2": _finite(o.objective_max), "solve_s": _finite(o.solve_s),
+        "objective": o.objective, "objective_unit": o.objective_unit,
+        "objective_max": _finite(o.objective_max), "solve_s": _finite(o.solve_s),
         "wall_s": _finite(o.wall_s), "solve_cpu_s": _finite(o.solve_cpu_s),
         "cpu_s": _finite(o.cpu_s), "mskqp": o.mskqp,
     }
@@ -225,7 +219,8 @@ def trials_csv(rows: Sequence[dict[str, Any]]) -> str:
     parameters = list(dict.fromkeys(c for r in rows for c in r["parameters"]))
     mtus = list(dict.fromkeys(m for r in rows for m in r["peak_a"]))
     header = ["id", "model", "motion", *parameters, "frames", "certified", "failed",
-              *(f"peak_a[{m}]" for m in mtus), "objective_max_Pa2", "wall_s", "status",
+              *(f"peak_a[{m}]" for m in mtus), "objective", "objective_max",
+              "objective_unit", "wall_s", "status",
               "reason"]
     text = io.StringIO()
     w = csv.writer(text, lineterminator="\n")
@@ -237,7 +232,8 @@ def trials_csv(rows: Sequence[dict[str, Any]]) -> str:
                       for c in parameters),
                     *((r["frames"], r["certified"], r["failed"]) if solved else ("", "", "")),
                     *(_number(r["peak_a"][m]) if m in r["peak_a"] else "" for m in mtus),
-                    _number(r["objective_max_Pa2"]) if solved else "",
+                    *((r["objective"], _number(r["objective_max"]), r["objective_unit"])
+                      if solved else ("", "", "")),
                     f"{r['wall_s']:.4f}" if r["wall_s"] is not None else "",
                     r["status"], r["reason"]])
     return text.getvalue()

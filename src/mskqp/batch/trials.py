@@ -2,7 +2,8 @@
 
 A trial is one model, one motion, one set of parameter values and the solver options.
 Its id is the first 16 hex digits of the SHA-256 of a canonical text of all four (the
-model as :func:`~.adapter.model_text` writes it, the parameter settings sorted by MTU
+model driven by its motion as :func:`~.adapter.case_text` writes it, recorded data by
+a digest of their content, the parameter settings sorted by MTU
 and parameter, numbers written exactly) and of the mskqp version: the same trial gets
 the same id in every process on every machine, a changed model file, option or
 parameter gets a new one, and a trial is never mistaken for another (2⁶⁴ names; a study
@@ -41,48 +42,58 @@ class Trial:
     options: dict[str, Any]
 
 
-def model_digest(case: Case) -> str:
-    """The SHA-256 of a model's canonical text (computed once per model of a plan)."""
-    return hashlib.sha256(adapter.model_text(case).encode("utf-8")).hexdigest()
+def case_digest(case: Case) -> str:
+    """The SHA-256 of a case's canonical text (computed once per model and motion)."""
+    return hashlib.sha256(adapter.case_text(case).encode("utf-8")).hexdigest()
 
 
-def trial_id(model: str, settings: Sequence[adapter.Setting], motion: str,
-             options: dict[str, Any]) -> str:
-    """The id of a trial of the model of :func:`model_digest` ``model``."""
+def trial_id(case: str, settings: Sequence[adapter.Setting], options: dict[str, Any]) -> str:
+    """The id of a trial of the case of :func:`case_digest` ``case``."""
     parameters = sorted([s.mtu or "", s.parameter, "scale" if s.scale else "value", s.value]
                         for s in settings)
-    document = {"mskqp": __version__, "model": model, "parameters": parameters,
-                "motion": motion, "options": {k: list(v) if isinstance(v, tuple) else v
-                                              for k, v in sorted(options.items())}}
+    document = {"mskqp": __version__, "case": case, "parameters": parameters,
+                "options": {k: list(v) if isinstance(v, tuple) else v
+                            for k, v in sorted(options.items())}}
     text = json.dumps(document, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:ID_DIGITS]
 
 
 def expand(plan: Plan) -> list[Trial]:
-    """Every trial of the plan in plan order (models, then samples); a trial identical in
-    content to an earlier one (a repeated value, a model listed twice) is listed once.
-    Loads every model, so a model or sample the plan cannot use fails here."""
+    """Every trial of the plan in plan order (models, then motions, then samples); a trial
+    identical in content to an earlier one (a repeated value, a model listed twice) is
+    listed once. Loads every model with every motion, so a model, motion or sample the
+    plan cannot use fails here."""
     trials: list[Trial] = []
     seen: set[str] = set()
     for i, spec in enumerate(plan.models):
-        try:
-            base = adapter.load_model(spec, plan.folder)
-        except MskqpError as exc:
-            raise plan.error(f"models[{i}]", str(exc)) from None
-        if plan.sample is None:
-            samples: list[tuple[tuple[tuple[str, float], ...], list[adapter.Setting]]] = \
-                [((), [])]
-        else:
-            dims = dimensions(plan, spec, adapter.mtu_names(base))
-            drawn = points(plan.sample, dims, spec, plan)
-            samples = [(tuple((d.column, float(x)) for d, x in zip(dims, row)),
-                        [s for d, x in zip(dims, row) for s in d.settings(float(x))])
-                       for row in drawn]
-        digest = model_digest(base)
-        for parameters, settings in samples:
-            tid = trial_id(digest, settings, "", plan.options)
-            if tid not in seen:
-                seen.add(tid)
-                trials.append(Trial(tid, spec, "", parameters,
-                                    adapter.apply_parameters(base, settings), plan.options))
+        for j, motion in enumerate(plan.motions or ("",)):
+            try:
+                base = adapter.load_model(spec, plan.folder, motion or None, plan.inputs)
+            except MskqpError as exc:
+                item = f"models[{i}]" + (f" with motions[{j}]" if motion else "")
+                raise plan.error(item, str(exc)) from None
+            trials.extend(_samples(plan, spec, motion, base, seen))
+    return trials
+
+
+def _samples(plan: Plan, spec: str, motion: str, base: Case, seen: set[str]) -> list[Trial]:
+    """The trials of one model and motion not in ``seen`` (which gains their ids)."""
+    trials = []
+    base, options = adapter.settled(base, plan.options)
+    if plan.sample is None:
+        samples: list[tuple[tuple[tuple[str, float], ...], list[adapter.Setting]]] = \
+            [((), [])]
+    else:
+        dims = dimensions(plan, spec, adapter.mtu_names(base))
+        drawn = points(plan.sample, dims, spec, plan)
+        samples = [(tuple((d.column, float(x)) for d, x in zip(dims, row)),
+                    [s for d, x in zip(dims, row) for s in d.settings(float(x))])
+                   for row in drawn]
+    digest = case_digest(base)
+    for parameters, settings in samples:
+        tid = trial_id(digest, settings, options)
+        if tid not in seen:
+            seen.add(tid)
+            trials.append(Trial(tid, spec, motion, parameters,
+                                adapter.apply_parameters(base, settings), options))
     return trials

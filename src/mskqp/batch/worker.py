@@ -45,7 +45,8 @@ class Task:
 class Outcome:
     """One trial's answer. ``status``: one of :data:`STATUSES`; ``reason``: one line for
     a failed or refused trial; ``peak_a``: peak activation per MTU over certified frames;
-    ``objective_max``: Pa²; ``solve_s``: wall time of the solve, ``wall_s`` of the whole
+    ``objective``: the objective's name, ``objective_max`` its largest value over certified
+    frames, in ``objective_unit``; ``solve_s``: wall time of the solve, ``wall_s`` of the whole
     trial (solve, report and values), ``solve_cpu_s`` and ``cpu_s`` the CPU time of the
     same (of the thread that ran them: on a busy machine wall time includes waiting for a
     core, CPU time does not), s; ``files``: the trial folder's files."""
@@ -57,6 +58,8 @@ class Outcome:
     certified: int = 0
     mtus: tuple[str, ...] = ()
     peak_a: tuple[float, ...] = ()
+    objective: str = ""
+    objective_unit: str = ""
     objective_max: float = math.nan
     solve_s: float = math.nan
     wall_s: float = math.nan
@@ -131,9 +134,10 @@ def run_trial(task: Task) -> Outcome:
                        detail=traceback.format_exc())
     ok = np.asarray(result.certified, dtype=bool)
     frames, certified = int(ok.size), int(ok.sum())
+    objective, unit, values = adapter.objective(result)
     if certified:
         peak = tuple(float(v) for v in np.nanmax(result.a[ok], axis=0))
-        objective_max = float(np.nanmax(adapter.objective(result)[ok]))
+        objective_max = float(np.nanmax(values[ok]))
     else:
         peak, objective_max = tuple(math.nan for _ in names), math.nan
     reason = ""
@@ -142,7 +146,7 @@ def run_trial(task: Task) -> Outcome:
         reason = _one_line(f"{frames - certified} of {frames} frames failed certification; "
                            f"first: {first}")
     return Outcome(task.id, "ok" if certified == frames else "failed", reason, frames,
-                   certified, names, peak, objective_max, solve_s,
+                   certified, names, peak, objective, unit, objective_max, solve_s,
                    time.perf_counter() - start, solve_cpu_s, time.thread_time() - cpu, files)
 
 

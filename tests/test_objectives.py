@@ -163,10 +163,10 @@ def test_linear_activation_matches_linprog(name):
 
 
 def test_objectives_share_one_reserve_term():
-    # reserves cost WEIGHT·τ² next to every objective: with a tiny weight they take almost
-    # the whole moment, whatever the criterion
+    # reserves cost (τ/τ_opt)² next to every objective: with a huge optimal force they take
+    # almost the whole moment, whatever the criterion
     for objective in ("activation", "activation:3", "minmax"):
-        r = mskqp.solve("case1", objective=objective, reserves=1e-8)
+        r = mskqp.solve("case1", objective=objective, reserves=1e4)
         assert r.ok, (objective, r.failures[:2])
         assert np.nanmax(r.a) < 1e-2
 

@@ -335,3 +335,17 @@ lowpass = 6.0
         np.testing.assert_array_equal(got.to_numpy(), direct.a)
         assert float(row["objective_max"]) == np.max(np.sum(direct.a ** 2, axis=1))
     assert listed[0]["id"] != listed[1]["id"]
+
+
+def test_several_cases_of_mskqp_run_on_two_workers_write_the_same_reports(tmp_path, capsys):
+    # the batch's engine under mskqp run: every report file but the run record (wall times)
+    # bit-identical to the cases solved one after the other in this process
+    cases = ["case1", "case3", "case5"]
+    assert main(["run", *cases, "--out", str(tmp_path / "one"), "-q"]) == 0
+    assert main(["run", *cases, "--out", str(tmp_path / "two"), "--jobs", "2", "-q"]) == 0
+    one, two = ({p.relative_to(tmp_path / d): p.read_bytes()
+                 for p in sorted((tmp_path / d).rglob("*"))
+                 if p.is_file() and p.name != RUN_RECORD} for d in ("one", "two"))
+    assert sorted({p.parts[0] for p in one}) == cases and one == two
+    assert main(["run", "case1", "--out", str(tmp_path / "x"), "--jobs", "0"]) == 2
+    assert "--jobs must be at least 1, got 0" in capsys.readouterr().err

@@ -10,14 +10,16 @@ parameter samples (:mod:`.sampling`); each trial is named by its content
 (:mod:`.trials`), run by a worker (:mod:`.worker`) on an engine (:mod:`.engines`) and
 kept in its own folder, from which the tables and figures are made (:mod:`.store`,
 :mod:`.values`, :mod:`.figures`). Everything it needs of the rest of mskqp goes through
-:mod:`.adapter`.
+:mod:`.adapter`. :func:`solve_cases` runs several cases on the same engines (``mskqp run
+CASE CASE …``).
 """
 
 from __future__ import annotations
 
+from .cases import solve_cases
 from .plan import Plan, PlanError, load_plan, parse_plan
 from .runner import BatchSummary, run
 from .trials import Trial, expand
 
 __all__ = ["BatchSummary", "Plan", "PlanError", "Trial", "expand", "load_plan", "parse_plan",
-           "run"]
+           "run", "solve_cases"]

@@ -18,12 +18,15 @@ import math
 import os
 import threading
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Protocol
+from typing import Any, Protocol
 
 from ..errors import MskqpError
-from .worker import Outcome, Task, ready, run_chunk
+from .worker import ready, run_chunk
+
+# what a worker runs: a chunk (and the batch's pid, for a local worker) -> its answers
+Work = Callable[..., list[Any]]
 
 CHUNKS_PER_WORKER = 4  # several chunks per worker: an uneven chunk delays the end less
 MAX_CHUNK = 16  # trials per chunk at most: steady progress, little work lost on a kill
@@ -32,10 +35,11 @@ MAX_CHUNK = 16  # trials per chunk at most: steady progress, little work lost on
 class Engine(Protocol):
     workers: int  # trials that run at once
 
-    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]: ...
+    def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
+                ) -> Iterator[list[Any]]: ...
 
 
-def chunks(tasks: Sequence[Task], workers: int) -> list[list[Task]]:
+def chunks(tasks: Sequence[Any], workers: int) -> list[list[Any]]:
     """``tasks`` in consecutive chunks of equal size: at least :data:`CHUNKS_PER_WORKER`
     chunks per worker where there are enough tasks, at most :data:`MAX_CHUNK` tasks each."""
     size = max(1, min(MAX_CHUNK, math.ceil(len(tasks) / (CHUNKS_PER_WORKER * workers))))
@@ -62,10 +66,11 @@ class InProcess:
 
     workers = 1
 
-    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
+    def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
+                ) -> Iterator[list[Any]]:
         for chunk in chunks:
             for task in chunk:
-                yield run_chunk([task])
+                yield work([task])
 
 
 class Local:
@@ -97,13 +102,14 @@ class Local:
         except Exception:  # only a head start: results() meets and reports the same fault
             pass
 
-    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
+    def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
+                ) -> Iterator[list[Any]]:
         self._starting.join()
         delayed, parallel = self.joblib.delayed, self._parallel()
         with warnings.catch_warnings():  # an interrupted batch cancels its chunks, as meant
             warnings.filterwarnings("ignore", r"\d+ tasks (have been successfully executed|"
                                     "which were still being processed)", UserWarning)
-            yield from parallel(delayed(run_chunk)(chunk, os.getpid()) for chunk in chunks)
+            yield from parallel(delayed(work)(chunk, os.getpid()) for chunk in chunks)
 
 
 class Dask:
@@ -124,10 +130,11 @@ class Dask:
                              "the address, or start one with 'dask scheduler'") from None
         self.workers = max(1, sum(self.client.nthreads().values()))
 
-    def results(self, chunks: Sequence[list[Task]]) -> Iterator[list[Outcome]]:
+    def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
+                ) -> Iterator[list[Any]]:
         from distributed import as_completed
 
-        futures = self.client.map(run_chunk, chunks, pure=False)
+        futures = self.client.map(work, chunks, pure=False)
         try:
             for future in as_completed(futures, loop=self.client.loop):
                 try:

@@ -16,18 +16,22 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
 from functools import cache
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from ..errors import MskqpError
 from ..io.version import __version__
 from ..model import Case
+from ..pipeline.result import Result
+from ..pipeline.threads import single_threaded
 from . import adapter
 from .values import VALUES, table_bytes, values_table
 
+T = TypeVar("T")
+U = TypeVar("U")
 STATUSES = ("ok", "failed", "error")  # all frames certified; some not; no answer at all
 
 
@@ -77,19 +81,31 @@ def ready(parent: int) -> int:
     return os.getpid()
 
 
-@cache
-def _threadpools() -> ThreadpoolController:
-    return ThreadpoolController()  # inspecting the loaded libraries is the costly part
+def work(fn: Callable[[T], U], items: Sequence[T], parent: int | None = None) -> list[U]:
+    """``fn`` of every item of a chunk, in order (the unit of work an engine sends to a
+    worker), with one BLAS thread: the engine runs one chunk per core. ``parent``: the pid
+    of the batch process, when the worker is a local process it started."""
+    if parent is not None:
+        _serve(parent)
+    with single_threaded():
+        return [fn(item) for item in items]
 
 
 def run_chunk(tasks: list[Task], parent: int | None = None) -> list[Outcome]:
-    """Every task of a chunk, in order (the unit of work an engine sends to a worker), with
-    one BLAS and OpenMP thread: the engine runs one chunk per core. ``parent``: the pid of
-    the batch process, when the worker is a local process it started."""
-    if parent is not None:
-        _serve(parent)
-    with _threadpools().limit(limits=1):
-        return [run_trial(task) for task in tasks]
+    """Every trial of a chunk (:func:`run_trial`)."""
+    return work(run_trial, tasks, parent)
+
+
+def solve_chunk(cases: list[tuple[int, Case, dict[str, Any]]],
+                parent: int | None = None) -> list[tuple[int, Result]]:
+    """Every (index, case, keyword arguments of :func:`mskqp.solve`) of a chunk, solved:
+    (index, result) each."""
+    return work(_solve, cases, parent)
+
+
+def _solve(item: tuple[int, Case, dict[str, Any]]) -> tuple[int, Result]:
+    index, case, options = item
+    return index, adapter.solve_case(case, options)
 
 
 @cache

@@ -15,7 +15,7 @@ from ..model.objective import NAMES as OBJECTIVE_NAMES
 from ..motion.processing import METHODS
 from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
-from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
+from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solver_chain
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
 from ..report.tidy import check_tidy_target, update_tidy
@@ -51,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "coordinates with Euler parameters)")
     robustness.add_arguments(p)  # --reserves, --fallback, --time-limit
     add_recorded_options(p)
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="cases solved at once in local worker processes, as mskqp batch runs "
+                        "trials (default: 1, one after the other in this process)")
     p.add_argument("--format", choices=OUTPUT_FORMATS, default="report",
                    help="report: the data report (always written); tidy: also OUT/tidy.csv, "
                         "one long table (case, time, mtu, quantity, value, unit)")
@@ -151,15 +154,17 @@ def run(args: argparse.Namespace) -> int:
         note = case.motion.recording.note() if case.motion.recording else None
         if note and not args.quiet:
             print(f"mskqp: {note}", file=sys.stderr)
-    done = []
+    from ..batch import solve_cases
+
+    written = {}
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:
-        for case in cases:
-            bar.set_postfix_str(case.name)
-            result = solve(case, solver=args.solver, form=args.form,
-                           formulation=args.formulation, **options)
-            done.append((result, write_case(result, args.out)))
+        for i, result in solve_cases(cases, args.jobs, solver=args.solver, form=args.form,
+                                     formulation=args.formulation, **options):
+            written[i] = (result, write_case(result, args.out))
+            bar.set_postfix_str(result.case.name)
             bar.update()
+    done = [written[i] for i in range(len(cases))]
     failed = sum(len(r.failures) for r, _ in done)
     if args.format == "tidy":
         tidy = update_tidy(args.out)

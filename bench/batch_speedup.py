@@ -16,8 +16,10 @@ workers, later ones find it imported.
 Reported per engine: the wall time of the whole command and of running the trials
 (reaching the engine to the last trial written), the speed-up against --jobs 1, and the
 per-trial overhead: for --jobs 1 the command's time minus the summed solve times, per
-trial; for parallel runs the worker time not spent solving, (workers × trial phase −
-Σ solve) / trials. Every engine's results must be bit-identical to --jobs 1's.
+trial (split into the trial's data report and values, made by the worker, and the
+writing of its folder by the batch process); for parallel runs the worker time not
+spent solving, (workers × trial phase − Σ solve) / trials. Every engine's results must
+be bit-identical to --jobs 1's.
 
 On a shared machine, wall times include waiting for a core; the CPU times (of the batch
 process, and of each trial's thread) do not. From them, an estimate of the wall time on
@@ -63,6 +65,7 @@ print(json.dumps({"trials_s": s.trials_s, "solve_s": s.solve_s, "ran": s.ran,
                   "workers": s.workers, "failed": len(s.failed),
                   "batch_cpu_s": me.ru_utime + me.ru_stime,
                   "trial_cpu_s": sum(r["cpu_s"] for r in records),
+                  "trial_wall_s": sum(r["wall_s"] for r in records),
                   "solve_cpu_s": sum(r["solve_cpu_s"] for r in records)}))
 """
 
@@ -144,8 +147,12 @@ def main() -> None:
         print(f"{name:9s} {wall:7.2f} ({min(i['wall_s'] for i in runs):5.2f}) "
               f"{base / wall:7.2f}x {phase:7.2f} ({min(i['trials_s'] for i in runs):5.2f}) "
               f"{base_trials / phase:7.2f}x {over:18.1f}")
-    solve = statistics.median(i["solve_s"] for i in times["jobs 1"]) / args.trials
-    print(f"solve time per trial (jobs 1): {1e3 * solve:.1f} ms")
+    one = times["jobs 1"]
+    solve = statistics.median(i["solve_s"] for i in one) / args.trials
+    trial = statistics.median(i["trial_wall_s"] for i in one) / args.trials
+    gather = statistics.median(i["trials_s"] - i["trial_wall_s"] for i in one) / args.trials
+    print(f"per trial (jobs 1, wall): solve {1e3 * solve:.1f} ms, data report and values "
+          f"{1e3 * (trial - solve):.1f} ms, writing its folder {1e3 * gather:.1f} ms")
     # CPU accounting, unaffected by other processes on the machine: the batch process's
     # own CPU time (everything for --jobs 1; for --jobs 2 the plan, the writing and the
     # tables, counted as if none of it overlapped the workers) and each trial's CPU time

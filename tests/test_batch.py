@@ -31,20 +31,28 @@ pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
 
 N = 8
-F0_PLAN = f"""
-name = "f0-sweep"
+
+
+def f0_plan(name: str = "f0-sweep", n: int = N, seed: int = 7, lo: float = 0.9,
+            hi: float = 1.1) -> str:
+    """A plan of ``n`` trials of case 5: a Latin hypercube over F0 of every MTU."""
+    return f"""
+name = "{name}"
 models = ["case5"]
 
 [sample]
 method = "lhs"
-n = {N}
-seed = 7
+n = {n}
+seed = {seed}
 
 [[sample.vary]]
 mtus = "*"
 parameter = "F0"
-scale = [0.9, 1.1]
+scale = [{lo}, {hi}]
 """
+
+
+F0_PLAN = f0_plan()
 RUN_RECORD = "optimization.txt"  # the one report file holding wall times (see output-files.md)
 TIMING_KEYS = ("wall_s", "solve_s", "cpu_s", "solve_cpu_s")
 

@@ -17,21 +17,10 @@ import pytest
 import mskqp.batch
 from mskqp.cli import main
 
-from test_batch import assert_same_results, rows
+from test_batch import assert_same_results, f0_plan, rows
 
 N = 16
-PLAN = f"""
-name = "resume"
-models = ["case5"]
-[sample]
-method = "lhs"
-n = {N}
-seed = 3
-[[sample.vary]]
-mtus = "*"
-parameter = "F0"
-scale = [0.8, 1.2]
-"""
+PLAN = f0_plan("resume", N, seed=3, lo=0.8, hi=1.2)
 CLI = "import sys; from mskqp.cli import main; sys.exit(main())"
 
 
@@ -112,4 +101,22 @@ def test_half_written_leftovers_are_cleared_and_the_tables_remade(reference, tmp
     assert f"{N} trials, 0 run now" in capsys.readouterr().out
     assert not stage.exists()
     assert finished(out) == before
+    assert_same_results(whole, out)
+
+
+def test_a_trial_folder_with_a_broken_record_is_run_again_and_replaced_whole(reference,
+                                                                           tmp_path):
+    plan, whole = reference
+    out = tmp_path / "out"
+    shutil.copytree(whole, out)
+    broken = out / "trials" / rows(out)[1]["id"]
+    (broken / "trial.json").write_text("{")  # unreadable: the trial is not finished
+    (broken / "E1.txt").write_text("stale")
+    before = finished(out)
+    summary = mskqp.batch.run(plan, out=out, jobs=1)
+    assert (summary.ran, summary.reused) == (1, N - 1)
+    after = finished(out)
+    assert {k: v for k, v in after.items() if k != broken.name} == \
+        {k: v for k, v in before.items() if k != broken.name}
+    assert after[broken.name] != before[broken.name]
     assert_same_results(whole, out)

@@ -314,8 +314,9 @@ def test_progress_bar_with_eta_only_on_a_terminal(tmp_path, capsys, monkeypatch)
 
 def test_motions_and_run_options_reach_every_trial(tmp_path):
     # case 1 driven by two recorded motions of its own law (sampled at 100 Hz, one of them
-    # slowed down), the activation objective and the low-pass filter for every trial: each
-    # trial holds what load_case and solve give for the same inputs directly
+    # slowed down) with two low-pass cut-offs, the activation objective and a later start
+    # of the window for every trial: each trial holds what load_case and solve give for
+    # the same inputs directly
     case = mskqp.load_case("case1")
     t = np.linspace(-0.1, 2.1, 221)
     theta = np.column_stack([law.angles(t)[0] for law in case.motion.laws])
@@ -327,22 +328,30 @@ def test_motions_and_run_options_reach_every_trial(tmp_path):
 models = ["case1"]
 motions = ["fast.mot", "slow.mot"]
 objective = "activation"
-lowpass = 6.0
+start = 0.5
+[sample]
+method = "grid"
+[[sample.vary]]
+parameter = "lowpass"
+values = [6.0, 10.0]
 """)
     summary = mskqp.batch.run(plan, out=tmp_path / "out", jobs=1)
-    assert (summary.trials, summary.ran, summary.failed) == (2, 2, [])
+    assert (summary.trials, summary.ran, summary.failed) == (4, 4, [])
     listed = rows(tmp_path / "out")
-    assert [r["motion"] for r in listed] == ["fast.mot", "slow.mot"]
+    assert [(r["motion"], r["lowpass"]) for r in listed] == [
+        ("fast.mot", "6.0"), ("fast.mot", "10.0"), ("slow.mot", "6.0"), ("slow.mot", "10.0")]
     assert {r["objective"] for r in listed} == {"activation"}
     table = pq.read_table(tmp_path / "out" / "results.parquet").to_pandas()
     for row in listed:
         direct = mskqp.solve(mskqp.load_case("case1", motion=tmp_path / row["motion"],
-                                             lowpass=6.0), objective="activation")
+                                             lowpass=float(row["lowpass"]), start=0.5),
+                             objective="activation")
+        assert direct.t[0] == 0.5
         mine = table[(table.trial == row["id"]) & (table.quantity == "a")]
         got = mine.pivot(index="frame", columns="mtu", values="value")[direct.mtu_names]
         np.testing.assert_array_equal(got.to_numpy(), direct.a)
         assert float(row["objective_max"]) == np.max(np.sum(direct.a ** 2, axis=1))
-    assert listed[0]["id"] != listed[1]["id"]
+    assert len({r["id"] for r in listed}) == 4
 
 
 def test_several_cases_of_mskqp_run_on_two_workers_write_the_same_reports(tmp_path, capsys):

@@ -28,11 +28,13 @@ MTU_PARAMETERS: dict[str, tuple[str, float]] = {
     "alpha0_deg": ("alpha0", math.pi / 180.0), "v0": ("v0", 1.0), "weight": ("weight", 1.0),
 }
 MODEL_PARAMETERS: dict[str, tuple[str, float]] = {"specific_tension": ("specific_tension", 1.0)}
+# Parameters of the processing of a recorded motion (Hz), applied by loading it again.
+MOTION_PARAMETERS = ("lowpass",)
 # Bounds of each parameter in plan units (lower exclusive unless listed as inclusive).
 PARAMETER_BOUNDS: dict[str, tuple[float, float]] = {
     "F0": (0.0, math.inf), "l0": (0.0, math.inf), "l_s": (0.0, math.inf),
     "alpha0_deg": (0.0, 90.0), "v0": (0.0, math.inf), "weight": (0.0, math.inf),
-    "specific_tension": (0.0, math.inf),
+    "specific_tension": (0.0, math.inf), "lowpass": (0.0, math.inf),
 }
 INCLUSIVE_LOWER = {"alpha0_deg"}  # a pennation angle of 0 is a parallel-fibred muscle
 
@@ -53,7 +55,8 @@ SOLVE_DEFAULTS: dict[str, Any] = {
 @dataclass(frozen=True)
 class Setting:
     """One parameter of one trial: ``mtu`` (None for a parameter of the whole model),
-    ``parameter`` (a key of :data:`MTU_PARAMETERS` or :data:`MODEL_PARAMETERS`) and
+    ``parameter`` (a key of :data:`MTU_PARAMETERS`, :data:`MODEL_PARAMETERS` or one of
+    :data:`MOTION_PARAMETERS`) and
     ``value``, a factor on the model's own value if ``scale`` else a value in plan units."""
 
     mtu: str | None
@@ -126,8 +129,10 @@ def settled(case: Case, options: dict[str, Any]) -> tuple[Case, dict[str, Any]]:
 
 
 def apply_parameters(case: Case, settings: Sequence[Setting]) -> Case:
-    """``case`` with every setting applied: a new model made with the schema's own types
-    (``case`` is unchanged)."""
+    """``case`` with every setting of its model applied: a new model made with the schema's
+    own types (``case`` is unchanged; settings of :data:`MOTION_PARAMETERS` are the
+    loading's, :func:`load_model`)."""
+    settings = [s for s in settings if s.parameter not in MOTION_PARAMETERS]
     if not settings:
         return case
     model = case.model

@@ -23,7 +23,7 @@ PLAN_KEYS = ("name", "models", "motions", *OPTION_KEYS, *adapter.INPUT_OPTIONS, 
 SAMPLE_KEYS = ("method", "n", "seed", "vary")
 VARY_KEYS = ("mtus", "parameter", "scale", "range", "values", "per_mtu")
 RANGE_KINDS = ("scale", "range", "values")
-PARAMETERS = (*adapter.MTU_PARAMETERS, *adapter.MODEL_PARAMETERS)
+PARAMETERS = (*adapter.MTU_PARAMETERS, *adapter.MODEL_PARAMETERS, *adapter.MOTION_PARAMETERS)
 
 
 class PlanError(MskqpError):
@@ -204,10 +204,14 @@ def _vary(r: "_Reader", item: str, table: Any) -> Vary:
     if "parameter" not in table:
         raise r.error(f"{item}.parameter", f"missing: one of {', '.join(PARAMETERS)}")
     parameter = r.choice(f"{item}.parameter", table["parameter"], PARAMETERS, "parameter")
-    if parameter in adapter.MODEL_PARAMETERS:
+    if parameter in adapter.MODEL_PARAMETERS or parameter in adapter.MOTION_PARAMETERS:
+        whole = "model" if parameter in adapter.MODEL_PARAMETERS else "recorded motion"
         if "mtus" in table:
-            raise r.error(f"{item}.mtus", f"{parameter} is a parameter of the whole model, "
+            raise r.error(f"{item}.mtus", f"{parameter} is a parameter of the whole {whole}, "
                                           "not of an MTU: remove 'mtus'")
+        if parameter in adapter.MOTION_PARAMETERS and "scale" in table:
+            raise r.error(f"{item}.scale", f"{parameter} takes values in Hz: give range = "
+                                           "[lo, hi] or values = [...]")
         mtus = None
     else:
         if "mtus" not in table:

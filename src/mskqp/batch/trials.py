@@ -70,16 +70,38 @@ def expand(plan: Plan) -> list[Trial]:
             try:
                 base = adapter.load_model(spec, plan.folder, motion or None, plan.inputs)
             except MskqpError as exc:
-                item = f"models[{i}]" + (f" with motions[{j}]" if motion else "")
-                raise plan.error(item, str(exc)) from None
-            trials.extend(_samples(plan, spec, motion, base, seen))
+                raise plan.error(item_of(i, j, motion), str(exc)) from None
+            trials.extend(_samples(plan, spec, motion, base, seen, item_of(i, j, motion)))
     return trials
 
 
-def _samples(plan: Plan, spec: str, motion: str, base: Case, seen: set[str]) -> list[Trial]:
+def item_of(i: int, j: int, motion: str) -> str:
+    return f"models[{i}]" + (f" with motions[{j}]" if motion else "")
+
+
+def _samples(plan: Plan, spec: str, motion: str, base: Case, seen: set[str],
+             item: str) -> list[Trial]:
     """The trials of one model and motion not in ``seen`` (which gains their ids)."""
     trials = []
-    base, options = adapter.settled(base, plan.options)
+    reloaded: dict[tuple[tuple[str, float], ...], tuple[Case, str]] = {}
+
+    def loaded(settings: list[adapter.Setting]) -> tuple[Case, str]:
+        """The case and its digest, the motion processed as the settings say."""
+        given = tuple((s.parameter, s.value) for s in settings
+                      if s.parameter in adapter.MOTION_PARAMETERS)
+        if given not in reloaded:
+            case = base
+            if given:
+                try:
+                    case = adapter.load_model(spec, plan.folder, motion or None,
+                                              {**plan.inputs, **dict(given)})
+                except MskqpError as exc:
+                    raise plan.error(item, str(exc)) from None
+            case = adapter.settled(case, plan.options)[0]
+            reloaded[given] = case, case_digest(case)
+        return reloaded[given]
+
+    options = adapter.settled(base, plan.options)[1]
     if plan.sample is None:
         samples: list[tuple[tuple[tuple[str, float], ...], list[adapter.Setting]]] = \
             [((), [])]
@@ -89,11 +111,11 @@ def _samples(plan: Plan, spec: str, motion: str, base: Case, seen: set[str]) -> 
         samples = [(tuple((d.column, float(x)) for d, x in zip(dims, row)),
                     [s for d, x in zip(dims, row) for s in d.settings(float(x))])
                    for row in drawn]
-    digest = case_digest(base)
     for parameters, settings in samples:
+        case, digest = loaded(settings)
         tid = trial_id(digest, settings, options)
         if tid not in seen:
             seen.add(tid)
             trials.append(Trial(tid, spec, motion, parameters,
-                                adapter.apply_parameters(base, settings), options))
+                                adapter.apply_parameters(case, settings), options))
     return trials

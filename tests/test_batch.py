@@ -196,20 +196,16 @@ def test_a_trial_id_changes_with_every_input(tmp_path):
     assert mskqp.batch.expand(explicit)[0].id == base.id
 
 
-def test_two_local_workers_give_bit_identical_results(f0, tmp_path):
-    plan, jobs1, _ = f0
-    summary = mskqp.batch.run(plan, out=tmp_path / "jobs2", jobs=2)
-    assert summary.workers == 2 and summary.ran == N
-    assert_same_results(jobs1, tmp_path / "jobs2")
-
-
-def test_another_joblib_backend_runs_the_same_trials(f0, tmp_path):
+@pytest.mark.parametrize("backend", ["loky", "threading"])
+def test_two_local_workers_give_bit_identical_results(f0, tmp_path, backend):
+    # loky: the default worker processes; threading: another joblib backend, chosen as
+    # Ray's would be
     joblib = pytest.importorskip("joblib")
     plan, jobs1, _ = f0
-    with joblib.parallel_config(backend="threading"):  # as Ray's backend would be chosen
-        summary = mskqp.batch.run(plan, out=tmp_path / "threads", jobs=2)
+    with joblib.parallel_config(backend=backend):
+        summary = mskqp.batch.run(plan, out=tmp_path / backend, jobs=2)
     assert summary.workers == 2 and summary.ran == N
-    assert_same_results(jobs1, tmp_path / "threads")
+    assert_same_results(jobs1, tmp_path / backend)
 
 
 def test_a_dask_cluster_gives_bit_identical_results(f0, tmp_path):

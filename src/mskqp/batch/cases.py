@@ -7,25 +7,28 @@ each solved with one BLAS thread (:func:`~.worker.solve_chunk`); a result is the
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from ..model import Case
 from ..pipeline.result import Result
+from ..pipeline.solve import solve as mskqp_solve
 from .engines import chunks, local
 from .worker import solve_chunk
 
 
 def solve_cases(cases: Sequence[Case], jobs: int | None = 1,
+                solve: Callable[..., Result] = mskqp_solve,
                 **options: Any) -> Iterator[tuple[int, Result]]:
-    """(index in ``cases``, result) of every case as each is solved, by
-    :func:`mskqp.solve` with ``options``; ``jobs``: local worker processes (None: every
-    core; 1: in this process, one case after the other, in order)."""
+    """(index in ``cases``, result) of every case as each is solved, by ``solve``
+    (:func:`mskqp.solve`; a module-level function, which worker processes find by its
+    name) with ``options``; ``jobs``: local worker processes (None: every core; 1: in this
+    process, one case after the other, in order)."""
     if jobs is not None and jobs < 1:
         from ..errors import MskqpError
 
         raise MskqpError(f"--jobs must be at least 1, got {jobs}")
     engine = local(min(jobs, len(cases)) if jobs is not None else None)
-    work = [(i, case, options) for i, case in enumerate(cases)]
+    work = [(i, case, solve, options) for i, case in enumerate(cases)]
     for solved in engine.results(chunks(work, engine.workers), solve_chunk):
         yield from solved

@@ -96,16 +96,18 @@ def run_chunk(tasks: list[Task], parent: int | None = None) -> list[Outcome]:
     return work(run_trial, tasks, parent)
 
 
-def solve_chunk(cases: list[tuple[int, Case, dict[str, Any]]],
-                parent: int | None = None) -> list[tuple[int, Result]]:
-    """Every (index, case, keyword arguments of :func:`mskqp.solve`) of a chunk, solved:
-    (index, result) each."""
+Solving = tuple[int, Case, Callable[..., Result], dict[str, Any]]
+
+
+def solve_chunk(cases: list[Solving], parent: int | None = None) -> list[tuple[int, Result]]:
+    """Every (index, case, function, keyword arguments) of a chunk: (index, the function
+    of the case with the arguments) each."""
     return work(_solve, cases, parent)
 
 
-def _solve(item: tuple[int, Case, dict[str, Any]]) -> tuple[int, Result]:
-    index, case, options = item
-    return index, adapter.solve_case(case, options)
+def _solve(item: Solving) -> tuple[int, Result]:
+    index, case, solve, options = item
+    return index, solve(case, **options)
 
 
 @cache

@@ -15,7 +15,7 @@ from ..model.objective import NAMES as OBJECTIVE_NAMES
 from ..motion.processing import METHODS
 from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
-from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solver_chain
+from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
 from ..report.tidy import check_tidy_target, update_tidy
@@ -159,8 +159,8 @@ def run(args: argparse.Namespace) -> int:
     written = {}
     with progress.progress(len(cases), "mskqp run",
                            progress.wanted(args.quiet or args.json)) as bar:
-        for i, result in solve_cases(cases, args.jobs, solver=args.solver, form=args.form,
-                                     formulation=args.formulation, **options):
+        for i, result in solve_cases(cases, args.jobs, solve, solver=args.solver,
+                                     form=args.form, formulation=args.formulation, **options):
             written[i] = (result, write_case(result, args.out))
             bar.set_postfix_str(result.case.name)
             bar.update()

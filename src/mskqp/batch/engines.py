@@ -7,7 +7,7 @@ the batch writes does not depend on that order.
 
 Local workers are joblib's loky processes (mskqp's arrays are small and its work is
 Python-bound: threads would share one interpreter lock); every chunk runs with one
-BLAS/OpenMP thread (:func:`~.worker.run_chunk`), so workers do not oversubscribe the
+BLAS thread (:func:`~.worker.work`), so workers do not oversubscribe the
 cores. Another joblib backend (Ray's, for instance) runs the same chunks when the caller
 selects it with ``joblib.parallel_config``; Dask clusters are reached directly by address.
 """

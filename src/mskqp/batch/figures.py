@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import warnings
 from pathlib import Path
 
@@ -38,6 +39,15 @@ def require() -> None:
                          ) from None
 
 
+def load_in_background() -> None:
+    """Import what drawing needs in a thread of its own, while the trials run (the batch's
+    process mostly waits for its workers then; the import would otherwise delay the end)."""
+    def load() -> None:
+        from matplotlib.figure import Figure  # noqa: F401
+
+    threading.Thread(target=load, name="mskqp-load-matplotlib", daemon=True).start()
+
+
 def band_figure(path: Path, plan: str, model: str,
                 series: list[tuple[tuple[str, ...], tuple[np.ndarray, np.ndarray]]]) -> Path:
     """Draw the bands of ``series`` (per trial: MTU names, and t (frames,) with activations
@@ -49,8 +59,13 @@ def band_figure(path: Path, plan: str, model: str,
     p5, p50, p95 = bands(np.stack([a for _, (_, a) in series]))
     cols = min(len(mtus), 3)
     rows = math.ceil(len(mtus) / cols)
-    fig = Figure(figsize=(4.0 * cols, 2.6 * rows + 0.6), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
+    width, height = 4.0 * cols, 2.6 * rows + 0.6
+    fig = Figure(figsize=(width, height))
+    # margins in inches, fixed: a layout engine would measure every label (it took three
+    # times as long as drawing, and a batch draws its figures after the last trial)
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, gridspec_kw=dict(
+        left=0.75 / width, right=1 - 0.15 / width, bottom=0.5 / height, top=1 - 0.6 / height,
+        wspace=0.3, hspace=0.35))
     for j, name in enumerate(mtus):
         ax = axes.flat[j]
         ax.fill_between(t, p5[:, j], p95[:, j], alpha=0.3, linewidth=0, label="5–95 %")

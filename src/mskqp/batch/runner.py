@@ -92,6 +92,7 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
         if pending:
             if eng is None:  # a trial folder went missing since the first look
                 eng = engine()
+            figures.load_in_background()
             workers = eng.workers
             solve_s = _run_pending(folder, eng, pending, records, progress, on_trial)
         trials_s = time.perf_counter() - started

@@ -113,7 +113,7 @@ def main() -> None:
         from distributed import LocalCluster
 
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0")
         engines["dask 2x1"] = {"dask": cluster.scheduler_address}
     times: dict[str, list[dict]] = {name: [] for name in engines}
     reference = None

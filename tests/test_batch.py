@@ -212,7 +212,7 @@ def test_a_dask_cluster_gives_bit_identical_results(f0, tmp_path):
     distributed = pytest.importorskip("distributed")
     plan, jobs1, _ = f0
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         summary = mskqp.batch.run(plan, out=tmp_path / "dask", dask=cluster.scheduler_address)
     assert summary.workers == 2 and summary.ran == N
     assert_same_results(jobs1, tmp_path / "dask")

@@ -82,7 +82,7 @@ def mtu_names(case: Case) -> list[str]:
     return [m.name for m in case.model.mtus]
 
 
-def solver_choices() -> dict[str, tuple[str, ...]]:
+def option_choices() -> dict[str, tuple[str, ...]]:
     """The choices of the options of :func:`mskqp.solve` and :func:`mskqp.load_case`
     that take a name from a list."""
     from ..curves import CURVE_SETS

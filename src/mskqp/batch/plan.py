@@ -128,7 +128,7 @@ def parse_plan(table: dict[str, Any], source: str = "<plan>", folder: Path = Pat
 
 
 def _inputs(r: "_Reader", table: dict[str, Any]) -> dict[str, Any]:
-    choices = adapter.solver_choices()
+    choices = adapter.option_choices()
     inputs: dict[str, Any] = {}
     for key in adapter.INPUT_OPTIONS:
         if key not in table:
@@ -147,7 +147,7 @@ def _inputs(r: "_Reader", table: dict[str, Any]) -> dict[str, Any]:
 
 def _options(r: "_Reader", table: dict[str, Any]) -> dict[str, Any]:
     options = dict(adapter.SOLVE_DEFAULTS)
-    choices = adapter.solver_choices()
+    choices = adapter.option_choices()
     if "solver" in table:
         options["solver"] = r.solver("solver", table["solver"])
     if "fallback" in table:

@@ -12,11 +12,13 @@ from . import progress
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("batch", help="run a study: every model and parameter sample of a plan",
-                       description="Solve every trial of a plan (models × parameter samples, "
-                                   "docs/batch.md) on all cores or on a Dask cluster; each "
-                                   "trial's data report goes to DIR/trials/<id>/, the study to "
-                                   "DIR/trials.csv, DIR/results.parquet and DIR/figures/. A "
+    p = sub.add_parser("batch", help="run a study: every model, motion and parameter sample "
+                                     "of a plan",
+                       description="Solve every trial of a plan (models × motions × parameter "
+                                   "samples, docs/batch.md) on all cores or on a Dask cluster; "
+                                   "each trial's data report goes to DIR/trials/<id>/, the "
+                                   "study to DIR/trials.csv, DIR/results.parquet and "
+                                   "DIR/figures/. A "
                                    "killed batch resumes with the same command. Exit code 1 if "
                                    "any trial failed, 2 for a bad plan or usage error.")
     p.add_argument("plan", type=Path, help="the plan file (TOML)")

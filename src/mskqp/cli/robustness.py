@@ -59,7 +59,7 @@ def report(result: Result) -> None:
               f"(t = {worst.t:.2f} s): {'; '.join(map(str, worst.shortfalls))}; add reserve "
               "moments with --reserves TAU_OPT (their optimal force, N·m; e.g. 1)",
               file=sys.stderr)
-    tau_opt = result.problem.reserves.tau_opt if result.problem.nr else None
+    tau_opt = result.reserve_optimal_force
     for coordinate, f in result.reserve_flags().items():
         if not f["non_negligible"]:
             continue

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..report.writer import summary
+from ..report.opensim import report_summary as summary
 
 if TYPE_CHECKING:
     from ..pipeline.result import Result
@@ -18,8 +18,10 @@ if TYPE_CHECKING:
 _BACKEND = (("|λ*|", "lambda_star_max", " N·m"), ("dual", "dual_residual", ""),
             ("gap", "duality_gap", ""), ("|a - a_opt|", "activation_error", ""))
 # (label, summary.json "max" key, unit) of the reported answer
-_REPORTED = (("EOM residual", "eom_residual_N", " N"), ("|λ*|", "abs_lambda_star_Nm", " N·m"),
-             ("bound violation", "bound_violation", ""))
+# (an OpenSim model's report has its moment balance and no multipliers)
+_REPORTED = (("EOM residual", "eom_residual_N", " N"),
+             ("moment balance", "moment_balance_Nm", " N·m"),
+             ("|λ*|", "abs_lambda_star_Nm", " N·m"), ("bound violation", "bound_violation", ""))
 
 
 def _g(v: float | None) -> str:
@@ -38,7 +40,7 @@ def case_table(result: "Result", folder: Path) -> str:
     total = sum(result.timings.values())
     lines = [f"{result.case.name}: {s['frames']} frames, {len(s['failed_frames'])} failed, "
              f"{total:.2f} s -> {folder}"]
-    width = max(4, *map(len, result.mtu_names))
+    width = max([4, *map(len, result.mtu_names)])
     lines.append(f"  {'MTU':<{width}}  peak a  at t [s]")
     for i, name in enumerate(result.mtu_names):
         a = result.a[:, i]
@@ -52,7 +54,8 @@ def case_table(result: "Result", folder: Path) -> str:
         f"{label} {_g(result.max_metric(key))}{unit}"
         for label, key, unit in (((eom, "eom_residual", eom_unit),) + _BACKEND)))
     lines.append("  largest, reported answer (summary.json max): " + ", ".join(
-        f"{label} {_g(s['max'][key])}{unit}" for label, key, unit in _REPORTED))
+        f"{label} {_g(s['max'][key])}{unit}" for label, key, unit in _REPORTED
+        if key in s["max"]))
     return "\n".join(lines)
 
 

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import fcntl
+from pathlib import Path
 
 import pytest
 
 from mskqp.cli import main
 
+ARM26 = Path(__file__).parent / "data" / "opensim-models" / "arm26" / "arm26"
 GOOD = """
 models = ["case5"]
 [sample]
@@ -68,6 +70,9 @@ BAD_PLANS = [
      "unknown objective 'stres'"),
     (edited('models = ["case5"]', 'models = ["case5"]\ncurves = "silva"'), "curves",
      "unknown value 'silva' (did you mean 'silva2003'?)"),
+    (edited('models = ["case5"]', f'models = ["{ARM26}.osim"]\nmotions = '
+                                  f'["{ARM26}_InverseKinematics.mot"]'),
+     "models[0] with motions[0]", "an OpenSim model; a batch runs mskqp's own models"),
     (edited('models = ["case5"]', 'models = ["case5"]\nlowpas = 6'), "lowpas",
      "unknown key (did you mean 'lowpass'?)"),
     (edited('"F0"', '"lowpass"'), "sample.vary[0].mtus",

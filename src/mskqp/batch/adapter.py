@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import DEFAULT_FORM, Case, Result, load_case, solve, write_report
+from .. import DEFAULT_FORM, Case, MskqpError, Result, load_case, solve, write_report
 
 # Parameters a plan may vary: plan name -> (schema field, factor from plan units to SI).
 # Plan units are the model file's (docs/model-format.md): N, m, degrees, m/s, Pa.
@@ -75,7 +75,12 @@ def load_model(spec: str, base: Path, motion: str | None = None,
 
     given = {k: (local(v) if k == "loads" else v) for k, v in (inputs or {}).items()}
     model = spec if spec.startswith("chain:") else local(spec)
-    return load_case(model, motion=local(motion) if motion else None, **given)
+    case = load_case(model, motion=local(motion) if motion else None, **given)
+    if not isinstance(case, Case):  # OpenSim's objects neither travel to workers nor vary
+        raise MskqpError(f"{spec}: an OpenSim model; a batch runs mskqp's own models (case "
+                         "files, shipped cases, chains): solve it with mskqp run MODEL.osim "
+                         "--motion FILE")
+    return case
 
 
 def mtu_names(case: Case) -> list[str]:

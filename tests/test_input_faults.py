@@ -112,7 +112,7 @@ FAULTS = [
     ("too many frames", edited(("rate = 100.0", "rate = 1e308")), "analysis.rate",
      "gives inf frames"),
     ("path in a name", edited(('name = "case1"', 'name = "../elsewhere"')), "name",
-     "no path separators"),
+     "'../elsewhere' holds '/'"),
     ("reserved MTU name", edited(('name = "F"', 'name = "optimization"')), "mtus.optimization",
      "is reserved (the data report has a file of that name); reserved: optimization, reserves"),
     ("names equal but for case", edited(('name = "E"', 'name = "f"')), "mtus.f",

@@ -5,6 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def one_line(text: str) -> str:
+    """``text`` with every character that is not printable (line breaks, tabs, other
+    control characters) written as its escape (``\\n``): names and paths quoted in a
+    message keep it on one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class MskqpError(Exception):
     """A problem with the user's input or request; the message says what to do."""
 
@@ -17,7 +24,17 @@ class ModelError(MskqpError):
         self.key = key
         self.message = message
         where = f"{self.source}: {key}" if key else self.source
-        super().__init__(f"{where}: {message}")
+        super().__init__(one_line(f"{where}: {message}"))
+
+
+class ArgumentValueError(MskqpError, ValueError):
+    """A public function called with an argument value it does not take; the message names
+    the argument and the values it takes."""
+
+
+class ArgumentTypeError(MskqpError, TypeError):
+    """A public function called with an argument of a type it does not take; the message
+    names the argument and the types it takes."""
 
 
 class KinematicsError(MskqpError):

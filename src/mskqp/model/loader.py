@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
+import re
+import stat
 import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -22,8 +25,11 @@ from ..errors import ModelError
 from ..motion.laws import Constant, HalfSine, Law, Sine
 from .joint_types import JOINT_TYPES
 from .schema import (
+    CASE_FILE_SUFFIX,
     GROUND,
     MTU,
+    MTU_FILE_SUFFIX,
+    NAME_MAX,
     RESERVED_MTU_NAMES,
     Analysis,
     Body,
@@ -38,6 +44,14 @@ from .schema import (
 
 _MISSING = object()
 MAX_FRAMES = 1_000_000
+# A model file is a few kB of text; reading stops here, so that a device or a runaway file
+# (``/dev/zero``, a log written into) cannot fill the memory.
+MAX_FILE_BYTES = 64 * 2**20
+# OpenSim refuses these in component names (and blanks, line breaks); blanks and control
+# characters would also split the column labels of the report and of OpenSim storage files.
+NAME_FORBIDDEN = "\\/*+"
+# and these in names that become file names, on some file system or other
+FILE_NAME_FORBIDDEN = ':?"<>|'
 
 
 @dataclass(frozen=True)
@@ -90,9 +104,16 @@ def _type_name(value: Any) -> str:
 def _number(r: _Reader, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         r.fail(key, f"must be a number, got {_type_name(value)}")
-    if not math.isfinite(value):
-        r.fail(key, f"must be a finite number, got {value}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the float64 range
+        digits = math.floor(value.bit_length() * math.log10(2)) + 1
+        r.fail(key, f"an integer of about {digits} digits is beyond the range of float64 "
+               "numbers (about ±1.8e308); give the value in SI units")
+    if not math.isfinite(number):
+        r.fail(key, f"must be a finite number, got {value} (inf or nan, or a number beyond "
+               "±1.8e308)")
+    return number
 
 
 def _vector(length: int) -> Callable[[_Reader, str, Any], tuple[float, ...]]:
@@ -216,17 +237,51 @@ def load_case_file(path: str | Path) -> Case:
     """Read the case file at ``path``; raise :class:`ModelError` for any mistake."""
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelError(source, "", f"cannot read the file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise ModelError(source, "", "is not UTF-8 text") from None
+    text = _read_text(path, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(source, "", f"malformed TOML: {exc}") from None
+    except RecursionError:
+        raise ModelError(source, "", "malformed TOML: arrays or tables nested too deeply to "
+                         "read (a model file nests a few levels at most)") from None
+    except ValueError:  # an integer with more digits than Python converts
+        long = re.search(r"\d{1000,}", text)
+        line = text.count("\n", 0, long.start()) + 1 if long else None
+        raise ModelError(source, f"line {line}" if line else "", "malformed TOML: a number "
+                         "with thousands of digits; model files hold float64 numbers (up to "
+                         "about ±1.8e308)") from None
     return parse_case(data, source=source, default_name=path.stem, path=path)
+
+
+def _read_text(path: Path, source: str) -> str:
+    """The text of a model file: a regular file of at most :data:`MAX_FILE_BYTES`, UTF-8
+    (a leading byte-order mark, as some editors write, is dropped)."""
+    def fail(message: str) -> None:
+        raise ModelError(source, "", message)
+
+    try:  # non-blocking: opening a named pipe must not wait for a writer
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        fail(f"cannot read the file ({exc.strerror})")
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        fail("is a folder, not a model file (.toml)" if stat.S_ISDIR(mode) else
+             "is not a regular file (a device, pipe or socket); give a model file (.toml)")
+    with os.fdopen(fd, "rb") as fh:
+        try:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+        except OSError as exc:
+            fail(f"cannot read the file ({exc.strerror})")
+    if len(raw) > MAX_FILE_BYTES:
+        fail(f"is larger than {MAX_FILE_BYTES // 2**20} MiB, far more than a model file; "
+             "is it the right file?")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        fail(f"is not UTF-8 text (line {line}: byte 0x{raw[exc.start]:02x}); save it as UTF-8")
 
 
 def parse_case(
@@ -274,9 +329,11 @@ def parse_case(
         top.fail("mtus", "at least one MTU is needed: static optimization shares the joint "
                  "moments among muscles")
     _unique(source, "mtus", [m.name for m in mtus])
-    _file_names(source, "mtus", [m.name for m in mtus], RESERVED_MTU_NAMES)
+    _file_names(source, "mtus", [m.name for m in mtus], RESERVED_MTU_NAMES, MTU_FILE_SUFFIX)
     name = top.get("name") or default_name
-    _file_names(source, "name", [name], ())
+    _file_names(source, "name", [name], (), CASE_FILE_SUFFIX,
+                note="" if "name" in data else " (the case is named after its file: give it "
+                                               "a name = \"...\")")
 
     model = Model(
         name=name,
@@ -302,6 +359,7 @@ def _unique(source: str, section: str, names: list[str],
             reserved: frozenset[str] = frozenset()) -> set[str]:
     seen: set[str] = set()
     for name in names:
+        _plain_name(source, f"{section}.{name}", name, file_name=section == "mtus")
         if name in reserved:
             raise ModelError(source, f"{section}.{name}", f"'{name}' is a reserved name")
         if name in seen:
@@ -310,17 +368,44 @@ def _unique(source: str, section: str, names: list[str],
     return seen
 
 
-def _file_names(source: str, section: str, names: list[str], reserved: tuple[str, ...]) -> None:
-    """Names that become file or folder names of the data report: plain, and distinct
-    on case-insensitive file systems."""
+def _described(ch: str) -> str:
+    return {" ": "a blank", "\t": "a tab", "\n": "a line break"}.get(
+        ch, f"'{ch}'" if ch.isprintable() and not ch.isspace() else f"'{ch!r}'"[1:-1])
+
+
+def _plain_name(source: str, key: str, name: str, file_name: bool = False,
+                note: str = "") -> None:
+    """A name mskqp writes into OpenSim models, column labels and (``file_name``) file names
+    of the report: no blanks or control characters, none of OpenSim's forbidden characters
+    (and, for file names, none of the characters some file system forbids)."""
+    forbidden = NAME_FORBIDDEN + (FILE_NAME_FORBIDDEN if file_name else "")
+    bad = sorted({ch for ch in name if ch.isspace() or not ch.isprintable() or ch in forbidden})
+    if bad:
+        becomes = ("file names of the data report, OpenSim names and column labels"
+                   if file_name else "OpenSim names and column labels of the report")
+        raise ModelError(source, key, f"'{name}' holds {', '.join(map(_described, bad))}"
+                         f"{note}: names become {becomes}, which take no blanks, control "
+                         f"characters or any of {' '.join(forbidden)}; use '_' or '-' instead")
+    if file_name and name.startswith("."):
+        raise ModelError(source, key, f"'{name}' becomes a file name of the data report: it "
+                         f"may not start with '.' (a hidden file){note}")
+
+
+def _file_names(source: str, section: str, names: list[str], reserved: tuple[str, ...],
+                suffix: str, note: str = "") -> None:
+    """Names that become file or folder names of the data report: plain, short enough for
+    the longest report file they name (``<name><suffix>``), and distinct on
+    case-insensitive file systems."""
     seen: dict[str, str] = {}
     for name in names:
         key = section if section == "name" else f"{section}.{name}"
-        if name.startswith(".") or any(ch in name for ch in '/\\:*?"<>|') or \
-                not name.isprintable():
-            raise ModelError(source, key, f"'{name}' becomes a file name of the data report: "
-                             "use no path separators, no leading '.', no control characters "
-                             "and none of :*?\"<>|")
+        _plain_name(source, key, name, file_name=True, note=note)
+        size = len(f"{name}{suffix}".encode())
+        if size > NAME_MAX:
+            raise ModelError(source, key, f"'{name[:16]}…' is too long{note}: the report file "
+                             f"'<name>{suffix}' would be {size} bytes, past the {NAME_MAX}-byte "
+                             f"limit of file names; use at most "
+                             f"{NAME_MAX - len(suffix.encode())} bytes (UTF-8)")
         if name.lower() in reserved:
             raise ModelError(source, key, f"'{name}' is reserved (the data report has a file "
                              f"of that name); reserved: {', '.join(reserved)}")

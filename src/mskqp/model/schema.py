@@ -21,6 +21,11 @@ Vec3 = tuple[float, float, float]
 
 # MTU names become <name>.txt in the data report: these stems are the report's own files.
 RESERVED_MTU_NAMES = ("optimization", "reserves")
+# The longest file names the data report derives from an MTU's and from the case's name
+# (mskqp.report), and the limit of a file name on the usual file systems, in bytes.
+MTU_FILE_SUFFIX = ".txt"
+CASE_FILE_SUFFIX = "_StaticOptimization_activation.sto"
+NAME_MAX = 255
 
 
 @dataclass(frozen=True)

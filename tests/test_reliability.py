@@ -1,0 +1,279 @@
+"""The fault matrix: each class of bad input ends as the one located line (exit code 2,
+nothing written, no traceback), or, for values that are valid but extreme, as nan frames
+with their reasons (exit code 1) — never a traceback, a warning or a corrupted report."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import mskqp
+from mskqp.cli import main
+from mskqp.model.loader import MAX_FILE_BYTES
+from mskqp.model.schema import CASE_FILE_SUFFIX, MTU_FILE_SUFFIX, NAME_MAX
+from support import case_text, edited, solved
+
+CASE1 = case_text("case1")
+MSKQP = [sys.executable, "-c", "import sys; from mskqp.cli import main; sys.exit(main())"]
+FAST = ("rate = 100.0", "rate = 10.0")  # case 1 at 21 frames: the faults, not the solve, matter
+
+
+def run_model(tmp_path: Path, text: str | bytes, capsys, *extra: str,
+              name: str = "model.toml") -> tuple[int, str, Path]:
+    """``mskqp run`` of a model file with ``text``: exit code, stderr and the model's path.
+    Whatever the exit code, no traceback; exit code 2: one line and nothing written."""
+    path = tmp_path / name
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out), "--quiet", *extra])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "Warning" not in err, err
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1, err
+        assert not out.exists(), "nothing may be written for a bad input"
+    return code, err.strip(), path
+
+
+def refused(tmp_path: Path, text: str | bytes, capsys, key: str, *extra: str,
+            name: str = "model.toml") -> str:
+    """The one line a bad model file gets, checked to start with ``FILE: KEY:``."""
+    code, err, path = run_model(tmp_path, text, capsys, *extra, name=name)
+    assert code == 2, err
+    where = f"mskqp: error: {path}: " + (f"{key}: " if key else "")
+    assert err.startswith(where), err
+    return err
+
+
+def body_renamed(new: str) -> str:
+    """Case 1 with body2 renamed to ``new`` everywhere it is named."""
+    text = edited(FAST)
+    return text.replace('"body2"', f'"{new}"')
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string: every character that is not printable escaped."""
+    out = []
+    for ch in text:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ch.isprintable():
+            out.append(ch)
+        else:
+            out.append(f"\\u{ord(ch):04x}" if ord(ch) < 0x10000 else f"\\U{ord(ch):08x}")
+    return '"' + "".join(out) + '"'
+
+
+# -- A. a traceback instead of the one-line error ---------------------------------------
+NAMES = [  # (what, model text, key, what the line says)
+    ("blank in an MTU", edited(FAST, ('name = "F"', 'name = "flexor medialis"')),
+     "mtus.flexor medialis", "'flexor medialis' holds a blank"),
+    ("line break in an MTU", edited(FAST, ('name = "F"', r'name = "flexor\nmedialis"')),
+     r"mtus.flexor\nmedialis", r"'flexor\nmedialis' holds a line break"),
+    ("tab in an MTU", edited(FAST, ('name = "E"', r'name = "ext\tensor"')),
+     r"mtus.ext\tensor", "holds a tab"),
+    ("blank in a driver", edited(FAST, ('name = "theta_J1"', 'name = "elbow flexion"')),
+     "drivers.elbow flexion", "'elbow flexion' holds a blank: names become OpenSim names"),
+    ("line break in a driver", edited(FAST, ('name = "theta_J1"', r'name = "elbow\r\nflexion"')),
+     r"drivers.elbow\r\nflexion", r"holds a line break, '\r'"),
+    ("tab in a body", body_renamed(r"body\t2"), r"bodies.body\t2", "holds a tab"),
+    ("blank in a joint", edited(FAST, ('name = "J1"', 'name = "J 1"'), ('joint = "J1"',
+                                                                        'joint = "J 1"')),
+     "joints.J 1", "holds a blank"),
+    ("no-break space in a body", body_renamed("body\u00a02"), r"bodies.body\xa02",
+     r"holds '\xa0'"),
+    ("control character in an MTU", edited(FAST, ('name = "F"', r'name = "F\u0007"')),
+     r"mtus.F\x07", r"holds '\x07'"),
+    ("line separator in an MTU", edited(FAST, ('name = "F"', r'name = "F\u2028x"')),
+     r"mtus.F\u2028x", r"holds '\u2028'"),
+    ("OpenSim's '+' in a body", body_renamed("body+2"), "bodies.body+2", "holds '+'"),
+    ("OpenSim's '*' in a driver", edited(FAST, ('name = "theta_J1"', 'name = "theta*"')),
+     "drivers.theta*", "holds '*'"),
+    ("a slash in a body", body_renamed("body/2"), "bodies.body/2", "holds '/'"),
+    ("a colon in an MTU (a file name)", edited(FAST, ('name = "F"', 'name = "F:1"')),
+     "mtus.F:1", "holds ':'"),
+    ("a blank in the case name", edited(FAST, ('name = "case1"', 'name = "my case"')),
+     "name", "'my case' holds a blank"),
+    ("a hidden case folder", edited(FAST, ('name = "case1"', 'name = ".case1"')),
+     "name", "may not start with '.'"),
+]
+
+
+@pytest.mark.parametrize("what, text, key, expected", NAMES, ids=[n[0] for n in NAMES])
+def test_names_that_cannot_become_labels_or_file_names_are_refused(tmp_path, capsys, what,
+                                                                   text, key, expected):
+    err = refused(tmp_path, text, capsys, key)
+    assert expected in err, err
+
+
+def test_a_case_named_after_a_file_name_with_a_blank_says_to_give_a_name(tmp_path, capsys):
+    text = re.sub(r'^name = "case1"\n', "", edited(FAST), flags=re.M)
+    err = refused(tmp_path, text, capsys, "name", name="my model.toml")
+    assert "'my model' holds a blank (the case is named after its file: give it a name" in err
+
+
+def test_a_name_with_other_punctuation_runs_and_reads_back(tmp_path, capsys):
+    # what OpenSim and file systems take: '-', '.', '[', ',' … stay allowed
+    text = edited(FAST, ('name = "F"', 'name = "flexor-1.a[2],b"'))
+    code, _, _ = run_model(tmp_path, text, capsys)
+    assert code == 0
+    from mskqp.report.reader import read_case
+
+    series = read_case(tmp_path / "out" / "case1")
+    assert series.mtu_names == ["flexor-1.a[2],b", "E"]
+
+
+HUGE = "1" + "0" * 400  # 1e400: beyond float64
+
+
+@pytest.mark.parametrize("pairs, key, expected", [
+    ((("F0 = 100.0", f"F0 = {HUGE}"),), "mtus.F.F0", "an integer of about 401 digits"),
+    ((("F0 = 100.0", f"F0 = -{HUGE}"),), "mtus.F.F0", "an integer of about 401 digits"),
+    ((("gravity = [0.0, 0.0, -9.81]", f"gravity = [0, 0, -{HUGE}]"),), "gravity[2]",
+     "beyond the range of float64"),
+    ((("t_end = 2.0", f"t_end = {HUGE}"),), "analysis.t_end", "beyond the range"),
+    ((("mass = 1.0", "mass = 1e400"),), "bodies.body1.mass", "a number beyond ±1.8e308"),
+])
+def test_numbers_beyond_float64_are_refused_at_their_key(tmp_path, capsys, pairs, key, expected):
+    err = refused(tmp_path, edited(FAST, *pairs), capsys, key)
+    assert expected in err, err
+
+
+def test_an_integer_too_long_to_read_names_its_line(tmp_path, capsys):
+    text = edited(FAST, ("F0 = 100.0", "F0 = 1" + "0" * 5000))
+    line = text[:text.index("F0 = 1000")].count("\n") + 1
+    err = refused(tmp_path, text, capsys, f"line {line}")
+    assert "a number with thousands of digits" in err
+
+
+@pytest.mark.parametrize("nested", [
+    "[" * 500 + "]" * 500,
+    "{ a = " * 500 + "1" + " }" * 500,
+    "[" * 200 + "{ a = " * 200 + "1" + " }" * 200 + "]" * 200,
+])
+def test_nesting_too_deep_for_the_reader_is_one_line(tmp_path, capsys, nested):
+    err = refused(tmp_path, edited(FAST, ("F0 = 100.0", f"F0 = 100.0\nextra = {nested}")),
+                  capsys, "")
+    assert "nested too deeply" in err
+
+
+DEEP = "[" * 60 + "1.0" + "]" * 60  # deep, but within what the TOML reader takes
+
+
+@pytest.mark.parametrize("pair, key, expected", [
+    (("gravity = [0.0, 0.0, -9.81]", f"gravity = [{DEEP}, 0.0, 0.0]"), "gravity[0]",
+     "must be a number, got an array"),
+    (("local = [0.075, 0.0, 0.500]", f"local = {DEEP}"), "mtus.F.points[0].local",
+     "must be an array of 3 numbers, got an array of length 1"),
+    (("[analysis]", f"[analysis]\nextra = {DEEP}"), "analysis.extra", "unknown key"),
+])
+def test_nesting_the_reader_takes_is_refused_at_its_key(tmp_path, capsys, pair, key, expected):
+    err = refused(tmp_path, edited(FAST, pair), capsys, key)
+    assert expected in err, err
+
+
+def test_endless_and_special_files_are_refused_before_reading(tmp_path, capsys):
+    for path, expected in ((Path("/dev/zero"), "is not a regular file (a device, pipe or "
+                                               "socket)"),
+                           (tmp_path, "is a folder, not a model file")):
+        if not path.exists():
+            continue
+        assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err == f"mskqp: error: {path}: {expected}; give a model file (.toml)" \
+            if "regular" in expected else err == f"mskqp: error: {path}: {expected} (.toml)"
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes are POSIX")
+def test_a_named_pipe_is_refused_without_waiting_for_a_writer(tmp_path):
+    fifo = tmp_path / "model.toml"
+    os.mkfifo(fifo)
+    # a subprocess, so that a regression (a read that blocks) fails on the timeout
+    done = subprocess.run([*MSKQP, "run", str(fifo), "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip() == f"mskqp: error: {fifo}: is not a regular file (a device, " \
+                                  "pipe or socket); give a model file (.toml)"
+
+
+def test_a_file_larger_than_a_model_is_refused_after_reading_the_cap(tmp_path, capsys):
+    path = tmp_path / "big.toml"
+    with open(path, "wb") as fh:  # sparse: no disk space used
+        fh.truncate(MAX_FILE_BYTES + 1)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert f"{path}: is larger than {MAX_FILE_BYTES // 2**20} MiB" in capsys.readouterr().err
+
+
+def test_a_file_that_is_not_utf8_names_the_line_and_the_byte(tmp_path, capsys):
+    text = CASE1.encode().replace(b'name = "E"', b'name = "\xe9"')
+    line = text[:text.index(b'name = "\xe9"')].count(b"\n") + 1
+    err = refused(tmp_path, text, capsys, "")
+    assert err.endswith(f"is not UTF-8 text (line {line}: byte 0xe9); save it as UTF-8"), err
+
+
+def test_a_byte_order_mark_is_read_as_utf8(tmp_path):
+    path = tmp_path / "case1.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + CASE1.encode())
+    with_bom = mskqp.load_case(path)
+    plain = mskqp.load_case("case1")
+    assert with_bom.motion == plain.motion
+    assert with_bom.model.mtus == plain.model.mtus and with_bom.model.joints == plain.model.joints
+
+
+def test_a_file_path_with_a_line_break_stays_on_one_line(tmp_path, capsys):
+    code, err, _ = run_model(tmp_path, edited(("mass = 1.0", "mass = -1.0")), capsys,
+                             name="bad\nname.toml")
+    assert code == 2
+    assert err == f"mskqp: error: {tmp_path}/bad\\nname.toml: bodies.body1.mass: must be " \
+                  "positive (kg), got -1.0", err
+
+
+def _longest(limit: int, suffix: str, unit: str = "F") -> str:
+    """The longest name of ``unit`` characters whose ``<name><suffix>`` fits ``limit`` bytes."""
+    return unit * ((limit - len(suffix.encode())) // len(unit.encode()))
+
+
+@pytest.mark.parametrize("unit", ["F", "é", "\u6c34"])  # 1, 2 and 3 bytes in UTF-8
+def test_names_whose_report_files_pass_the_file_name_limit_are_refused(tmp_path, capsys, unit):
+    longest = _longest(NAME_MAX, MTU_FILE_SUFFIX, unit)
+    assert len((longest + MTU_FILE_SUFFIX).encode()) <= NAME_MAX
+    path = tmp_path / "long.toml"
+    path.write_text(edited(FAST, ('name = "F"', f'name = "{longest}"')))
+    assert mskqp.load_case(path).model.mtus[0].name == longest  # at the limit: accepted
+    err = refused(tmp_path, edited(FAST, ('name = "F"', f'name = "{longest + unit}"')), capsys,
+                  f"mtus.{longest + unit}")
+    assert f"the report file '<name>{MTU_FILE_SUFFIX}' would be " \
+           f"{len((longest + unit + MTU_FILE_SUFFIX).encode())} bytes, past the {NAME_MAX}-byte " \
+           f"limit" in err, err
+    case = _longest(NAME_MAX, CASE_FILE_SUFFIX, unit)
+    path.write_text(edited(FAST, ('name = "case1"', f'name = "{case}"')))
+    assert mskqp.load_case(path).name == case
+    err = refused(tmp_path, edited(FAST, ('name = "case1"', f'name = "{case + unit}"')), capsys,
+                  "name")
+    assert f"'<name>{CASE_FILE_SUFFIX}' would be" in err
+
+
+def test_the_longest_report_file_names_are_the_ones_the_loader_checks():
+    # every file of a report is named after the case or an MTU, and none is longer than
+    # the name with the suffix the loader checks
+    result = solved("case1")
+    from mskqp.report.writer import report_files
+
+    for file in report_files(result):
+        owner = next((m for m in result.mtu_names if file == f"{m}{MTU_FILE_SUFFIX}"), None)
+        if owner is None and file.startswith(result.case.name):
+            assert len(file) <= len(result.case.name + CASE_FILE_SUFFIX), file
+        elif owner is None:  # the report's own files: fixed names
+            assert file in ("optimization.txt", "summary.json", "reserves.txt"), file
+    assert f"{result.case.name}{CASE_FILE_SUFFIX}" in report_files(result)
+
+
+def test_toml_string_escapes_what_toml_forbids():
+    for text in ("a b", "a\nb", "a\x7fb", "a\"b\\", "\U0001f600", "\u2028"):
+        assert tomllib.loads(f"x = {toml_string(text)}")["x"] == text

@@ -11,6 +11,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import mskqp
@@ -277,3 +278,133 @@ def test_the_longest_report_file_names_are_the_ones_the_loader_checks():
 def test_toml_string_escapes_what_toml_forbids():
     for text in ("a b", "a\nb", "a\x7fb", "a\"b\\", "\U0001f600", "\u2028"):
         assert tomllib.loads(f"x = {toml_string(text)}")["x"] == text
+
+
+# -- C. accepted silently, report corrupted -----------------------------------------------
+@pytest.mark.parametrize("description", [
+    "line one\nline two", "windows\r\nbreaks", "a\u2028separator", "form\x0cfeed\x0bvtab",
+    "a\ttab", "posing\nendheader\nas the end of a storage header", "nul\x00byte",
+])
+def test_a_description_over_several_lines_keeps_every_header_line_one_line(
+        tmp_path, capsys, description):
+    code, _, _ = run_model(tmp_path, edited(FAST, (
+        'description = "Muscle contraction dynamics: flexor and extensor across a revolute '
+        'joint, sine driver"', f"description = {toml_string(description)}")), capsys)
+    assert code == 0
+    folder = tmp_path / "out" / "case1"
+    from mskqp.io.storage import read_storage
+    from mskqp.report.reader import read_case, read_mtu_file
+
+    flat = " ".join("".join(c if c.isprintable() else " " for c in description).split(" "))
+    for name in ("F", "E"):
+        lines = (folder / f"{name}.txt").read_text().split("\n")
+        header = [ln for ln in lines if not ln[:1].isdigit() and ln]
+        assert all(ln.startswith("# ") for ln in header), header[:3]
+        assert header[0].endswith(f"case case1: {flat}")
+        assert read_mtu_file(folder / f"{name}.txt")[2].shape == (21, 11 + 12)
+    assert read_case(folder).description == description  # summary.json keeps it whole
+    for sto in folder.glob("*.sto"):
+        table = read_storage(sto)
+        assert table.data.shape == (21, 2) and table.labels == ["F", "E"]
+
+
+def test_opensim_reads_a_storage_file_of_a_description_posing_as_its_end(tmp_path, capsys):
+    from support import opensim_or_skip
+
+    osim = opensim_or_skip()
+    code, _, _ = run_model(tmp_path, edited(FAST, (
+        'description = "Muscle contraction dynamics: flexor and extensor across a revolute '
+        'joint, sine driver"', r'description = "x\nendheader\ntime\tbogus"')), capsys)
+    assert code == 0
+    path = tmp_path / "out" / "case1" / "case1_StaticOptimization_force.sto"
+    table = osim.TimeSeriesTable(str(path))
+    assert table.getNumRows() == 21 and list(table.getColumnLabels()) == ["F", "E"]
+    expected = solved("case1").F_mt[::10]
+    got = np.array([[table.getRowAtIndex(i)[j] for j in range(2)] for i in range(21)])
+    assert np.allclose(got, expected, rtol=1e-12, atol=0.0)  # the same frames at 100 Hz
+
+
+def test_a_body_name_with_a_tab_in_a_model_built_in_code_keeps_its_column(tmp_path):
+    # the loader refuses such names; a model built in code still gets readable columns
+    from dataclasses import replace
+    from support import with_model
+
+    case = mskqp.load_case("case1")
+    renamed = tuple(replace(b, name="body\t1") if b.name == "body1" else b
+                    for b in case.model.bodies)
+    joints = tuple(replace(j, body1="body\t1" if j.body1 == "body1" else j.body1,
+                           body2="body\t1" if j.body2 == "body1" else j.body2)
+                   for j in case.model.joints)
+    mtus = tuple(replace(m, points=tuple(replace(p, body="body\t1") if p.body == "body1" else p
+                                         for p in m.points)) for m in case.model.mtus)
+    case = with_model(case, bodies=renamed, joints=joints, mtus=mtus)
+    folder = mskqp.write_report(mskqp.solve(case), tmp_path)
+    from mskqp.report.reader import read_mtu_file
+
+    _, columns, rows = read_mtu_file(folder / "F.txt")
+    assert ("body 1.x", "m") in columns and rows.shape[1] == len(columns)
+
+
+@pytest.mark.parametrize("t_start, t_end, rate, steps", [
+    (0.0, 2.0, 0.4, 0.8), (0.0, 2.0, 0.3, 0.6), (0.0, 1.05, 60.0, 63.0),
+    (0.0, 1.01, 60.0, 60.6), (0.25, 1.0, 3.0, 2.25), (-1.0, 1.0, 0.75, 1.5),
+])
+def test_a_rate_that_does_not_divide_the_window_is_refused(tmp_path, capsys, t_start, t_end,
+                                                           rate, steps):
+    text = edited(FAST, ("t_start = 0.0", f"t_start = {t_start!r}"),
+                  ("t_end = 2.0", f"t_end = {t_end!r}"), ("rate = 10.0", f"rate = {rate!r}"))
+    if abs(steps - round(steps)) < 1e-9:  # whole: accepted, t_end the last frame
+        path = tmp_path / "ok.toml"
+        path.write_text(text)
+        times = mskqp.load_case(path).motion.times
+        assert len(times) == round(steps) + 1 and times[-1] == pytest.approx(t_end, abs=1e-12)
+        return
+    err = refused(tmp_path, text, capsys, "analysis.rate")
+    n = max(round(steps), 1)
+    assert f"does not divide the {t_end - t_start:g} s window into whole steps " \
+           f"((t_end - t_start)·rate = {steps:.6g})" in err, err
+    assert f"use rate = {n / (t_end - t_start):.10g} Hz" in err
+    # the suggested t_end is whole steps of the rate away: a grid the loader takes
+    suggested = float(re.search(r"t_end = ([0-9.e+-]+) s", err).group(1))
+    assert abs((suggested - t_start) * rate - n) < 1e-6
+
+
+@pytest.mark.parametrize("t_start, t_end, rate", [
+    (0.0, 2.0, 0.4), (0.1, 0.3, 100.0), (0.0, 0.7, 30.0),
+    (-3.0, 2.0, 7.3), (0.0, 1.0, 1e6), (1e5, 1e5 + 0.2, 100.0),
+])
+def test_the_grid_never_passes_t_end_and_reaches_it_when_it_can(t_start, t_end, rate):
+    from mskqp.model.schema import Analysis
+
+    times = Analysis(t_start, t_end, rate).times
+    step = 1.0 / rate
+    assert times[0] == t_start
+    assert times[-1] <= t_end + 1e-6 * step  # no frame past t_end (beyond rounding)
+    assert times[-1] + step > t_end + 1e-6 * step  # and no whole step left before it
+    assert np.allclose(np.diff(times), step, rtol=1e-6, atol=0.0)
+
+
+@pytest.mark.parametrize("t_start, rate, key", [
+    (1e15, 100.0, "analysis.t_end"), (-1e15, 100.0, "analysis.t_start"),
+    (1e7, 100.0, "analysis.t_end"), (1e4, 1e5, "analysis.t_end"),
+])
+def test_frames_the_time_stamps_cannot_tell_apart_are_refused(tmp_path, capsys, t_start, rate,
+                                                              key):
+    text = edited(FAST, ("t_start = 0.0", f"t_start = {t_start!r}"),
+                  ("t_end = 2.0", f"t_end = {t_start + 20 / rate!r}"),
+                  ("rate = 10.0", f"rate = {rate!r}"))
+    err = refused(tmp_path, text, capsys, key)
+    assert f"frames {1 / rate:g} s apart are too close to be told apart" in err, err
+
+
+def test_time_stamps_far_from_zero_but_resolved_are_distinct_and_even(tmp_path, capsys):
+    t0 = 1e5
+    text = edited(FAST, ("t_start = 0.0", f"t_start = {t0!r}"),
+                  ("t_end = 2.0", f"t_end = {t0 + 0.2!r}"), ("rate = 10.0", "rate = 100.0"))
+    code, _, _ = run_model(tmp_path, text, capsys)
+    assert code == 0
+    from mskqp.report.reader import read_mtu_file
+
+    t = read_mtu_file(tmp_path / "out" / "case1" / "F.txt")[2][:, 0]
+    assert len(t) == 21 and len(set(t)) == 21
+    assert abs((t - t0) - 0.01 * np.arange(21)).max() < 1e-6  # printed to 1e-4 of a step

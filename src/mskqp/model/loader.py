@@ -26,6 +26,7 @@ from ..motion.laws import Constant, HalfSine, Law, Sine
 from .joint_types import JOINT_TYPES
 from .schema import (
     CASE_FILE_SUFFIX,
+    GRID_TOLERANCE,
     GROUND,
     MTU,
     MTU_FILE_SUFFIX,
@@ -44,6 +45,7 @@ from .schema import (
 
 _MISSING = object()
 MAX_FRAMES = 1_000_000
+TIME_RESOLUTION = 1e-8  # the smallest frame step, relative to the magnitude of the times
 # A model file is a few kB of text; reading stops here, so that a device or a runaway file
 # (``/dev/zero``, a log written into) cannot fill the memory.
 MAX_FILE_BYTES = 64 * 2**20
@@ -296,10 +298,7 @@ def parse_case(
         a.fail("t_end", f"must be greater than t_start ({analysis.t_start} s)")
     if analysis.rate <= 0:
         a.fail("rate", "must be positive (Hz)")
-    frames = (analysis.t_end - analysis.t_start) * analysis.rate
-    if not frames <= MAX_FRAMES:
-        a.fail("rate", f"gives {frames:.3g} frames over [t_start, t_end]; at most {MAX_FRAMES} "
-               "per run: lower the rate or shorten the time window")
+    _check_grid(a, analysis)
     sigma = top.get("specific_tension")
     if sigma <= 0:
         top.fail("specific_tension", "must be positive (Pa)")
@@ -348,6 +347,34 @@ def parse_case(
         source=path,
     )
     return Case(model, Motion(tuple(law for _, law in prescribed), analysis))
+
+
+def _check_grid(a: _Reader, analysis: Analysis) -> None:
+    """A report grid of at most MAX_FRAMES frames, t_end among them, whose time stamps the
+    report tells apart."""
+    steps = analysis.steps
+    if not steps <= MAX_FRAMES:
+        a.fail("rate", f"gives {steps:.3g} frames over [t_start, t_end]; at most {MAX_FRAMES} "
+               "per run: lower the rate or shorten the time window")
+    # Time stamps are float64 (written with 15 significant digits): far from t = 0 their
+    # rounding (2.2e-16 of their magnitude) must stay far below the grid's tolerance of a
+    # step, else the window holds no whole number of steps and the frames are not evenly
+    # spaced, or print as one another.
+    key, magnitude = max((("t_start", abs(analysis.t_start)), ("t_end", abs(analysis.t_end))),
+                         key=lambda kv: kv[1])
+    step = 1.0 / analysis.rate
+    if step < TIME_RESOLUTION * magnitude:
+        a.fail(key, f"at {magnitude:g} s, frames {step:g} s apart are too close to be told "
+               f"apart in float64 times (a step must be at least {TIME_RESOLUTION:g} of the "
+               f"times' magnitude, here {TIME_RESOLUTION * magnitude:g} s); shift the window "
+               "towards t = 0 or lower the rate")
+    whole = round(steps)
+    if abs(steps - whole) > GRID_TOLERANCE:
+        window, n = analysis.t_end - analysis.t_start, max(whole, 1)
+        a.fail("rate", f"{analysis.rate:g} Hz does not divide the {window:g} s window into "
+               f"whole steps ((t_end - t_start)·rate = {steps:.6g}): t_end would not be a "
+               f"frame; use rate = {n / window:.10g} Hz ({n} step{'s' * (n > 1)}) or t_end = "
+               f"{analysis.t_start + n / analysis.rate:.10g} s")
 
 
 def _where(section: str, index: int, table: Any) -> str:

@@ -8,6 +8,7 @@ of mass along its principal axes. ``GROUND`` names the fixed global frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -125,6 +126,10 @@ class MTU:
     curves: str = "silva2003"
 
 
+# A frame within this fraction of a step past t_end is the frame at t_end (rounding).
+GRID_TOLERANCE = 1e-6
+
+
 @dataclass(frozen=True)
 class Analysis:
     """The report grid: [``t_start``, ``t_end``] (s) sampled at ``rate`` (Hz)."""
@@ -134,8 +139,16 @@ class Analysis:
     rate: float = 100.0
 
     @property
+    def steps(self) -> float:
+        """(t_end - t_start)·rate: the steps of the grid, whole when the rate divides the
+        window."""
+        return (self.t_end - self.t_start) * self.rate
+
+    @property
     def times(self) -> np.ndarray:
-        n = int(round((self.t_end - self.t_start) * self.rate)) + 1
+        """t_start + k/rate for every k whose frame is not past t_end: t_end itself when
+        the rate divides the window, else the last frame before it."""
+        n = math.floor(self.steps + GRID_TOLERANCE) + 1
         return self.t_start + np.arange(n) / self.rate
 
 

@@ -62,11 +62,18 @@ def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
 
 
+def header_line(text: str) -> str:
+    """``text`` as one header line: line breaks, tabs and other control characters (a
+    description over several lines, say) become blanks, so that every header line keeps
+    its ``#`` and no text can pose as ``endheader`` in a storage file."""
+    return "".join(c if c.isprintable() else " " for c in text)
+
+
 def provenance(result: "Result") -> list[str]:
     """Header lines shared by every file of a case (without the leading '# ')."""
     case = result.case
     ok = int(result.certified.sum())
-    return [
+    return [header_line(line) for line in [
         f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
         f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
         f"solver: {result.spec} ({result.solver_version()}); options: "
@@ -83,12 +90,12 @@ def provenance(result: "Result") -> list[str]:
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
-    ]
+    ]]
 
 
 def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
-    names = "\t".join(f"{n} [{u}]" for n, u in columns)
-    return "".join(f"# {line}\n" for line in lines) + f"# {names}\n"
+    names = "\t".join(f"{header_line(n)} [{u}]" for n, u in columns)
+    return "".join(f"# {header_line(line)}\n" for line in lines) + f"# {names}\n"
 
 
 def mtu_quantities(result: "Result") -> list[np.ndarray]:

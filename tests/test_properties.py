@@ -1,12 +1,13 @@
 """Property-based tests (hypothesis).
 
 Random valid models: chains of 2-6 bodies hung from a grounded first body, each joint
-revolute (one driver), universal (two drivers) or fixed; spherical joints cannot be
-driven, so they appear only among the corrupted files. One to four MTUs per model,
-each from a random body (or the ground) to a body further down with via points on
-the bodies between, all on short radial arms so no path ever folds onto itself;
-reserves keep every motion feasible. For each: constraint and path Jacobians match
-central differences, every frame certifies, and the full and reduced forms agree.
+revolute (one driver), universal (two drivers) or fixed (not the second); spherical
+joints cannot be driven, so they appear only among the corrupted files. One to four
+MTUs per model, each across a joint that moves, from a random body (or the ground) to
+a body further down with via points on the bodies between, all on short radial arms so
+no path ever folds onto itself; reserves keep every motion feasible. For each: constraint
+and path Jacobians match central differences, every frame certifies, and the full and
+reduced forms agree.
 
 Random corruptions of the shipped case files: every one gives exit code 0, 1 or
 the one-line error of an input fault (exit 2, nothing written); never a traceback,
@@ -69,9 +70,12 @@ def chain_models(draw) -> str:
         top -= length[i]
     lines += ["[[joints]]", 'name = "J0"', 'type = "fixed"', 'body1 = "ground"', 'body2 = "b0"',
               f"point2 = {_vec((0, 0, length[0] / 2))}"]
-    drivers = []
+    drivers, moving = [], []
     for i in range(1, nb):
-        kind = draw(st.sampled_from(["revolute", "universal", "fixed"]))
+        # J1 moves, so that every model has a joint for its MTUs to span
+        kind = draw(st.sampled_from(["revolute", "universal"] + ["fixed"] * (i > 1)))
+        if kind != "fixed":
+            moving.append(i)
         lines += ["[[joints]]", f'name = "J{i}"', f'type = "{kind}"', f'body1 = "b{i - 1}"',
                   f'body2 = "b{i}"', f"point1 = {_vec((0, 0, -length[i - 1] / 2))}",
                   f"point2 = {_vec((0, 0, length[i] / 2))}"]
@@ -89,8 +93,9 @@ def chain_models(draw) -> str:
                   f"amplitude_deg = {draw(st.floats(-35.0, 35.0))!r}",
                   f"period = {draw(st.floats(0.5, 4.0))!r}"]
     for m in range(draw(st.integers(1, 4))):
-        start = draw(st.integers(-1, nb - 2))  # -1: the ground
-        end = draw(st.integers(start + 1, nb - 1))
+        spans = draw(st.sampled_from(moving))  # a joint that moves: Jk joins b(k-1) and bk
+        start = draw(st.integers(-1, spans - 1))  # -1: the ground
+        end = draw(st.integers(spans, nb - 1))
         points, prev = [], None
         for body in range(start, end + 1):
             if body > start and body < end and not draw(st.booleans()):

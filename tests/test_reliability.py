@@ -9,6 +9,7 @@ import re
 import subprocess
 import sys
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,11 @@ def run_model(tmp_path: Path, text: str | bytes, capsys, *extra: str,
     path = tmp_path / name
     path.write_bytes(text if isinstance(text, bytes) else text.encode())
     out = tmp_path / "out"
-    code = main(["run", str(path), "--out", str(out), "--quiet", *extra])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code = main(["run", str(path), "--out", str(out), "--quiet", *extra])
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)], \
+        [str(w.message) for w in caught]
     err = capsys.readouterr().err
     assert "Traceback" not in err and "Warning" not in err, err
     if code == 2:
@@ -408,3 +413,234 @@ def test_time_stamps_far_from_zero_but_resolved_are_distinct_and_even(tmp_path, 
     t = read_mtu_file(tmp_path / "out" / "case1" / "F.txt")[2][:, 0]
     assert len(t) == 21 and len(set(t)) == 21
     assert abs((t - t0) - 0.01 * np.arange(21)).max() < 1e-6  # printed to 1e-4 of a step
+
+
+# -- D. exit code 2, but not one located line ---------------------------------------------
+J1_AXIS = "axis1 = [0.0, 1.0, 0.0]"
+
+
+@pytest.mark.parametrize("axis", ["[0.0, 1e200, 0.0]", "[0.0, 1.7e308, 0.0]",
+                                  "[0.0, 1e-200, 0.0]", "[0.0, 5e-324, 0.0]", "[0, 3, 0]"])
+def test_an_axis_of_any_length_is_its_direction(tmp_path, capsys, axis):
+    code, _, path = run_model(tmp_path, edited(FAST, (J1_AXIS, f"axis1 = {axis}")), capsys)
+    assert code == 0
+    assert mskqp.load_case(path).model.joints[1].axis1 == (0.0, 1.0, 0.0)
+
+
+@pytest.mark.parametrize("value, expected", [
+    ("[1e200, 1e200, 0.0]", (2 ** -0.5, 2 ** -0.5, 0.0)),
+    ("[-1e-300, 0.0, 1e-300]", (-(2 ** -0.5), 0.0, 2 ** -0.5)),
+    ("[3e154, 4e154, 0.0]", (0.6, 0.8, 0.0)),  # the squares alone overflow
+])
+def test_huge_and_tiny_vectors_normalise_to_unit_length(tmp_path, value, expected):
+    path = tmp_path / "m.toml"
+    path.write_text(edited(FAST, ("orientation = [1.0, 0.0, 0.0, 0.0]",
+                                  f"orientation = [{value[1:-1]}, 0.0]")))
+    got = mskqp.load_case(path).model.bodies[0].orientation
+    assert np.allclose(got, (*expected, 0.0), rtol=0, atol=2e-16)
+    assert abs(np.linalg.norm(got) - 1.0) <= 2.3e-16
+
+
+def test_a_fixed_joint_rotation_of_huge_length_is_its_rotation(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(edited(FAST, ("point2 = [0.0, 0.0, 0.5]\n",
+                                  "point2 = [0.0, 0.0, 0.5]\nrotation = [1e300, 0, 0, 0]\n")))
+    assert mskqp.load_case(path).model.joints[0].rotation == (1.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("axis", ["[0.0, 0.0, 0.0]", "[0, 0, 0]", "[-0.0, 0.0, 0.0]"])
+def test_the_zero_vector_is_still_no_direction(tmp_path, capsys, axis):
+    err = refused(tmp_path, edited(FAST, (J1_AXIS, f"axis1 = {axis}")), capsys, "joints.J1.axis1")
+    assert err.endswith("must not be the zero vector")
+
+
+@pytest.mark.parametrize("old, new, key, size", [
+    ("point1 = [0.0, 0.0, -0.5]", "point1 = [0.0, 0.0, 1e308]", "joints.J1.point1", "1e+308"),
+    ("point2 = [0.0, 0.0, 0.5]\naxis1", "point2 = [0.0, -1e200, 0.5]\naxis1", "joints.J1.point2",
+     "1e+200"),
+    ("position = [0.0, 0.0, -1.5]", "position = [0.0, 0.0, -1e5]", "bodies.body2.position",
+     "100000"),
+    ("local = [0.075, 0.0, 0.500]", "local = [1e10, 0.0, 0.500]", "mtus.F.points[0].local",
+     "1e+10"),
+    ("length = 1.0", "length = 2e3", "bodies.body1.length", "2000"),
+    ("radius = 0.025", "radius = 1e300", "bodies.body1.radius", "1e+300"),
+])
+def test_lengths_beyond_what_float64_resolves_name_their_key(tmp_path, capsys, old, new, key,
+                                                             size):
+    err = refused(tmp_path, edited(FAST, (old, new)), capsys, key)
+    assert f"{size} m is out of range: mskqp solves positions to 1e-12 m" in err, err
+    assert "Jacobian" not in err and "dead point" not in err
+
+
+def test_a_force_point_beyond_the_range_names_its_key(tmp_path, capsys):
+    force = '[[forces]]\nname = "load"\nbody = "body2"\npoint = [0.0, 0.0, -5e3]\n' \
+            'vector = [0.0, 0.0, -1.0]\n\n[[mtus]]'
+    err = refused(tmp_path, edited(FAST, ("[[mtus]]", force)), capsys, "forces.load.point")
+    assert "5000 m is out of range" in err
+
+
+def test_a_model_a_hundred_times_larger_runs(tmp_path, capsys):
+    # lengths within the range: case 1 at 100 times its size, every frame certified
+    doc = tomllib.loads(edited(FAST))
+    for b in doc["bodies"]:
+        b["position"] = [100 * x for x in b["position"]]
+        b["length"], b["radius"] = 100 * b["length"], 100 * b["radius"]
+        b["inertia"] = [1e4 * x for x in b["inertia"]]
+    for j in doc["joints"]:
+        j["point1"], j["point2"] = ([100 * x for x in j[k]] for k in ("point1", "point2"))
+    for m in doc["mtus"]:
+        m["l_ref"] *= 100
+        m["F0"] *= 100
+        for pt in m["points"]:
+            pt["local"] = [100 * x for x in pt["local"]]
+    from mskqp.io.toml import toml_text
+
+    code, err, _ = run_model(tmp_path, toml_text(doc), capsys)
+    assert code == 0, err
+
+
+def test_an_ungrounded_body_is_named(tmp_path, capsys):
+    loose = '[[bodies]]\nname = "loose"\nmass = 1.0\ninertia = [0.1, 0.1, 0.1]\n\n[[joints]]'
+    err = refused(tmp_path, edited(FAST, ("[[joints]]", loose)), capsys, "")
+    assert err.endswith("the model has 6 degree(s) of freedom without a driver: 36 "
+                        "coordinates, 30 constraints; no joint connects body 'loose' to the "
+                        "ground, directly or through other bodies: join it with a joint"), err
+
+
+def test_two_bodies_joined_to_each_other_but_not_to_the_ground_are_both_named(tmp_path, capsys):
+    pair = ('[[bodies]]\nname = "a"\nmass = 1.0\ninertia = [0.1, 0.1, 0.1]\n\n'
+            '[[bodies]]\nname = "b"\nmass = 1.0\ninertia = [0.1, 0.1, 0.1]\n\n'
+            '[[joints]]\nname = "ab"\ntype = "fixed"\nbody1 = "a"\nbody2 = "b"\n\n[[joints]]')
+    err = refused(tmp_path, edited(FAST, ("[[joints]]", pair)), capsys, "")
+    assert "6 degree(s) of freedom without a driver" in err
+    assert "no joint connects bodies 'a', 'b' to the ground" in err, err
+
+
+def test_an_undriven_joint_coordinate_is_named(tmp_path, capsys):
+    text = edited(FAST)
+    text = text[:text.index("[[drivers]]")] + text[text.index("[[mtus]]"):]
+    err = refused(tmp_path, text, capsys, "")
+    assert "1 degree(s) of freedom without a driver: 24 coordinates, 23 constraints; " \
+           "undriven: joint coordinate 'J1.axis1'; drive every joint angle" in err, err
+
+
+@pytest.mark.parametrize("pairs, where", [
+    ((('{ body = "body2", local = [0.075, 0.0, 0.400] }',
+       '{ body = "body1", local = [0.075, 0.0, 0.400] }'),), "on body 'body1'"),
+    ((('{ body = "body2", local = [0.075, 0.0, 0.400] }',
+       '{ body = "ground", local = [0.075, 0.0, 0.400] }'),),
+     "on bodies body1, ground, which fixed joints weld together"),
+])
+def test_an_mtu_that_spans_no_joint_that_moves_is_refused(tmp_path, capsys, pairs, where):
+    text = edited(FAST, *pairs, ("l_ref = 1.100", "l_s = 0.01\nl0 = 0.05"))
+    err = refused(tmp_path, text, capsys, "mtus.F")
+    assert f"its path points all lie {where}: it spans no joint that moves" in err, err
+
+
+def test_an_mtu_with_a_via_point_across_a_joint_spans_it(tmp_path, capsys):
+    text = edited(FAST, ('{ body = "body2", local = [0.075, 0.0, 0.400] }',
+                         '{ body = "body2", local = [0.075, 0.0, 0.400] },\n'
+                         '  { body = "body1", local = [0.075, 0.0, 0.0] }'),
+                  ("l_ref = 1.100", "l_ref = 2.0"))
+    code, err, _ = run_model(tmp_path, text, capsys)
+    assert code in (0, 1), err
+
+
+OPTIONS = [  # (command line, what the one line says)
+    (["run", "case1", "--form", "x"], "run: --form: 'x' is not one of full, reduced"),
+    (["run", "case1", "--form", "ful"], "'ful' is not one of full, reduced (did you mean 'full'?)"),
+    (["run", "case1", "--formulation", "lagrange"],
+     "run: --formulation: 'lagrange' is not one of fcc, euler"),
+    (["run", "case1", "--formulaton", "euler"],
+     "run: unrecognized arguments: --formulaton euler (did you mean '--formulation'?)"),
+    (["run", "case1", "--solvr=osqp"], "unrecognized argument: --solvr=osqp (did you mean "
+                                       "'--solver'?)"),
+    (["run", "case1", "--qiet"], "(did you mean '--quiet'?)"),
+    (["run", "case1", "--fo", "full"], "run: ambiguous option: --fo could match --form, "
+                                       "--formulation, --format"),
+    (["run", "case1", "--format", "csv"], "run: --format: 'csv' is not one of report, tidy"),
+    (["run", "case1", "--reserves"], "run: --reserves: expected one argument"),
+    (["run"], "run: the following arguments are required: case"),
+    (["run", "case1", "case2"], "run: unrecognized argument: case2"),
+    (["rn", "case1"], "COMMAND: 'rn' is not one of run, bench"),
+    (["rn", "case1"], "(did you mean 'run'?)"),
+    ([], "the following arguments are required: COMMAND"),
+    (["show", "case1", "--bogus"], "show: unrecognized argument: --bogus"),
+    (["bench", "report"], "bench report: the following arguments are required: dir"),
+    (["bench", "scaling", "--out", "x", "--sizes", "a"], "bench scaling: unrecognized arguments: "
+                                                          "--sizes a (did you mean"),
+    (["run", "case1", "--out", ""], "run: --out: an empty path; give the output folder"),
+    (["run", "case1", "--out", "  "], "run: --out: an empty path"),
+]
+
+
+@pytest.mark.parametrize("argv, expected", OPTIONS, ids=[" ".join(a) or "-" for a, _ in OPTIONS])
+def test_option_errors_are_one_line(tmp_path, capsys, monkeypatch, argv, expected):
+    monkeypatch.chdir(tmp_path)  # nothing may be written, here either
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("mskqp: error: "), err
+    assert "usage:" not in err and not captured.out
+    assert expected in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_option_errors_are_one_line_from_the_installed_command(tmp_path):
+    done = subprocess.run([*MSKQP, "run", "case1", "--formulaton", "euler", "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == "mskqp: error: run: unrecognized arguments: --formulaton euler (did " \
+                          "you mean '--formulation'?); see 'mskqp run --help'\n"
+    assert not (tmp_path / "out").exists()
+
+
+def test_help_and_version_still_exit_zero(capsys):
+    for argv in (["--help"], ["run", "--help"], ["--version"]):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 0
+    assert "usage: mskqp run" in capsys.readouterr().out
+
+
+EXTREME = [  # (what, model edits, options, a reason every failed frame gives)
+    ("F0 = 1e308", (("F0 = 100.0", "F0 = 1e308"),), (),
+     "data: the frame's QP holds non-finite numbers (objective)"),
+    ("g = 1e300", (("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, -1e300]"),), (),
+     "infeasible: the muscles cannot produce this frame's motion"),
+    ("mass = 1e300", (('name = "body2"\nmass = 1.0', 'name = "body2"\nmass = 1e300'),), (),
+     "infeasible"),
+    ("reserves 1e-320", (), ("--reserves", "1e-320"), ""),
+    ("reserves 1e-300", (), ("--reserves", "1e-300"), ""),
+    ("reserves 1e300", (), ("--reserves", "1e300"), ""),
+]
+
+
+@pytest.mark.parametrize("what, pairs, options, reason", EXTREME, ids=[e[0] for e in EXTREME])
+def test_extreme_but_valid_values_end_as_nan_frames_with_reasons(tmp_path, capsys, what, pairs,
+                                                                 options, reason):
+    code, err, _ = run_model(tmp_path, edited(FAST, *pairs), capsys, *options)
+    assert code in (0, 1), err  # no RuntimeWarning: run_model checks
+    folder = tmp_path / "out" / "case1"
+    from mskqp.report.reader import read_mtu_file
+
+    a = read_mtu_file(folder / "F.txt")[2][:, 1]
+    rows = [ln.split("\t") for ln in (folder / "optimization.txt").read_text().splitlines()
+            if not ln.startswith("#")]
+    failed = [r for r in rows if r[-2] == "FAILED"]
+    assert code == (1 if failed else 0)
+    assert len(failed) == int(np.isnan(a).sum())  # exactly the failed frames are nan
+    assert all(r[-1] != "-" and reason in r[-1] for r in failed), failed[:1]
+    if reason:
+        assert failed, "these values are beyond what a frame can be certified with"
+
+
+def test_the_library_solves_extreme_values_without_a_warning(tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text(edited(FAST, ("F0 = 100.0", "F0 = 1e308")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a warning would raise here
+        result = mskqp.solve(path)
+        mskqp.write_report(result, tmp_path / "out")
+    assert not result.ok and np.isnan(result.a).all()
+    assert all(any(c.startswith("data: ") for c in f.checks) for f in result.failures)

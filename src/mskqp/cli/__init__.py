@@ -2,26 +2,60 @@
 
 A command module defines ``register(subparsers)`` that adds its parser and sets
 ``func`` to a handler ``(args) -> int`` (the exit code). User mistakes raise
-:class:`~mskqp.errors.MskqpError` and end as one line on stderr with exit code 2.
+:class:`~mskqp.errors.MskqpError` and end as one line on stderr with exit code 2;
+so do the command-line mistakes argparse finds (an unknown option, a bad choice).
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
+import re
 import sys
+from typing import NoReturn
 
 from ..io.version import __version__
-from ..errors import MskqpError
+from ..errors import MskqpError, one_line
 
 # the command modules, in the order of the help; each names its own command
 COMMAND_MODULES = ("run", "bench", "compare_formulations", "plot", "cases", "show", "export")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
+# argparse's words for a bad choice (Python 3.11: choices quoted; later versions: bare)
+_CHOICE = re.compile(r"argument (?P<arg>.+?): invalid choice: '(?P<value>.*)' "
+                     r"\(choose from (?P<choices>.*)\)$")
+
+
+class UsageError(MskqpError):
+    """A command line that argparse refuses: an unknown option, a bad choice, a missing
+    argument."""
+
+
+def _hint(word: str, choices: list[str]) -> str:
+    close = difflib.get_close_matches(word, choices, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors raised as :class:`UsageError` (one line, located at the
+    command, with the closest choice suggested) instead of the usage block and exit."""
+
+    def error(self, message: str) -> NoReturn:
+        where = self.prog.removeprefix("mskqp").strip()
+        m = _CHOICE.match(message)
+        if m:
+            choices = [c.strip().strip("'") for c in m["choices"].split(",")]
+            message = (f"{m['arg']}: '{m['value']}' is not one of {', '.join(choices)}"
+                       f"{_hint(m['value'], choices)}")
+        else:
+            message = message.removeprefix("argument ")
+        see = f"see 'mskqp {where} --help'" if where else "see 'mskqp --help'"
+        raise UsageError(f"{where + ': ' if where else ''}{message}; {see}")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="mskqp",
         description="Musculoskeletal inverse dynamics as a convex QP: muscle activations "
                     "and forces of a prescribed motion, every frame certified.")
@@ -32,15 +66,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _subcommand(parser: argparse.ArgumentParser, args: argparse.Namespace
+                ) -> argparse.ArgumentParser:
+    """The innermost (sub)parser that parsed ``args`` (``mskqp bench report``'s, say)."""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        chosen = getattr(args, subs[0].dest, None) if subs else None
+        if chosen not in (subs[0].choices if subs else {}):
+            return parser
+        parser = subs[0].choices[chosen]
+
+
+def parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """``argv`` parsed; an unknown option is refused naming the closest known one."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        command = _subcommand(parser, args)
+        options = [o for a in command._actions for o in a.option_strings]
+        unknown = next((w for w in extra if w.startswith("-")), extra[0])
+        hint = _hint(unknown.split("=", 1)[0], options) if unknown.startswith("-") else ""
+        command.error(f"unrecognized argument{'s' if len(extra) > 1 else ''}: "
+                      f"{' '.join(extra)}{hint}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     from .bench import with_default_mode
 
-    parser = build_parser()
-    args = parser.parse_args(with_default_mode(list(sys.argv[1:] if argv is None else argv)))
     try:
+        parser = build_parser()
+        args = parse(parser, with_default_mode(list(sys.argv[1:] if argv is None else argv)))
         return int(args.func(args))
     except MskqpError as exc:
-        print(f"mskqp: error: {exc}", file=sys.stderr)
+        print(f"mskqp: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("mskqp: interrupted", file=sys.stderr)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from ..kinematics.formulations import FORMULATIONS
 from ..pipeline.cases import load_case, shipped_cases
@@ -15,6 +14,7 @@ from ..problem.static_optimization import FORMS
 from ..report.folder import check_target
 from ..report.writer import write_case
 from . import progress, robustness, summary
+from .arguments import output_folder
 
 OUTPUT_FORMATS = ("report", "tidy")
 
@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "certification, 2 for a usage or model error.")
     p.add_argument("case", help="a case file (.toml), a shipped case name (case1 … case5) "
                                 "or 'all' for every shipped case")
-    p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
+    p.add_argument("--out", default="results", type=output_folder,
+                   help="output folder (default: results)")
     add_solver_options(p)
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
                    help="multibody formulation: fcc (FCC-GRB, default) or euler (Cartesian "

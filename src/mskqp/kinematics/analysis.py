@@ -18,11 +18,18 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import KinematicsError
+from ..model.joint_types import JOINT_TYPES
+from ..model.schema import Case
 from .base import Formulation
+from .topology import ungrounded_bodies
 from .tree import BodyMotion, TreeKinematics
 
 POSITION_TOL = 1e-12
 MAX_NEWTON = 30
+# The largest length (m) of a model's geometry: a constraint equation sums a few products of
+# coordinates, each rounded to 2.2e-16 of its size, so POSITION_TOL is reachable only for
+# coordinates up to about a kilometre (case 5 scaled by 1e4 already misses it).
+MAX_LENGTH = 1e3
 
 
 @dataclass
@@ -69,15 +76,42 @@ def check_square(f: Formulation, t0: float) -> None:
     """
     m, n = len(f.constraints), f.n
     if m < n:
+        loose, free = ungrounded_bodies(f.case.model), undriven_coordinates(f.case)
         raise KinematicsError(
             f"the model has {n - m} degree(s) of freedom without a driver: "
-            f"{n} coordinates, {m} constraints; drive every joint angle")
+            f"{n} coordinates, {m} constraints; " + (
+                f"no joint connects {_listed('body|bodies', loose)} to the ground, directly or "
+                "through other bodies: join it with a joint" if loose else
+                f"undriven: {_listed('joint coordinate|joint coordinates', free)}; "
+                "drive every joint angle"))
     if m > n:
         dependent = _dependencies(f, _initial_jacobian(f, t0))
         raise KinematicsError(
             f"the model is over-constrained, {m} constraints for {n} coordinates; "
             f"dependent constraints at the initial pose: {dependent}; remove the "
             "redundant joint or driver")
+
+
+def _listed(what: str, names: list[str], most: int = 5) -> str:
+    """``body 'a'``, ``bodies 'a', 'b'``: ``what`` is the singular and its plural."""
+    one, many = what.split("|")
+    shown = ", ".join(f"'{n}'" for n in names[:most]) + (
+        f" and {len(names) - most} more" if len(names) > most else "")
+    return f"{many if len(names) > 1 else one} {shown}"
+
+
+def undriven_coordinates(case: Case) -> list[str]:
+    """The joint coordinates no driver prescribes (``joint.axis``; a spherical joint's
+    three angles as ``joint``): the free motions of a tree, and in a closed loop the
+    candidates for the ones it leaves free."""
+    driven = {(d.joint, d.coordinate) for d in case.model.drivers}
+    out = []
+    for joint in case.model.joints:
+        kind = JOINT_TYPES[joint.type]
+        if kind.opensim_coordinates and not kind.coordinates:
+            out.append(f"{joint.name} ({joint.type})")
+        out += [f"{joint.name}.{c}" for c in kind.coordinates if (joint.name, c) not in driven]
+    return out
 
 
 def _initial_jacobian(f: Formulation, t0: float) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections import defaultdict
 from functools import lru_cache
 
-from ..model.schema import Driver, Joint, Model
+from ..model.schema import GROUND, Driver, Joint, Model
 
 _Sides = tuple[tuple[Joint, frozenset[str], bool], ...]
 
@@ -32,6 +32,20 @@ def joint_sides(model: Model) -> _Sides:
     return tuple(out)
 
 
+def ungrounded_bodies(model: Model) -> list[str]:
+    """The bodies no chain of joints connects to the ground (in model order)."""
+    around: dict[str, set[str]] = defaultdict(set)
+    for j in model.joints:
+        around[j.body1].add(j.body2)
+        around[j.body2].add(j.body1)
+    seen, stack = {GROUND}, [GROUND]
+    while stack:
+        for other in around[stack.pop()] - seen:
+            seen.add(other)
+            stack.append(other)
+    return [b.name for b in model.bodies if b.name not in seen]
+
+
 def _spanned(bodies: set[str], sides: _Sides) -> list[str]:
     return [joint.name for joint, side, loop in sides
             if (loop and len(bodies) > 1) or (not loop and bodies & side and bodies - side)]
@@ -55,4 +69,4 @@ def muscle_driven(model: Model, driver: Driver) -> bool:
     return any(_spanned({p.body for p in m.points}, sides) for m in model.mtus)
 
 
-__all__ = ["joint_sides", "spanned_joints", "muscle_driven"]
+__all__ = ["joint_sides", "spanned_joints", "muscle_driven", "ungrounded_bodies"]

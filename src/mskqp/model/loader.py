@@ -454,10 +454,14 @@ def _body_ref(r: _Reader, key: str, names: set[str], allow_ground: bool = True) 
 
 
 def _unit(r: _Reader, key: str, value: tuple[float, ...] | None) -> tuple[float, ...] | None:
+    """``value`` normalised: a direction, whatever its length (its square may overflow or
+    underflow float64: hypot's norm then, which does neither)."""
     if value is None:
         return None
-    norm = float(np.linalg.norm(value))
-    if norm < 1e-12:
+    with np.errstate(over="ignore", under="ignore"):
+        square = float(np.dot(value, value))
+    norm = math.sqrt(square) if np.finfo(float).tiny <= square < math.inf else math.hypot(*value)
+    if norm == 0.0:
         r.fail(key, "must not be the zero vector")
     return tuple(float(v) / norm for v in value)
 

@@ -168,6 +168,11 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
         if k not in answers.problems and not answers.found[k]:
             reasons = reasons + [f"status: {answers.status[k]}"]
         failures[k] = list(reasons)
+    faults = _data_faults(Q, idx)
+    for k, reason in faults.items():  # the cause first, whatever follows
+        failures.setdefault(k, []).insert(0, reason)
+    if faults:
+        usable &= ~np.isin(idx, list(faults))
     good = idx[usable]
     unverified = _measure(problem, form, Q, reduced, answers, good, values, optimum) \
         if len(good) else {}
@@ -190,6 +195,26 @@ def certify(problem: StaticOptimization, form: str, answers: Answers,
             reasons[-1:] = [f"activation: optimum not verified ({unverified[k]})"]
         failures[k] = reasons
     return Checks(values, answers.found.copy(), failures, optimum)
+
+
+def _data_faults(Q: QPBatch, idx: np.ndarray) -> dict[int, str]:
+    """The frames of ``idx`` whose QP holds NaN or inf coefficients (bounds may be infinite,
+    not NaN), with the reason: the model's numbers overflow float64 there, so no answer to
+    the frame can be trusted."""
+    parts = {"objective": (Q.p, Q.q), "equality rows": (Q.A, Q.b)}
+    if Q.G is not None:
+        parts["inequality rows"] = (Q.G, Q.h)
+    bad = {name: ~np.logical_and.reduce([np.isfinite(a[idx]).reshape(len(idx), -1).all(axis=1)
+                                         for a in arrays])
+           for name, arrays in parts.items()}
+    bad["bounds"] = (np.isnan(Q.lb[idx]) | np.isnan(Q.ub[idx])).any(axis=1)
+    out = {}
+    for i in np.flatnonzero(np.logical_or.reduce(list(bad.values()))):
+        where = ", ".join(name for name, b in bad.items() if b[i])
+        out[int(idx[i])] = (f"data: the frame's QP holds non-finite numbers ({where}): the "
+                            "model's magnitudes overflow float64 (forces, masses, gravity or "
+                            "muscle strengths far beyond SI sizes)")
+    return out
 
 
 def _measure(problem: StaticOptimization, form: str, Q: QPBatch, reduced: QPBatch,

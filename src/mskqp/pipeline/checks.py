@@ -15,9 +15,10 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..errors import KinematicsError, ModelError
-from ..kinematics.analysis import Kinematics
+from ..kinematics.analysis import MAX_LENGTH, POSITION_TOL, Kinematics
 from ..kinematics.base import Formulation
-from ..model.schema import Case
+from ..kinematics.topology import spanned_joints
+from ..model.schema import Case, Model
 from ..muscles.path import PathKinematics
 
 # A path segment shorter than this (m) has no direction: its MTU force has no line of action.
@@ -35,6 +36,50 @@ def located(case: Case) -> Iterator[None]:
         yield
     except KinematicsError as exc:
         raise KinematicsError(f"{source(case)}: {exc}") from None
+
+
+def _lengths(model: Model) -> Iterator[tuple[str, tuple[float, ...]]]:
+    """Every length of the model's geometry (m), with the key that gives it."""
+    for b in model.bodies:
+        yield f"bodies.{b.name}.position", b.position
+        yield from ((f"bodies.{b.name}.{k}", (v,)) for k, v in
+                    (("length", b.length), ("radius", b.radius)) if v is not None)
+    for j in model.joints:
+        yield f"joints.{j.name}.point1", j.point1
+        yield f"joints.{j.name}.point2", j.point2
+    for f in model.forces:
+        yield f"forces.{f.name}.point", f.point
+    for m in model.mtus:
+        yield from ((f"mtus.{m.name}.points[{k}].local", p.local)
+                    for k, p in enumerate(m.points))
+
+
+def check_lengths(case: Case) -> None:
+    """Every length of the geometry within :data:`MAX_LENGTH`: larger ones overflow, or
+    leave the position analysis short of its tolerance, far from where they are given."""
+    for key, values in _lengths(case.model):
+        big = max(abs(v) for v in values)
+        if big > MAX_LENGTH:
+            raise ModelError(source(case), key, f"{big:g} m is out of range: mskqp solves "
+                             f"positions to {POSITION_TOL:g} m, which float64 coordinates "
+                             f"resolve up to about {MAX_LENGTH:g} m (larger ones overflow "
+                             "or round off); give lengths in m")
+
+
+def check_spans(case: Case) -> None:
+    """Every MTU spans a joint that moves: one on a single body, or on bodies only welded
+    together, has no moment arm about anything, so its activation would mean nothing."""
+    fixed = {j.name for j in case.model.joints if j.type == "fixed"}
+    for mtu in case.model.mtus:
+        joints = spanned_joints(case.model, mtu.name)
+        if not set(joints) - fixed:
+            bodies = sorted({p.body for p in mtu.points})
+            where = (f"on body '{bodies[0]}'" if len(bodies) == 1 else
+                     f"on bodies {', '.join(bodies)}, which fixed joints weld together")
+            raise ModelError(source(case), f"mtus.{mtu.name}",
+                             f"its path points all lie {where}: it spans no joint that moves, "
+                             "so it can move nothing; put its insertion on a body across a "
+                             "joint")
 
 
 def check_drivers(case: Case) -> None:

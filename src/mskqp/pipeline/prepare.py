@@ -12,7 +12,15 @@ from ..model import Case
 from ..muscles import muscle_state, path_kinematics
 from ..problem.static_optimization import StaticOptimization, lambda_star_rows
 from .cases import load_case
-from .checks import check_drivers, check_equations, check_motion, check_paths, located
+from .checks import (
+    check_drivers,
+    check_equations,
+    check_lengths,
+    check_motion,
+    check_paths,
+    check_spans,
+    located,
+)
 
 DEFAULT_FORM = "reduced"
 
@@ -26,6 +34,8 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
     """
     case = load_case(case)
     with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
+        check_lengths(case)
+        check_spans(case)
         check_drivers(case)
         f = formulation_for(case, formulation)
         motion = analyse(f, case.motion.times)

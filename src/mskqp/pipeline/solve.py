@@ -48,7 +48,10 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
     Frames that fail a check are kept and listed in ``Result.failures``; frames the
     muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
-    with single_threaded():
+    # Extreme but valid numbers (F0 = 1e308 N) overflow inside the QP data and the backends:
+    # every frame's answer is certified from its vectors, which turns such a frame into a
+    # failed one with its reasons, so floating-point warnings would only repeat them.
+    with single_threaded(), np.errstate(all="ignore"):
         chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
         chain.check_form(form)
         tol = tolerances or Tolerances()

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+import signal
+import sys
 import tempfile
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -106,3 +109,21 @@ def case1_mtu_by_hand(name: str, t: float) -> dict[str, float]:
     l_m, alpha = math.hypot(l_mt - l_s, h), math.atan2(h, l_mt - l_s)
     return {"l_mt": l_mt, "v_mt": v_mt, "dl_dtheta": arm, "l_m": l_m, "alpha": alpha,
             "l_tilde": l_m / l0, "v_tilde": v_mt * math.cos(alpha) / v0}
+
+
+@contextmanager
+def time_bound(seconds: float):
+    """Fail an example that runs longer than ``seconds`` (a hang), without killing anything."""
+    def expire(signum, frame):
+        raise TimeoutError(f"example ran longer than {seconds} s")
+
+    if sys.platform == "win32":
+        yield
+        return
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)

@@ -18,10 +18,7 @@ from __future__ import annotations
 
 import json
 import math
-import signal
-import sys
 import tomllib
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -29,7 +26,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import mskqp
-from support import case_text, solver_for
+from support import case_text, solver_for, time_bound
 from mskqp.cli import main
 from mskqp.kinematics.fcc import FCCFormulation
 from mskqp import shipped_cases
@@ -192,24 +189,6 @@ def corrupted(draw) -> str:
         if not lines:
             lines = [""]
     return "\n".join(lines) + "\n"
-
-
-@contextmanager
-def time_bound(seconds: float):
-    """Fail an example that runs longer than ``seconds`` (a hang), without killing anything."""
-    def expire(signum, frame):
-        raise TimeoutError(f"example ran longer than {seconds} s")
-
-    if sys.platform == "win32":
-        yield
-        return
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @settings(FAST, max_examples=80)

@@ -8,6 +8,7 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 import tomllib
 import warnings
 from pathlib import Path
@@ -19,7 +20,7 @@ import mskqp
 from mskqp.cli import main
 from mskqp.model.loader import MAX_FILE_BYTES
 from mskqp.model.schema import CASE_FILE_SUFFIX, MTU_FILE_SUFFIX, NAME_MAX
-from support import case_text, edited, solved
+from support import case_text, edited, solved, time_bound
 
 CASE1 = case_text("case1")
 MSKQP = [sys.executable, "-c", "import sys; from mskqp.cli import main; sys.exit(main())"]
@@ -644,3 +645,243 @@ def test_the_library_solves_extreme_values_without_a_warning(tmp_path):
         mskqp.write_report(result, tmp_path / "out")
     assert not result.ok and np.isnan(result.a).all()
     assert all(any(c.startswith("data: ") for c in f.checks) for f in result.failures)
+
+
+# -- E. library misuse ---------------------------------------------------------------------
+MISUSE = [  # (call, exception, what the message says)
+    (lambda c: mskqp.solve(c, form="x"), ValueError,
+     "form='x' is not a QP form; choose 'full' or 'reduced'"),
+    (lambda c: mskqp.solve(c, form=None), TypeError, "form=None (NoneType): must be a str"),
+    (lambda c: mskqp.solve(c, formulation="lagrange"), ValueError,
+     "formulation='lagrange' is not a multibody formulation; choose 'fcc' or 'euler'"),
+    (lambda c: mskqp.solve(c, lambda_star="free"), ValueError,
+     "lambda_star='free' is not a λ* mode; choose 'bound' or 'fixed'"),
+    (lambda c: mskqp.solve(c, solver=3), TypeError,
+     "solver=3 (int): must be a solver specification 'backend[/path][:profile]' (a str) or a "
+     "FrameSolver, or None for the default"),
+    (lambda c: mskqp.solve(c, solver=["osqp"]), TypeError, "solver=['osqp'] (list): must be"),
+    (lambda c: mskqp.solve(c, fallback="proxqp:high"), TypeError,
+     "fallback='proxqp:high': must be a list of solvers, not one string; use "
+     "fallback=['proxqp:high']"),
+    (lambda c: mskqp.solve(c, fallback=3), TypeError, "fallback=3 (int): must be a list"),
+    (lambda c: mskqp.solve(c, fallback=["exact", 3]), TypeError, "fallback[1]=3 (int): must be"),
+    (lambda c: mskqp.solve(c, reserves="1e-2"), TypeError,
+     "reserves='1e-2': must be a number (the weight of the reserves, 1/(N·m)²) or None"),
+    (lambda c: mskqp.solve(c, reserves=True), TypeError, "reserves=True (bool): must be a number"),
+    (lambda c: mskqp.solve(c, reserves=-1.0), ValueError,
+     "reserves=-1.0: must be a positive finite number"),
+    (lambda c: mskqp.solve(c, reserves=float("nan")), ValueError, "reserves=nan: must be a "
+                                                                   "positive finite number"),
+    (lambda c: mskqp.solve(c, time_limit=0), ValueError,
+     "time_limit=0: must be a positive finite number (s per backend call) or None"),
+    (lambda c: mskqp.solve(c, time_limit="1 s"), TypeError, "time_limit='1 s': must be a number"),
+    (lambda c: mskqp.solve(c, tolerances=1e-8), TypeError,
+     "tolerances=1e-08 (float): must be a mskqp.Tolerances or None"),
+    (lambda c: mskqp.solve(c, polish="yes"), TypeError, "polish='yes': must be True or False"),
+    (lambda c: mskqp.solve(3), TypeError,
+     "name_or_path=3 (int): must be a shipped case name, a case file, a generated chain's spec "
+     "or a Case (a str or a pathlib.Path)"),
+    (lambda c: mskqp.solve(""), ValueError, "name_or_path='': an empty path; give a shipped"),
+    (lambda c: mskqp.load_case(None), TypeError, "name_or_path=None (NoneType): must be"),
+    (lambda c: mskqp.load_case(b"case1"), TypeError, "name_or_path=b'case1' (bytes): must be"),
+    (lambda c: mskqp.prepare(c, form="x"), ValueError, "form='x' is not a QP form"),
+    (lambda c: mskqp.prepare(c, reserves=0.0), ValueError, "reserves=0.0: must be a positive"),
+    (lambda c: mskqp.prepare(c, formulation=2), TypeError, "formulation=2 (int): must be a str"),
+    (lambda c: mskqp.write_report(c, "out"), TypeError,
+     "result=Case(model=Model(name='case1'"),
+    (lambda c: mskqp.write_report(solved("case1"), ""), ValueError,
+     "directory='': an empty path; give the folder to write the case's folder into"),
+    (lambda c: mskqp.write_report(solved("case1"), 3), TypeError,
+     "directory=3 (int): must be the folder to write the case's folder into"),
+    (lambda c: mskqp.to_frame(c), TypeError, "must be a mskqp.Result (what mskqp.solve returns; "
+                                             "to_frame also takes a CaseSeries)"),
+    (lambda c: mskqp.to_frame("results/case1"), TypeError, "result='results/case1': must be"),
+    (lambda c: mskqp.Tolerances(eom=0.0), ValueError,
+     "Tolerances eom=0.0: must be a positive finite number"),
+    (lambda c: mskqp.Tolerances(gap="1e-8"), TypeError, "Tolerances gap='1e-8' (str): must be"),
+    (lambda c: mskqp.Tolerances.uniform(float("inf")), ValueError, "must be a positive finite"),
+]
+
+
+@pytest.mark.parametrize("call, error, expected", MISUSE, ids=[m[2][:40] for m in MISUSE])
+def test_misuse_of_the_library_names_the_argument_and_what_it_takes(tmp_path, monkeypatch,
+                                                                    call, error, expected):
+    monkeypatch.chdir(tmp_path)
+    case = mskqp.load_case("case1")
+    with pytest.raises(error) as raised:
+        call(case)
+    assert isinstance(raised.value, mskqp.MskqpError)  # the command line's one line, too
+    assert expected in str(raised.value), str(raised.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_form_is_checked_before_the_solver_that_cannot_solve_it():
+    with pytest.raises(ValueError, match="form='x' is not a QP form"):
+        mskqp.solve("case1", solver="exact", form="x")
+
+
+def test_a_fallback_iterable_is_read_once(tmp_path):
+    case = mskqp.load_case("case1")
+    result = mskqp.solve(case, solver="osqp:low", fallback=iter(["exact"]))
+    assert result.fallback == ("exact/native:default",) and result.ok
+
+
+def test_valid_arguments_of_every_kind_are_taken(tmp_path):
+    from mskqp.backends import make_solver
+
+    result = mskqp.solve(Path(mskqp.load_case("case1").model.source), solver=make_solver("exact"),
+                         fallback=("proxqp:high",), tolerances=mskqp.Tolerances(eom=1e-7),
+                         reserves=1, time_limit=60, polish=False)
+    assert result.ok and result.tolerances.eom == 1e-7
+    folder = mskqp.write_report(result, tmp_path / "out")
+    assert (folder / "summary.json").is_file()
+
+
+# -- property tests: names, numbers and nesting drawn at random ----------------------------
+from hypothesis import HealthCheck, Phase, event, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+# derandomized and without shrinking, as tests/test_properties.py: bounded CI time, and a
+# failure prints its example, which reproduces it
+DRAWN = settings(deadline=None, derandomize=True, database=None,
+                 phases=(Phase.explicit, Phase.generate),
+                 suppress_health_check=[HealthCheck.too_slow,
+                                        HealthCheck.function_scoped_fixture])
+# where a name goes in case 1: (section of its key, its text in the file)
+SLOTS = {"mtus": '"F"', "bodies": '"body2"', "drivers": '"theta_J1"', "joints": '"J1"',
+         "name": '"case1"'}
+NAME_CHARS = st.characters(codec="utf-8", exclude_categories=("Cs",))  # any character
+NAMES_DRAWN = st.one_of(
+    st.text(NAME_CHARS, min_size=1, max_size=12),
+    # plain names with one character of a kind that is often refused
+    st.builds(lambda a, c, b: a + c + b, st.sampled_from(["F", "flexor", "a.b"]),
+              st.sampled_from(list(" \t\n\r\x0b\x0c\x00\x1b\x7f\x85\xa0\u2028\u3000/\\*+:?\"<>|"
+                                   "-_.,;[](){}#'=~é水")),
+              st.sampled_from(["", "1", "medialis"])),
+)
+
+
+def _outcome(tmp_path: Path, text: str, capsys, *options: str) -> tuple[int, str, Path]:
+    folder = Path(tempfile.mkdtemp(dir=tmp_path))
+    with time_bound(120.0):  # never a hang
+        return run_model(folder, text, capsys, *options)
+
+
+@settings(DRAWN, max_examples=100)
+@given(slot=st.sampled_from(sorted(SLOTS)), name=NAMES_DRAWN)
+def test_drawn_names_are_refused_in_one_line_or_written_and_read_back(tmp_path, capsys, slot,
+                                                                      name):
+    text = edited(FAST).replace(SLOTS[slot], toml_string(name))
+    code, err, path = _outcome(tmp_path, text, capsys)
+    event(f"exit code {code}")  # the share of each (pytest --hypothesis-show-statistics)
+    plain = not any(c.isspace() or not c.isprintable() or c in "\\/*+" for c in name)
+    if code == 2:
+        key = "name" if slot == "name" else f"{slot}.{name}"
+        assert err.startswith(f"mskqp: error: {path}: ") and (
+            key.translate({ord(c): repr(c)[1:-1] for c in key if not c.isprintable()}) in err
+            or "malformed" in err), err
+        return
+    assert plain, f"{name!r} was accepted"
+    assert code == 0, err
+    from mskqp.io.storage import read_storage
+    from mskqp.report.reader import read_case
+
+    (folder,) = (path.parent / "out").iterdir()
+    series = read_case(folder)
+    assert series.case == (name if slot == "name" else "case1")
+    assert series.mtu_names == [name if slot == "mtus" else "F", "E"]
+    activation = read_storage(next(folder.glob("*_activation.sto")))
+    assert activation.labels == series.mtu_names
+    coordinates = read_storage(next(folder.glob("*.mot")), to_radians=False)
+    assert coordinates.labels == [name if slot == "drivers" else "theta_J1"]
+
+
+CASE1_KEYS = [  # paths into case 1's document (a tree: closed-form kinematics)
+    ("gravity", 2), ("specific_tension",), ("bodies", 1, "mass"), ("bodies", 1, "inertia", 0),
+    ("bodies", 0, "inertia", 2), ("bodies", 1, "position", 2), ("bodies", 1, "orientation", 1),
+    ("bodies", 0, "length"), ("joints", 1, "point1", 2), ("joints", 1, "point2", 0),
+    ("joints", 1, "axis1", 1), ("joints", 1, "ref1", 2), ("drivers", 0, "amplitude_deg"),
+    ("drivers", 0, "period"), ("drivers", 0, "offset_deg"), ("drivers", 0, "phase_deg"),
+    ("mtus", 0, "F0"), ("mtus", 0, "l_ref"), ("mtus", 0, "alpha0_deg"), ("mtus", 1, "v0"),
+    ("mtus", 0, "points", 1, "local", 0), ("mtus", 1, "points", 0, "local", 2),
+]
+LOOP_KEYS = [  # and into a four-bar linkage's (a closed loop: Newton's position analysis)
+    ("bodies", 2, "position", 0), ("bodies", 1, "mass"), ("joints", 2, "point2", 0),
+    ("joints", 3, "axis2", 0), ("joints", 4, "point1", 0), ("drivers", 0, "amplitude_deg"),
+    ("mtus", 0, "F0"), ("mtus", 1, "points", 1, "local", 2),
+]
+FOUR_BAR = (Path(__file__).parent / "models" / "four_bar.toml").read_text().replace(*FAST)
+NUMBER_KEYS = [("case1", k) for k in CASE1_KEYS] + [("four_bar", k) for k in LOOP_KEYS]
+NUMBERS = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False),
+    st.sampled_from([5e-324, -5e-324, 1e-320, 2.2e-308, 1e-300, 1e300, 1.7976931348623157e308,
+                     -1.7976931348623157e308, 0.0, -0.0, 1e154, 1e-154]),
+    st.integers(-(10 ** 400), 10 ** 400),
+    st.integers(-(2 ** 64), 2 ** 64),
+)
+
+
+RUNS = [(), (), ("--formulation", "euler"), ("--reserves", "1e-2"),
+        ("--form", "full", "--solver", "proxqp:tight"), ("--solver", "osqp:high", "--fallback",
+                                                         "clarabel:tight")]
+
+
+def _set(doc: dict, path: tuple, value) -> None:
+    for step in path[:-1]:
+        doc = doc[step]
+    doc[path[-1]] = value
+
+
+@settings(DRAWN, max_examples=150)
+@given(where=st.sampled_from(NUMBER_KEYS), value=NUMBERS, options=st.sampled_from(RUNS))
+def test_drawn_numbers_give_a_clean_error_or_a_clean_run(tmp_path, capsys, where, value,
+                                                         options):
+    from mskqp.io.toml import toml_text
+
+    base, path = where
+    doc = tomllib.loads(edited(FAST) if base == "case1" else FOUR_BAR)
+    _set(doc, path, value)
+    code, err, model = _outcome(tmp_path, toml_text(doc), capsys, *options)  # no traceback,
+    # no warning
+    event(f"exit code {code}")
+    if code == 2:  # located at the key, or where its value made the model fail
+        assert err.startswith(f"mskqp: error: {model}: "), err
+        return
+    assert code in (0, 1), err
+    from mskqp.report.reader import read_case
+
+    (folder,) = (model.parent / "out").iterdir()
+    a = read_case(folder).values["a"]
+    failed = [ln for ln in (folder / "optimization.txt").read_text().splitlines()
+              if ln.split("\t")[-2:-1] == ["FAILED"]]
+    assert len(failed) == int(np.isnan(a).any(axis=1).sum())  # nan exactly where it failed
+    assert (code == 1) == bool(failed)
+    ok = ~np.isnan(a).any(axis=1)
+    assert np.all((a[ok] >= -1e-9) & (a[ok] <= 1 + 1e-9))  # certified frames hold 0 ≤ a ≤ 1
+
+
+@st.composite
+def nested(draw) -> str:
+    """An array or inline table nested 2 to 600 levels deep, as TOML text."""
+    depth = draw(st.integers(2, 600))
+    kinds = draw(st.lists(st.sampled_from("[{"), min_size=depth, max_size=depth))
+    leaf = draw(st.sampled_from(["1.0", '"x"', "true", "[]", "{}"]))
+    opening = "".join("[" if k == "[" else "{ k = " for k in kinds)
+    closing = "".join("]" if k == "[" else " }" for k in reversed(kinds))
+    return opening + leaf + closing
+
+
+SCALAR_LINE = re.compile(r"^(?P<key>[a-z_0-9]+) = (?!\[\n)", re.M)
+
+
+@settings(DRAWN, max_examples=40)
+@given(value=nested(), where=st.integers(0, 10 ** 6), new_key=st.booleans())
+def test_drawn_nesting_is_one_line(tmp_path, capsys, value, where, new_key):
+    text = edited(FAST)
+    lines = text.split("\n")
+    spots = [i for i, ln in enumerate(lines) if SCALAR_LINE.match(ln)]
+    i = spots[where % len(spots)]
+    key = "extra" if new_key else SCALAR_LINE.match(lines[i])["key"]
+    lines[i] = f"{key} = {value}" if not new_key else f"{lines[i]}\n{key} = {value}"
+    code, err, _ = _outcome(tmp_path, "\n".join(lines), capsys)
+    assert code == 2, err  # nothing in a model file nests like this: one line, nothing written

@@ -7,6 +7,7 @@ from pathlib import Path
 from ..errors import ModelError
 from ..io.data import data_dir
 from ..model import Case, load_case_file
+from .arguments import path as path_argument
 
 
 def shipped_cases() -> list[str]:
@@ -19,6 +20,8 @@ def load_case(name_or_path: str | Path | Case) -> Case:
     generated chain (``"chain:bodies=20,mtus=10,seed=1"``, :mod:`.generate`)."""
     if isinstance(name_or_path, Case):
         return name_or_path
+    path_argument("name_or_path", name_or_path, "a shipped case name, a case file, a "
+                  "generated chain's spec or a Case")
     if isinstance(name_or_path, str) and name_or_path.startswith("chain:"):
         from ..generate.chains import load_spec
 

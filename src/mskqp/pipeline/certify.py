@@ -27,11 +27,13 @@ mskqp reports for a certified frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..backends.base import Answers
+from ..errors import ArgumentTypeError, ArgumentValueError
 from ..problem.static_optimization import StaticOptimization
 from ..qp.bound import error_bound
 from ..qp.exact import exact_solve
@@ -55,6 +57,16 @@ class Tolerances:
     dual: float = 1e-8
     gap: float = 1e-8
     activation: float = 1e-9
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ArgumentTypeError(f"Tolerances {f.name}={value!r} "
+                                        f"({type(value).__name__}): must be a number")
+            if not (math.isfinite(value) and value > 0):
+                raise ArgumentValueError(f"Tolerances {f.name}={value!r}: must be a positive "
+                                         "finite number")
 
     @classmethod
     def uniform(cls, tolerance: float) -> "Tolerances":

@@ -75,9 +75,12 @@ def diagnose_frame(so: StaticOptimization, k: int, tol: float = 1e-8) -> Infeasi
     from scipy.optimize import lsq_linear  # only failed frames need it
 
     mu, T = moment_balance(so, k)
-    if T.size == 0:
+    if T.size == 0 or not (np.isfinite(mu).all() and np.isfinite(T).all()):
+        return None  # no diagnosis of numbers that overflow: certification names them
+    try:
+        fit = lsq_linear(mu, T, bounds=(0.0, 1.0), method="bvls", tol=1e-14)
+    except np.linalg.LinAlgError:  # magnitudes near the float64 limit defeat the SVD
         return None
-    fit = lsq_linear(mu, T, bounds=(0.0, 1.0), method="bvls", tol=1e-14)
     missing = T - mu @ fit.x
     if not np.max(np.abs(missing)) > tol:
         return None

@@ -11,6 +11,7 @@ from ..kinematics.formulations import formulation_for
 from ..model import Case
 from ..muscles import muscle_state, path_kinematics
 from ..problem.static_optimization import StaticOptimization, lambda_star_rows
+from .arguments import problem_options
 from .cases import load_case
 from .checks import (
     check_drivers,
@@ -32,6 +33,7 @@ def prepare(case: Case | str | Path, form: str = DEFAULT_FORM, formulation: str 
     Every user mistake the computation reveals raises a located :class:`MskqpError`
     here, before any QP is solved.
     """
+    problem_options(form, formulation, lambda_star, reserves)
     case = load_case(case)
     with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
         check_lengths(case)

@@ -14,6 +14,7 @@ import numpy as np
 from ..backends import FrameSolver, SolverSpec
 from ..model import Case
 from ..problem.static_optimization import StaticOptimization
+from .arguments import problem_options, solver_options
 from .certify import Tolerances
 from .chain import ChainRun, SolverChain
 from .diagnose import Infeasibility, diagnose_frame
@@ -51,6 +52,8 @@ def solve(case: Case | str | Path, solver: str | FrameSolver | None = None,
     # Extreme but valid numbers (F0 = 1e308 N) overflow inside the QP data and the backends:
     # every frame's answer is certified from its vectors, which turns such a frame into a
     # failed one with its reasons, so floating-point warnings would only repeat them.
+    problem_options(form, formulation, lambda_star, reserves)
+    fallback = solver_options(solver, fallback, tolerances, time_limit, polish)
     with single_threaded(), np.errstate(all="ignore"):
         chain = SolverChain.of(solver or DEFAULT_SOLVER, fallback, time_limit)
         chain.check_form(form)

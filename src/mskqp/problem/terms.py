@@ -48,7 +48,7 @@ class StressObjective:
     unit = "Pa^2"
 
     def __init__(self, specific_tension: float):
-        self.sigma = specific_tension  # Pa
+        self.sigma = np.float64(specific_tension)  # Pa; numpy's: σ² may overflow to inf
 
     def diagonal(self, s: MuscleState) -> tuple[np.ndarray, np.ndarray]:
         """p and q (F, nm) of the QP's activation block."""

@@ -39,6 +39,11 @@ class CaseSeries:
 
 def series_of(result: "Result") -> CaseSeries:
     """The time series of a solved case."""
+    from ..pipeline.arguments import instance
+    from ..pipeline.result import Result
+
+    instance("result", result, Result, "a mskqp.Result (what mskqp.solve returns; "
+             "to_frame also takes a CaseSeries)")
     values = dict(zip(QUANTITIES, mtu_quantities(result)))
     return CaseSeries(result.case.name, result.case.model.description, result.t, result.mtu_names,
                       values)

@@ -240,6 +240,11 @@ def report_files(result: "Result") -> list[str]:
 def write_case(result: "Result", directory: str | Path) -> Path:
     """Write the whole data report of ``result`` into ``directory/<case>/``, replacing an
     earlier report of mskqp's there as a whole (:mod:`.folder`); returns that folder."""
+    from ..pipeline.arguments import instance, path
+    from ..pipeline.result import Result
+
+    instance("result", result, Result, "a mskqp.Result (what mskqp.solve returns)")
+    path("directory", directory, "the folder to write the case's folder into")
     out = Path(directory) / result.case.name
     head = provenance(result)
     with staged(out) as stage:

@@ -1,0 +1,112 @@
+"""Checks of the arguments of mskqp's public functions, before any work.
+
+A wrong type raises :class:`~mskqp.errors.ArgumentTypeError` (a ``TypeError``), a value
+out of its set or range :class:`~mskqp.errors.ArgumentValueError` (a ``ValueError``);
+both are :class:`~mskqp.errors.MskqpError`, so the command line prints them in one line.
+Each message names the argument, what was given and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable
+from typing import Any
+
+from ..errors import ArgumentTypeError, ArgumentValueError
+from ..kinematics.formulations import FORMULATIONS
+from ..problem.static_optimization import FORMS, LAMBDA_STAR_MODES
+from .certify import Tolerances
+
+SPEC = "a solver specification 'backend[/path][:profile]' (a str) or a FrameSolver"
+
+
+def given(value: Any) -> str:
+    """How a message shows a value: its repr, shortened, and its type unless a str."""
+    text = repr(value)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    return text if isinstance(value, str) else f"{text} ({type(value).__name__})"
+
+
+def _or(choices: Iterable[str]) -> str:
+    quoted = [f"'{c}'" for c in choices]
+    return quoted[0] if len(quoted) == 1 else f"{', '.join(quoted[:-1])} or {quoted[-1]}"
+
+
+def choice(argument: str, value: Any, choices: Iterable[str], what: str) -> str:
+    """``value`` if it is one of ``choices`` (the ``what`` of its argument)."""
+    choices = tuple(choices)
+    if not isinstance(value, str):
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be a str, one of "
+                                f"{_or(choices)}")
+    if value not in choices:
+        raise ArgumentValueError(f"{argument}={value!r} is not {what}; choose {_or(choices)}")
+    return value
+
+
+def positive(argument: str, value: Any, unit: str) -> float | None:
+    """``value`` as a float if it is None or a positive finite number (in ``unit``)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be a number ({unit}) or None")
+    if not (math.isfinite(value) and value > 0):
+        raise ArgumentValueError(f"{argument}={value!r}: must be a positive finite number "
+                                 f"({unit}) or None")
+    return float(value)
+
+
+def boolean(argument: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be True or False")
+    return value
+
+
+def instance(argument: str, value: Any, types: type | tuple[type, ...], what: str) -> None:
+    if not isinstance(value, types):
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be {what}")
+
+
+def path(argument: str, value: Any, what: str) -> None:
+    """A file-system path (str or os.PathLike), not empty."""
+    if not isinstance(value, (str, os.PathLike)):
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be {what} (a str or a "
+                                "pathlib.Path)")
+    if not os.fspath(value).strip():
+        raise ArgumentValueError(f"{argument}={value!r}: an empty path; give {what}")
+
+
+def _is_solver(value: Any) -> bool:
+    return isinstance(value, str) or callable(getattr(value, "solve_batch", None))
+
+
+def problem_options(form: Any, formulation: Any, lambda_star: Any, reserves: Any) -> None:
+    """The arguments :func:`mskqp.prepare` and :func:`mskqp.solve` share."""
+    choice("form", form, FORMS, "a QP form")
+    choice("formulation", formulation, FORMULATIONS, "a multibody formulation")
+    choice("lambda_star", lambda_star, LAMBDA_STAR_MODES, "a λ* mode")
+    positive("reserves", reserves, "the weight of the reserves, 1/(N·m)²")
+
+
+def solver_options(solver: Any, fallback: Any, tolerances: Any, time_limit: Any,
+                   polish: Any) -> tuple[Any, ...]:
+    """The arguments of :func:`mskqp.solve` about its solver chain; returns ``fallback`` as
+    a tuple (it may be any iterable, read once)."""
+    if solver is not None and not _is_solver(solver):
+        raise ArgumentTypeError(f"solver={given(solver)}: must be {SPEC}, or None for the "
+                                "default")
+    if isinstance(fallback, (str, bytes)):
+        raise ArgumentTypeError(f"fallback={given(fallback)}: must be a list of solvers, not "
+                                f"one string; use fallback=[{fallback!r}]")
+    if not isinstance(fallback, Iterable):
+        raise ArgumentTypeError(f"fallback={given(fallback)}: must be a list (or tuple) of "
+                                "solvers")
+    fallback = tuple(fallback)
+    for k, s in enumerate(fallback):
+        if not _is_solver(s):
+            raise ArgumentTypeError(f"fallback[{k}]={given(s)}: must be {SPEC}")
+    if tolerances is not None:
+        instance("tolerances", tolerances, Tolerances, "a mskqp.Tolerances or None")
+    positive("time_limit", time_limit, "s per backend call")
+    boolean("polish", polish)
+    return fallback

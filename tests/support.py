@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import signal
 import sys
@@ -9,6 +10,8 @@ import tempfile
 from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
+
+import numpy as np
 
 import mskqp
 
@@ -127,3 +130,29 @@ def time_bound(seconds: float):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+
+
+def enumerated_optimum(X: np.ndarray, y: np.ndarray, ub: np.ndarray,
+                       w: np.ndarray | None = None) -> np.ndarray:
+    """argmin Σ w a² subject to X a = y, 0 ≤ a ≤ ub, by enumerating active sets: on each,
+    the free activations are the w-weighted least-norm solution of the equations; the
+    optimum is the feasible candidate of least cost (it is one of them)."""
+    nm = X.shape[1]
+    w = np.ones(nm) if w is None else w
+    best, cost = None, np.inf
+    for state in itertools.product((0, -1, 1), repeat=nm):
+        state = np.array(state)
+        if np.any((state == 1) & (ub == 0)):
+            continue
+        a = np.where(state == 1, ub, 0.0)
+        free = state == 0
+        if free.any():
+            s = 1.0 / np.sqrt(w[free])  # a_f = s·b, b the least-norm solution
+            b = np.linalg.lstsq(X[:, free] * s, y - X @ a, rcond=None)[0]
+            a[free] = s * b
+        if np.abs(X @ a - y).max() > 1e-9 or a.min() < -1e-12 or np.any(a > ub + 1e-12):
+            continue
+        c = float(np.sum(w * a * a))
+        if c < cost - 1e-15:
+            best, cost = a, c
+    return best

@@ -19,7 +19,6 @@ import pytest
 import mskqp
 from mskqp.cli import main
 from mskqp.model.loader import MAX_FILE_BYTES
-from mskqp.model.schema import CASE_FILE_SUFFIX, MTU_FILE_SUFFIX, NAME_MAX
 from support import case_text, edited, solved, time_bound
 
 CASE1 = case_text("case1")
@@ -241,44 +240,40 @@ def test_a_file_path_with_a_line_break_stays_on_one_line(tmp_path, capsys):
                   "positive (kg), got -1.0", err
 
 
-def _longest(limit: int, suffix: str, unit: str = "F") -> str:
-    """The longest name of ``unit`` characters whose ``<name><suffix>`` fits ``limit`` bytes."""
-    return unit * ((limit - len(suffix.encode())) // len(unit.encode()))
+@pytest.mark.parametrize("what, pairs, key", [
+    ("a 240-character case name", [('name = "case1"', f'name = "{"c" * 240}"')], "name"),
+    ("a 252-character MTU name", [('name = "F"', f'name = "{"m" * 252}"')], "mtus.mmm"),
+    ("a 126-character case name of 2-byte letters", [('name = "case1"', f'name = "{"é" * 126}"')],
+     "name"),
+    ("an MTU name of 84 3-byte letters", [('name = "E"', f'name = "{"水" * 84}"')], "mtus.水"),
+])
+def test_names_whose_report_files_pass_the_file_name_limit_are_one_line(tmp_path, capsys, what,
+                                                                         pairs, key):
+    # the temporaries (.NAME.partial-…, .NAME.txt.…) and the .sto names fit whatever the
+    # name: what is too long for the report's own files is refused before solving
+    code, err, path = run_model(tmp_path, edited(FAST, *pairs), capsys)
+    assert code == 2 and err.startswith(f"mskqp: error: {path}: {key}"), err
+    assert "shorten the name by" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.toml"]  # no empty OUT
 
 
-@pytest.mark.parametrize("unit", ["F", "é", "\u6c34"])  # 1, 2 and 3 bytes in UTF-8
-def test_names_whose_report_files_pass_the_file_name_limit_are_refused(tmp_path, capsys, unit):
-    longest = _longest(NAME_MAX, MTU_FILE_SUFFIX, unit)
-    assert len((longest + MTU_FILE_SUFFIX).encode()) <= NAME_MAX
-    path = tmp_path / "long.toml"
-    path.write_text(edited(FAST, ('name = "F"', f'name = "{longest}"')))
-    assert mskqp.load_case(path).model.mtus[0].name == longest  # at the limit: accepted
-    err = refused(tmp_path, edited(FAST, ('name = "F"', f'name = "{longest + unit}"')), capsys,
-                  f"mtus.{longest + unit}")
-    assert f"the report file '<name>{MTU_FILE_SUFFIX}' would be " \
-           f"{len((longest + unit + MTU_FILE_SUFFIX).encode())} bytes, past the {NAME_MAX}-byte " \
-           f"limit" in err, err
-    case = _longest(NAME_MAX, CASE_FILE_SUFFIX, unit)
-    path.write_text(edited(FAST, ('name = "case1"', f'name = "{case}"')))
-    assert mskqp.load_case(path).name == case
-    err = refused(tmp_path, edited(FAST, ('name = "case1"', f'name = "{case + unit}"')), capsys,
-                  "name")
-    assert f"'<name>{CASE_FILE_SUFFIX}' would be" in err
+def test_the_issues_250_character_mtu_name_runs_with_no_temporary_left(tmp_path, capsys):
+    code, err, _ = run_model(tmp_path, edited(FAST, ('name = "F"', f'name = "{"m" * 250}"')),
+                             capsys)
+    assert code == 0, err
+    folder = tmp_path / "out" / "case1"
+    assert (folder / f"{'m' * 250}.txt").is_file()
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["case1"]
 
 
-def test_the_longest_report_file_names_are_the_ones_the_loader_checks():
-    # every file of a report is named after the case or an MTU, and none is longer than
-    # the name with the suffix the loader checks
-    result = solved("case1")
-    from mskqp.report.writer import report_files
-
-    for file in report_files(result):
-        owner = next((m for m in result.mtu_names if file == f"{m}{MTU_FILE_SUFFIX}"), None)
-        if owner is None and file.startswith(result.case.name):
-            assert len(file) <= len(result.case.name + CASE_FILE_SUFFIX), file
-        elif owner is None:  # the report's own files: fixed names
-            assert file in ("optimization.txt", "summary.json", "reserves.txt"), file
-    assert f"{result.case.name}{CASE_FILE_SUFFIX}" in report_files(result)
+def test_a_name_too_long_for_write_report_is_one_line_and_leaves_nothing(tmp_path):
+    path = tmp_path / "model.toml"
+    path.write_text(edited(FAST, ('name = "F"', f'name = "{"m" * 252}"')))
+    result = mskqp.solve(path)  # the library takes it: the limit is the output's
+    with pytest.raises(mskqp.MskqpError, match="shorten the name by") as raised:
+        mskqp.write_report(result, tmp_path / "out")
+    assert len(str(raised.value).splitlines()) == 1
+    assert not (tmp_path / "out").exists()
 
 
 def test_toml_string_escapes_what_toml_forbids():
@@ -309,7 +304,7 @@ def test_a_description_over_several_lines_keeps_every_header_line_one_line(
         assert header[0].endswith(f"case case1: {flat}")
         assert read_mtu_file(folder / f"{name}.txt")[2].shape == (21, 11 + 12)
     assert read_case(folder).description == description  # summary.json keeps it whole
-    for sto in folder.glob("*.sto"):
+    for sto in folder.glob("*_StaticOptimization_*.sto"):
         table = read_storage(sto)
         assert table.data.shape == (21, 2) and table.labels == ["F", "E"]
 
@@ -330,25 +325,50 @@ def test_opensim_reads_a_storage_file_of_a_description_posing_as_its_end(tmp_pat
     assert np.allclose(got, expected, rtol=1e-12, atol=0.0)  # the same frames at 100 Hz
 
 
-def test_a_body_name_with_a_tab_in_a_model_built_in_code_keeps_its_column(tmp_path):
-    # the loader refuses such names; a model built in code still gets readable columns
+@pytest.mark.parametrize("section, name", [("bodies", "body\t1"), ("bodies", "body 1"),
+                                           ("mtus", "F\nx"), ("mtus", "F/x")])
+def test_a_name_the_loader_refuses_in_a_model_built_in_code_is_refused_by_write_report(
+        tmp_path, section, name):
+    # such a model skips the loader: the writer checks its names before writing anything
     from dataclasses import replace
     from support import with_model
 
     case = mskqp.load_case("case1")
-    renamed = tuple(replace(b, name="body\t1") if b.name == "body1" else b
-                    for b in case.model.bodies)
-    joints = tuple(replace(j, body1="body\t1" if j.body1 == "body1" else j.body1,
-                           body2="body\t1" if j.body2 == "body1" else j.body2)
-                   for j in case.model.joints)
-    mtus = tuple(replace(m, points=tuple(replace(p, body="body\t1") if p.body == "body1" else p
-                                         for p in m.points)) for m in case.model.mtus)
-    case = with_model(case, bodies=renamed, joints=joints, mtus=mtus)
-    folder = mskqp.write_report(mskqp.solve(case), tmp_path)
-    from mskqp.report.reader import read_mtu_file
+    if section == "bodies":
+        bodies = tuple(replace(b, name=name) if b.name == "body1" else b
+                       for b in case.model.bodies)
+        joints = tuple(replace(j, body1=name if j.body1 == "body1" else j.body1,
+                               body2=name if j.body2 == "body1" else j.body2)
+                       for j in case.model.joints)
+        mtus = tuple(replace(m, points=tuple(replace(p, body=name) if p.body == "body1" else p
+                                             for p in m.points)) for m in case.model.mtus)
+        case = with_model(case, bodies=bodies, joints=joints, mtus=mtus)
+    else:
+        case = with_model(case, mtus=tuple(replace(m, name=name) if m.name == "F" else m
+                                           for m in case.model.mtus))
+    result = mskqp.solve(case)
+    with pytest.raises(mskqp.MskqpError) as raised:
+        mskqp.write_report(result, tmp_path / "out")
+    message = str(raised.value)
+    key = f"{section}.{name}".translate({ord(c): repr(c)[1:-1] for c in name
+                                         if not c.isprintable()})
+    assert f": {key}: " in message and "use '_' or '-' instead" in message, message
+    assert len(message.splitlines()) == 1 and not (tmp_path / "out").exists()
 
-    _, columns, rows = read_mtu_file(folder / "F.txt")
-    assert ("body 1.x", "m") in columns and rows.shape[1] == len(columns)
+
+@pytest.mark.parametrize("amplitude", [1000.0, 1e154])
+def test_a_motion_turning_more_than_half_a_turn_a_frame_reads_back(tmp_path, capsys, amplitude):
+    # the report's own coordinates file is not a recording to unwrap: mskqp plot reads it
+    code, err, path = run_model(tmp_path, edited(FAST, ("amplitude_deg = -30.0",
+                                                        f"amplitude_deg = {amplitude!r}")), capsys)
+    assert code in (0, 1), err
+    from mskqp.report.reader import read_case
+
+    series = read_case(tmp_path / "out" / "case1")
+    law = mskqp.load_case(path).law(0)
+    expected = law.angles(series.t)[0]
+    assert np.allclose(series.coordinates["theta_J1"], expected, rtol=1e-14, atol=0.0)
+    assert np.abs(np.diff(expected)).max() > np.pi  # more than 180° between two frames
 
 
 @pytest.mark.parametrize("t_start, t_end, rate, steps", [
@@ -562,7 +582,11 @@ OPTIONS = [  # (command line, what the one line says)
     (["run", "case1", "--format", "csv"], "run: --format: 'csv' is not one of report, tidy"),
     (["run", "case1", "--reserves"], "run: --reserves: expected one argument"),
     (["run"], "run: the following arguments are required: case"),
-    (["run", "case1", "case2"], "run: unrecognized argument: case2"),
+    (["run", "case1", "--objective"], "run: --objective: expected one argument"),
+    (["run", "case1", "--curvs", "silva2003"], "(did you mean '--curves'?)"),
+    (["run", "case1", "--passive", "maybe"], "run: --passive: 'maybe' is not one of on, off"),
+    (["run", "case1", "--cos-alpha", "of"], "'of' is not one of on, off (did you mean 'off'?)"),
+    (["run", "case1", "--motoin", "x.mot"], "(did you mean '--motion'?)"),
     (["rn", "case1"], "COMMAND: 'rn' is not one of run, bench"),
     (["rn", "case1"], "(did you mean 'run'?)"),
     ([], "the following arguments are required: COMMAND"),
@@ -570,8 +594,8 @@ OPTIONS = [  # (command line, what the one line says)
     (["bench", "report"], "bench report: the following arguments are required: dir"),
     (["bench", "scaling", "--out", "x", "--sizes", "a"], "bench scaling: unrecognized arguments: "
                                                           "--sizes a (did you mean"),
-    (["run", "case1", "--out", ""], "run: --out: an empty path; give the output folder"),
-    (["run", "case1", "--out", "  "], "run: --out: an empty path"),
+    (["run", "case1", "--out", ""], "--out is empty: give a folder"),
+    (["run", "case1", "--out", "  "], "--out is empty: give a folder"),
 ]
 
 
@@ -666,7 +690,7 @@ MISUSE = [  # (call, exception, what the message says)
     (lambda c: mskqp.solve(c, fallback=3), TypeError, "fallback=3 (int): must be a list"),
     (lambda c: mskqp.solve(c, fallback=["exact", 3]), TypeError, "fallback[1]=3 (int): must be"),
     (lambda c: mskqp.solve(c, reserves="1e-2"), TypeError,
-     "reserves='1e-2': must be a number (the weight of the reserves, 1/(N·m)²) or None"),
+     "reserves='1e-2': must be a number (the reserves' optimal force, N·m) or None"),
     (lambda c: mskqp.solve(c, reserves=True), TypeError, "reserves=True (bool): must be a number"),
     (lambda c: mskqp.solve(c, reserves=-1.0), ValueError,
      "reserves=-1.0: must be a positive finite number"),
@@ -688,7 +712,7 @@ MISUSE = [  # (call, exception, what the message says)
     (lambda c: mskqp.prepare(c, reserves=0.0), ValueError, "reserves=0.0: must be a positive"),
     (lambda c: mskqp.prepare(c, formulation=2), TypeError, "formulation=2 (int): must be a str"),
     (lambda c: mskqp.write_report(c, "out"), TypeError,
-     "result=Case(model=Model(name='case1'"),
+     "result=<mskqp.Case case1 from "),
     (lambda c: mskqp.write_report(solved("case1"), ""), ValueError,
      "directory='': an empty path; give the folder to write the case's folder into"),
     (lambda c: mskqp.write_report(solved("case1"), 3), TypeError,
@@ -700,6 +724,53 @@ MISUSE = [  # (call, exception, what the message says)
      "Tolerances eom=0.0: must be a positive finite number"),
     (lambda c: mskqp.Tolerances(gap="1e-8"), TypeError, "Tolerances gap='1e-8' (str): must be"),
     (lambda c: mskqp.Tolerances.uniform(float("inf")), ValueError, "must be a positive finite"),
+    # what to minimise and the muscle model
+    (lambda c: mskqp.solve(c, objective=3), TypeError,
+     "objective=3 (int): must be a str, one of stress, activation"),
+    (lambda c: mskqp.solve(c, objective="maxmin"), ValueError,
+     "objective='maxmin': unknown objective 'maxmin'; known: stress, activation"),
+    (lambda c: mskqp.solve(c, objective="activation:0.5"), ValueError,
+     "objective='activation:0.5': objective 'activation:0.5': the exponent P"),
+    (lambda c: mskqp.solve(c, objective="stress:2"), ValueError, "takes no exponent"),
+    (lambda c: mskqp.prepare(c, objective=["stress"]), TypeError, "objective=['stress'] (list)"),
+    (lambda c: mskqp.solve(c, curves="hill"), ValueError,
+     "curves='hill' is not a curve set; choose 'silva2003', 'degroote2016' or 'thelen2003'"),
+    (lambda c: mskqp.solve(c, curves=2003), TypeError,
+     "curves=2003 (int): must be a str, one of 'silva2003'"),
+    (lambda c: mskqp.solve(c, passive="off"), TypeError, "passive='off': must be True or False"),
+    (lambda c: mskqp.solve(c, passive=0), TypeError, "passive=0 (int): must be True or False"),
+    (lambda c: mskqp.prepare(c, cos_alpha=None), TypeError,
+     "cos_alpha=None (NoneType): must be True or False"),
+    (lambda c: mskqp.solve(c, reserves=0), ValueError,
+     "reserves=0: must be a positive finite number (the reserves' optimal force, N·m)"),
+    (lambda c: mskqp.solve(c, reserves=float("inf")), ValueError, "reserves=inf: must be a "),
+    # recorded data
+    (lambda c: mskqp.load_case("case1", motion=3), TypeError,
+     "motion=3 (int): must be a motion file (.mot, .sto or .csv) (a str or a pathlib.Path)"),
+    (lambda c: mskqp.load_case("case1", motion=""), ValueError,
+     "motion='': an empty path; give a motion file"),
+    (lambda c: mskqp.load_case(c, loads=1.0), TypeError,
+     "loads=1.0 (float): must be an OpenSim ExternalLoads file (.xml)"),
+    (lambda c: mskqp.load_case("case1", lowpass="6"), TypeError,
+     "lowpass='6': must be a number (the low-pass cut-off, Hz) or None"),
+    (lambda c: mskqp.load_case("case1", lowpass=-6.0), ValueError,
+     "lowpass=-6.0: must be a positive finite number (the low-pass cut-off, Hz)"),
+    (lambda c: mskqp.load_case("case1", start="0"), TypeError,
+     "start='0': must be a number (the analysis window's start, s) or None"),
+    (lambda c: mskqp.load_case(c, end=True), TypeError, "end=True (bool): must be a number"),
+    (lambda c: mskqp.load_case("case1", end=float("inf")), ValueError,
+     "end=inf: must be a finite number (the analysis window's end, s)"),
+    (lambda c: mskqp.load_case("case1", processing="cubic"), ValueError,
+     "processing='cubic' is not a processing of recorded motions; choose 'spline', 'opensim' "
+     "or 'smoothing'"),
+    (lambda c: mskqp.load_case("case1", angles="degrees"), ValueError,
+     "angles='degrees' is not a unit of angles; choose 'deg' or 'rad'"),
+    (lambda c: mskqp.load_case("case1", angles=180), TypeError, "angles=180 (int): must be a str"),
+    # windows the grid cannot take (the model file's own are checked at their keys)
+    (lambda c: mskqp.load_case("case1", end=1.955), mskqp.ModelError,
+     "analysis window: 100 Hz does not divide the 1.955 s window into whole steps"),
+    (lambda c: mskqp.load_case(c, start=1e15, end=1e15 + 2), mskqp.ModelError,
+     "analysis window: at 1e+15 s, frames 0.01 s apart are too close to be told apart"),
 ]
 
 
@@ -735,6 +806,13 @@ def test_valid_arguments_of_every_kind_are_taken(tmp_path):
     assert result.ok and result.tolerances.eom == 1e-7
     folder = mskqp.write_report(result, tmp_path / "out")
     assert (folder / "summary.json").is_file()
+    case = mskqp.load_case("case1", start=0, end=1)  # ints are numbers
+    assert case.motion.times[0] == 0.0 and case.motion.times[-1] == 1.0
+    assert len(case.motion.times) == 101
+    for kwargs in ({"objective": "activation:3"},
+                   {"objective": "minmax"}, {"curves": "degroote2016", "passive": False,
+                                             "cos_alpha": False}, {"reserves": 10.0}):
+        assert mskqp.solve(case, **kwargs).ok, kwargs
 
 
 # -- property tests: names, numbers and nesting drawn at random ----------------------------
@@ -885,3 +963,78 @@ def test_drawn_nesting_is_one_line(tmp_path, capsys, value, where, new_key):
     lines[i] = f"{key} = {value}" if not new_key else f"{lines[i]}\n{key} = {value}"
     code, err, _ = _outcome(tmp_path, "\n".join(lines), capsys)
     assert code == 2, err  # nothing in a model file nests like this: one line, nothing written
+
+
+# -- B. a swap never loses both reports, even when the run that settles a kill is stopped ----
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX processes")
+def test_an_interrupt_at_every_step_of_the_run_after_a_kill_loses_neither_report(tmp_path,
+                                                                                 monkeypatch):
+    # a kill between the two renames of a swap (where renameat2 is missing) leaves the
+    # earlier report only set aside; the next run puts it back, then writes its own: an
+    # interrupt at any step of that run leaves one whole report in place or set aside
+    import shutil
+
+    from mskqp.report.folder import recover
+    from test_output_interrupts import (NEW, Steps, _interrupt, _mode, _references, hidden,
+                                        small_report, snapshot)
+
+    ref, old, new = _references(tmp_path)
+    out, dead = tmp_path / "out", tmp_path / "dead"
+    _mode(monkeypatch.setattr, "renames")
+    for k in range(1, 200):  # the first step at which a kill leaves no report in place
+        shutil.rmtree(out, ignore_errors=True)
+        shutil.copytree(ref, out, symlinks=True)
+        pid = os.fork()
+        if pid == 0:
+            try:
+                Steps(k, "after", lambda: os._exit(137)).install(
+                    lambda module, name, value: setattr(module, name, value))
+                small_report(out, *NEW)
+            finally:
+                os._exit(0)
+        os.waitpid(pid, 0)
+        if snapshot(out / "case1") is None:
+            break
+    else:
+        pytest.fail("no step of the swap leaves the report set aside")
+    shutil.copytree(out, dead, symlinks=True)
+    counter = Steps()
+    with monkeypatch.context() as m:
+        counter.install(m.setattr)
+        small_report(out, *NEW)
+    assert snapshot(out / "case1") == new and hidden(out) == []
+
+    def whole_somewhere() -> list:
+        state = snapshot(out / "case1")
+        aside = [snapshot(out / h) for h in hidden(out) if ".old-" in h]
+        return [s for s in [state, *aside] if s in (old, new)]
+
+    for j in range(1, counter.n + 1):
+        for when in ("before", "after"):
+            shutil.rmtree(out)
+            shutil.copytree(dead, out, symlinks=True)
+            with monkeypatch.context() as m:
+                Steps(j, when, _interrupt).install(m.setattr)
+                with pytest.raises(KeyboardInterrupt):
+                    small_report(out, *NEW)
+            assert whole_somewhere(), (j, when)  # never both lost
+            recover(out, "case1")
+            assert snapshot(out / "case1") in (old, new), (j, when)
+            small_report(out, *NEW)
+            assert snapshot(out / "case1") == new and hidden(out) == [], (j, when)
+
+
+@pytest.mark.parametrize("options, expected", [
+    (("--end", "1.955"), "analysis window: 100 Hz does not divide the 1.955 s window"),
+    (("--start", "0.25", "--end", "0.2575"), "does not divide the 0.0075 s window"),
+    (("--start", "1e15", "--end", "1000000000000002"), "too close to be told apart"),
+    (("--start=-2e9", "--end=-1999999999.99"), "too close to be told apart"),
+])
+def test_a_window_from_the_command_line_is_checked_as_the_model_files(tmp_path, capsys,
+                                                                       options, expected):
+    out = tmp_path / "out"
+    assert main(["run", "case1", "--out", str(out), "-q", *options]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("mskqp: error: "), err
+    assert expected in err, err
+    assert not out.exists()

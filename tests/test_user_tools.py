@@ -73,7 +73,8 @@ def test_figures_hold_the_data_with_one_colour_per_mtu():
     fig = forces_figure(r)
     axes = [ax for ax in fig.axes if ax.lines]
     assert [ax.get_ylabel() for ax in axes] == ["activation a [-]", "MTU force F_MT [N]",
-                                                 "CE force F_CE [N]", "PE force F_PE [N]"]
+                                                 "CE force F_CE [N]",
+                                                 "PE force F_PE [N] (log above 0.01)"]
     for ax, data in zip(axes, (r.a, r.F_mt, r.F_ce, r.F_pe)):
         assert [ln.get_label() for ln in ax.lines] == r.mtu_names
         for i, line in enumerate(ax.lines):
@@ -82,7 +83,7 @@ def test_figures_hold_the_data_with_one_colour_per_mtu():
     colours = [[ln.get_color() for ln in ax.lines] for ax in axes]
     assert all(c == colours[0] for c in colours) and len(set(map(str, colours[0]))) == 5
     kin = [ax for ax in kinematics_figure(r).axes if ax.lines]
-    assert len(kin) == 5 and kin[2].get_ylabel() == "pennation angle α [°]"
+    assert len(kin) == 6 and kin[2].get_ylabel() == "pennation angle α [°]"
     assert np.allclose(kin[2].lines[4].get_ydata(), np.degrees(r.muscles.alpha[:, 4]))
     one = forces_figure(r, mtus=["E12"])
     assert [ln.get_label() for ln in one.axes[0].lines] == ["E12"]
@@ -131,7 +132,7 @@ def test_run_summary_table_quiet_and_json(tmp_path, capsys):
     assert main(["run", "case5", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     r = solved("case5")
-    assert "case5: 201 frames, 0 failed" in out and "max residuals: EOM" in out
+    assert "case5: 201 frames, 0 failed" in out and "largest, reported answer" in out
     # the table's E12 row: its peak activation (4 decimals) and when it occurs (0.01 s)
     i = r.mtu_names.index("E12")
     k = int(np.argmax(r.a[:, i]))
@@ -233,15 +234,21 @@ def test_show_reads_a_model_file(capsys):
     assert "theta_J1: J1.axis2, sine: 0° - 30°·sin(2πt/2 s)" in out
 
 
-def test_plot_show_without_a_display_is_a_one_line_error(reports, monkeypatch, capsys):
+def test_plot_show_without_a_display_writes_the_figures_then_says_so(reports, monkeypatch,
+                                                                      capsys, tmp_path):
     pytest.importorskip("matplotlib", reason="figures need the [plot] extra")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     import matplotlib
 
     monkeypatch.setitem(matplotlib.rcParams, "backend", "Agg")
-    assert main(["plot", str(reports / "case5"), "--show"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--show needs a display" in err
+    target = tmp_path / "fig.png"
+    assert main(["plot", str(reports / "case5"), "--show", "--out", str(target)]) == 0
+    out, err = capsys.readouterr()
+    assert _png_size(target)[0] > 600 and _png_size(tmp_path / "fig-kinematics.png")[0] > 600
+    assert f"wrote {target}" in out
+    err = err.strip()
+    assert len(err.splitlines()) == 1 and "--show: matplotlib's backend 'agg' draws no window" \
+        in err.replace("Agg", "agg") and "the figures are written" in err
 
 
 def test_plot_of_failed_frames_leaves_them_blank(tmp_path, capsys):

@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import MskqpError
+from ..model.objective import NAMES as OBJECTIVE_NAMES
 from ..problem.static_optimization import FORMS
 from . import progress
 
@@ -73,7 +74,8 @@ def _progress(total: int, unit: str, args: argparse.Namespace) -> Iterator[Calla
 def register_solvers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solvers", help="compare QP backends on the cases (default mode)",
-        description="Solve every case × solver × path × profile × form, judge every frame, "
+        description="Solve every case × solver × path × profile × form × objective, judge "
+                    "every frame, "
                     "write OUT/results.csv, OUT/frames/, OUT/report.md and the plots. "
                     "Resumable: runs already in OUT/results.csv are kept and skipped.")
     _cases_option(p)
@@ -83,8 +85,15 @@ def register_solvers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--profiles", nargs="+", metavar="PROFILE",
                    help="default, low, mid, high, tight (default: all)")
     p.add_argument("--forms", nargs="+", metavar="FORM", help=f"{', '.join(FORMS)} (default: both)")
+    p.add_argument("--objectives", nargs="+", metavar="OBJECTIVE",
+                   help=f"{OBJECTIVE_NAMES} (default: stress); each runs on the backends that "
+                        "can take it")
     p.add_argument("--repeat", type=int, default=1,
                    help="passes through each sequence; times are per-frame medians (default 1)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"only profile {QUICK[0][0]} and the {QUICK[1][0]} form (unless "
+                        "--profiles or --forms say otherwise): about a minute instead of the "
+                        "full comparison's quarter of an hour")
     _output_options(p, "results")
     p.set_defaults(func=run_solvers)
 
@@ -94,16 +103,34 @@ def run_solvers(args: argparse.Namespace) -> int:
     from ..bench.report import write_report
 
     _needs("matplotlib")
-    configs = expand(_names(args.cases), _names(args.solvers), _names(args.profiles),
-                     _names(args.forms))
+    profiles, forms = _names(args.profiles), _names(args.forms)
+    if args.quick:
+        profiles, forms = profiles or list(QUICK[0]), forms or list(QUICK[1])
+    configs = expand(_names(args.cases), _names(args.solvers), profiles, forms,
+                     _names(args.objectives))
     with _progress(len(configs), "run", args) as step:
         store = run_bench(args.out, configs, args.repeat, lambda config: step(config.key),
                           command=_command())
     report = write_report(args.out, args.readme)
-    rows = store.rows()
-    failed = sum(r["failed_frames"] > 0 for r in rows)
-    print(f"{len(rows)} runs in {store.results_path} ({failed} with failed frames) -> {report}")
+    print(outcome(store.rows(), store.results_path, report))
     return 0
+
+
+QUICK = (("high",), ("reduced",))  # --quick: these profiles and forms
+
+
+def outcome(rows: list[dict], results: Path, report: Path) -> str:
+    """The closing lines of a comparison: what was run, and what failed frames mean here."""
+    failed = sum(r["failed_frames"] > 0 for r in rows)
+    frames = sum(int(r["frames"]) for r in rows)
+    bad = sum(int(r["failed_frames"]) for r in rows)
+    text = f"{len(rows)} runs ({frames} frames) in {results} -> {report}"
+    if failed:
+        text += (f"\n{failed} of the runs have frames the judging failed ({bad} frames in all): "
+                 "a solver's answer outside its profile's tolerance; "
+                 "that is what the comparison measures, not an error of the bench (see "
+                 "'Failed frames' in the report)")
+    return text
 
 
 def register_peers(sub: argparse._SubParsersAction) -> None:
@@ -222,9 +249,15 @@ def run_report(args: argparse.Namespace) -> int:
     from ..bench.scaling_report import write_scaling_report
 
     _needs("matplotlib")
-    writers = {"times.csv": write_peers_report, "scaling.csv": write_scaling_report,
-               "results.csv": write_report}
-    writer = next((w for name, w in writers.items() if (args.dir / name).exists()), write_report)
+    writers = {"times.csv": (write_peers_report, "peers"),
+               "scaling.csv": (write_scaling_report, "scaling"),
+               "results.csv": (write_report, "solvers")}
+    writer = next((w for name, (w, _) in writers.items() if (args.dir / name).exists()), None)
+    if writer is None:
+        raise MskqpError(f"{args.dir}: no mskqp bench data here: none of "
+                         + ", ".join(f"{name} (mskqp bench {mode})"
+                                     for name, (_, mode) in writers.items())
+                         + "; give the --out folder of a bench run")
     try:
         print(writer(args.dir, args.readme))
     except ValueError as exc:

@@ -14,23 +14,24 @@ import re
 import stat
 import tomllib
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
 from ..curves import CURVE_SETS
 from ..errors import ModelError
+from ..io.tables import AngleUnit
 from ..motion.laws import Constant, HalfSine, Law, Sine
+from ..motion.loads import TabulatedLoad, table_load
+from ..motion.processing import METHODS
 from .joint_types import JOINT_TYPES
+from .recorded import MAX_FRAMES, Inputs, drive
+from .objective import DEFAULT_OBJECTIVE, parse_objective
 from .schema import (
-    CASE_FILE_SUFFIX,
-    GRID_TOLERANCE,
     GROUND,
     MTU,
-    MTU_FILE_SUFFIX,
-    NAME_MAX,
     RESERVED_MTU_NAMES,
     Analysis,
     Body,
@@ -44,8 +45,6 @@ from .schema import (
 )
 
 _MISSING = object()
-MAX_FRAMES = 1_000_000
-TIME_RESOLUTION = 1e-8  # the smallest frame step, relative to the magnitude of the times
 # A model file is a few kB of text; reading stops here, so that a device or a runaway file
 # (``/dev/zero``, a log written into) cannot fill the memory.
 MAX_FILE_BYTES = 64 * 2**20
@@ -168,12 +167,18 @@ _TOP = {
     "gravity": _Key("vec3", default=(0.0, 0.0, -9.81)),
     "specific_tension": _Key("number", default=0.6e6),
     "analysis": _Key("table", default={}),
+    "motion": _Key("table"),
     "bodies": _Key("table-list", required=True),
     "joints": _Key("table-list", required=True),
     "drivers": _Key("table-list", default=[]),
     "forces": _Key("table-list", default=[]),
     "mtus": _Key("table-list", default=[]),
+    "objective": _Key("string", default=DEFAULT_OBJECTIVE),
+    "curves": _Key("string", default="silva2003"),
+    "weights": _Key("string"),
 }
+# the weights a model file may name for all its MTUs at once (``weights = "volume"``)
+WEIGHT_RULES = {"volume": lambda m: m.F0 * m.l0}  # F0·l0, N·m: volume-weighted criteria
 _ANALYSIS = {
     "t_start": _Key("number", default=0.0),
     "t_end": _Key("number", default=2.0),
@@ -218,6 +223,24 @@ _FORCE = {
     "point": _Key("vec3", required=True),
     "vector": _Key("vec3", required=True),
 }
+# a force read from a table: the prefixes of its columns, and the frames they are in
+_TABLE_FORCE = {
+    "name": _Key("string", required=True),
+    "body": _Key("string", required=True),
+    "file": _Key("string", required=True),
+    "force_identifier": _Key("string"),
+    "point_identifier": _Key("string"),
+    "torque_identifier": _Key("string"),
+    "force_expressed_in": _Key("string", default=GROUND),
+    "point_expressed_in": _Key("string", default=GROUND),
+}
+_MOTION = {
+    "file": _Key("string", required=True),
+    "lowpass": _Key("number"),
+    "processing": _Key("string"),
+    "angles": _Key("string"),
+}
+ANGLE_UNITS: tuple[AngleUnit, ...] = get_args(AngleUnit)
 _MTU = {
     "name": _Key("string", required=True),
     "F0": _Key("number", required=True),
@@ -226,7 +249,8 @@ _MTU = {
     "l_s": _Key("number"),
     "alpha0_deg": _Key("number", required=True),
     "v0": _Key("number"),
-    "curves": _Key("string", default="silva2003"),
+    "curves": _Key("string"),
+    "weight": _Key("number"),
     "points": _Key("table-list", required=True),
 }
 _POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=True)}
@@ -235,8 +259,9 @@ _POINT = {"body": _Key("string", required=True), "local": _Key("vec3", required=
 LAWS = {"sine": Sine, "half_sine": HalfSine, "constant": Constant}
 
 
-def load_case_file(path: str | Path) -> Case:
-    """Read the case file at ``path``; raise :class:`ModelError` for any mistake."""
+def load_case_file(path: str | Path, inputs: Inputs | None = None) -> Case:
+    """Read the case file at ``path``, driven by recorded ``inputs`` over its own
+    ``[motion]`` (:func:`~.recorded.drive`); raise :class:`ModelError` for any mistake."""
     path = Path(path)
     source = str(path)
     text = _read_text(path, source)
@@ -253,7 +278,7 @@ def load_case_file(path: str | Path) -> Case:
         raise ModelError(source, f"line {line}" if line else "", "malformed TOML: a number "
                          "with thousands of digits; model files hold float64 numbers (up to "
                          "about ±1.8e308)") from None
-    return parse_case(data, source=source, default_name=path.stem, path=path)
+    return parse_case(data, source=source, default_name=path.stem, path=path, inputs=inputs)
 
 
 def _read_text(path: Path, source: str) -> str:
@@ -288,9 +313,10 @@ def _read_text(path: Path, source: str) -> str:
 
 def parse_case(
     data: dict[str, Any], source: str = "<model>", default_name: str = "model",
-    path: Path | None = None,
+    path: Path | None = None, inputs: Inputs | None = None,
 ) -> Case:
-    """Validate an already-parsed TOML document into a :class:`Case`."""
+    """Validate an already-parsed TOML document into a :class:`Case`; files it names
+    (``[motion]``, tables of ``[[forces]]``) are relative to ``path``'s folder."""
     top = _Reader(source, "", data, _TOP)
     a = _Reader(source, "analysis", top.get("analysis"), _ANALYSIS)
     analysis = Analysis(a.get("t_start"), a.get("t_end"), a.get("rate"))
@@ -321,16 +347,30 @@ def parse_case(
             raise ModelError(source, f"drivers.{drivers[i].name}",
                              f"coordinate {key[1]} of joint '{key[0]}' is driven twice")
 
-    forces = tuple(_force(source, i, t, names) for i, t in enumerate(top.get("forces")))
-    _unique(source, "forces", [f.name for f in forces])
-    mtus = tuple(_mtu(source, i, t, names) for i, t in enumerate(top.get("mtus")))
+    folder = path.parent if path is not None else Path()
+    entries = [_force(source, i, t, names, folder) for i, t in enumerate(top.get("forces"))]
+    _unique(source, "forces", [f.name for f in entries])
+    forces = tuple(f for f in entries if isinstance(f, PointForce))
+    table_loads = tuple(f for f in entries if isinstance(f, TabulatedLoad))
+    objective = top.get("objective")
+    try:
+        parse_objective(objective)
+    except ValueError as exc:
+        top.fail("objective", str(exc))
+    curves = _curve_set(top, top.get("curves"))
+    weights = top.get("weights")
+    if weights is not None and weights not in WEIGHT_RULES:
+        top.fail("weights", f"unknown weights '{weights}'; available: {', '.join(WEIGHT_RULES)} "
+                 "(or a weight key on each MTU)")
+    mtus = tuple(_mtu(source, i, t, names, curves, weights)
+                 for i, t in enumerate(top.get("mtus")))
     if not mtus:
         top.fail("mtus", "at least one MTU is needed: static optimization shares the joint "
                  "moments among muscles")
     _unique(source, "mtus", [m.name for m in mtus])
-    _file_names(source, "mtus", [m.name for m in mtus], RESERVED_MTU_NAMES, MTU_FILE_SUFFIX)
+    _file_names(source, "mtus", [m.name for m in mtus], RESERVED_MTU_NAMES)
     name = top.get("name") or default_name
-    _file_names(source, "name", [name], (), CASE_FILE_SUFFIX,
+    _file_names(source, "name", [name], (),
                 note="" if "name" in data else " (the case is named after its file: give it "
                                                "a name = \"...\")")
 
@@ -345,8 +385,36 @@ def parse_case(
         gravity=top.get("gravity"),
         specific_tension=sigma,
         source=path,
+        objective=objective,
     )
-    return Case(model, Motion(tuple(law for _, law in prescribed), analysis))
+    own = _motion(source, top.get("motion"), folder)
+    case = Case(model, Motion(tuple(law for _, law in prescribed), analysis))
+    return drive(case, inputs.over(own) if inputs else own, frozenset(a.table), table_loads)
+
+
+def _motion(source: str, table: dict[str, Any] | None, folder: Path) -> Inputs:
+    """The recorded motion a model file's ``[motion]`` table names (empty without one)."""
+    if table is None:
+        return Inputs()
+    r = _Reader(source, "motion", table, _MOTION)
+    lowpass = r.get("lowpass")
+    if lowpass is not None and lowpass <= 0:
+        r.fail("lowpass", f"the cut-off must be a frequency above 0 Hz, got {lowpass:g}")
+    processing, angles = r.get("processing"), r.get("angles")
+    if processing is not None and processing not in METHODS:
+        r.fail("processing", f"unknown processing '{processing}'; choose one of "
+               f"{', '.join(METHODS)}")
+    if angles is not None and angles not in ANGLE_UNITS:
+        r.fail("angles", f"'{angles}': say deg or rad")
+    return Inputs(motion=_data_file(r, "file", folder), lowpass=lowpass,
+                  processing=processing, angles=angles)
+
+
+def _data_file(r: _Reader, key: str, folder: Path) -> Path:
+    path = folder / r.get(key)
+    if not path.is_file():
+        r.fail(key, f"'{r.get(key)}' not found (looked in {path.parent.resolve()})")
+    return path
 
 
 def _check_grid(a: _Reader, analysis: Analysis) -> None:
@@ -356,25 +424,9 @@ def _check_grid(a: _Reader, analysis: Analysis) -> None:
     if not steps <= MAX_FRAMES:
         a.fail("rate", f"gives {steps:.3g} frames over [t_start, t_end]; at most {MAX_FRAMES} "
                "per run: lower the rate or shorten the time window")
-    # Time stamps are float64 (written with 15 significant digits): far from t = 0 their
-    # rounding (2.2e-16 of their magnitude) must stay far below the grid's tolerance of a
-    # step, else the window holds no whole number of steps and the frames are not evenly
-    # spaced, or print as one another.
-    key, magnitude = max((("t_start", abs(analysis.t_start)), ("t_end", abs(analysis.t_end))),
-                         key=lambda kv: kv[1])
-    step = 1.0 / analysis.rate
-    if step < TIME_RESOLUTION * magnitude:
-        a.fail(key, f"at {magnitude:g} s, frames {step:g} s apart are too close to be told "
-               f"apart in float64 times (a step must be at least {TIME_RESOLUTION:g} of the "
-               f"times' magnitude, here {TIME_RESOLUTION * magnitude:g} s); shift the window "
-               "towards t = 0 or lower the rate")
-    whole = round(steps)
-    if abs(steps - whole) > GRID_TOLERANCE:
-        window, n = analysis.t_end - analysis.t_start, max(whole, 1)
-        a.fail("rate", f"{analysis.rate:g} Hz does not divide the {window:g} s window into "
-               f"whole steps ((t_end - t_start)·rate = {steps:.6g}): t_end would not be a "
-               f"frame; use rate = {n / window:.10g} Hz ({n} step{'s' * (n > 1)}) or t_end = "
-               f"{analysis.t_start + n / analysis.rate:.10g} s")
+    fault = analysis.fault()
+    if fault:
+        a.fail(*fault)
 
 
 def _where(section: str, index: int, table: Any) -> str:
@@ -400,6 +452,17 @@ def _described(ch: str) -> str:
         ch, f"'{ch}'" if ch.isprintable() and not ch.isspace() else f"'{ch!r}'"[1:-1])
 
 
+def check_names(model: Model) -> None:
+    """The names of ``model`` (one built in code, say) as the loader checks a file's: every
+    one becomes an OpenSim name and a column label, MTU and case names file names too."""
+    source = str(model.source or model.name)
+    for section, names in (("bodies", model.bodies), ("joints", model.joints),
+                           ("drivers", model.drivers), ("mtus", model.mtus)):
+        for item in names:
+            _plain_name(source, f"{section}.{item.name}", item.name, file_name=section == "mtus")
+    _plain_name(source, "name", model.name, file_name=True)
+
+
 def _plain_name(source: str, key: str, name: str, file_name: bool = False,
                 note: str = "") -> None:
     """A name mskqp writes into OpenSim models, column labels and (``file_name``) file names
@@ -419,20 +482,14 @@ def _plain_name(source: str, key: str, name: str, file_name: bool = False,
 
 
 def _file_names(source: str, section: str, names: list[str], reserved: tuple[str, ...],
-                suffix: str, note: str = "") -> None:
-    """Names that become file or folder names of the data report: plain, short enough for
-    the longest report file they name (``<name><suffix>``), and distinct on
-    case-insensitive file systems."""
+                note: str = "") -> None:
+    """Names that become file or folder names of the data report: plain, not reserved, and
+    distinct on case-insensitive file systems (their lengths are checked against the output
+    folder's file system before solving: :func:`mskqp.report.folder.check_report_names`)."""
     seen: dict[str, str] = {}
     for name in names:
         key = section if section == "name" else f"{section}.{name}"
         _plain_name(source, key, name, file_name=True, note=note)
-        size = len(f"{name}{suffix}".encode())
-        if size > NAME_MAX:
-            raise ModelError(source, key, f"'{name[:16]}…' is too long{note}: the report file "
-                             f"'<name>{suffix}' would be {size} bytes, past the {NAME_MAX}-byte "
-                             f"limit of file names; use at most "
-                             f"{NAME_MAX - len(suffix.encode())} bytes (UTF-8)")
         if name.lower() in reserved:
             raise ModelError(source, key, f"'{name}' is reserved (the data report has a file "
                              f"of that name); reserved: {', '.join(reserved)}")
@@ -536,13 +593,40 @@ def _driver(source: str, index: int, table: Any,
                              offset=offset, phase=math.radians(r.get("phase_deg")))
 
 
-def _force(source: str, index: int, table: Any, bodies: set[str]) -> PointForce:
+def _force(source: str, index: int, table: Any, bodies: set[str],
+           folder: Path) -> PointForce | TabulatedLoad:
+    if isinstance(table, dict) and "file" in table:
+        return _table_force(source, index, table, bodies, folder)
     r = _Reader(source, _where("forces", index, table), table, _FORCE)
     return PointForce(r.get("name"), _body_ref(r, "body", bodies, allow_ground=False),
                       r.get("point"), r.get("vector"))
 
 
-def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
+def _table_force(source: str, index: int, table: dict[str, Any], bodies: set[str],
+                 folder: Path) -> TabulatedLoad:
+    r = _Reader(source, _where("forces", index, table), table, _TABLE_FORCE)
+    body = _body_ref(r, "body", bodies, allow_ground=False)
+    frames = [_body_ref(r, key, bodies) for key in ("force_expressed_in", "point_expressed_in")]
+    ids = {part: r.get(f"{part}_identifier") for part in ("force", "point", "torque")}
+    if ids["force"] is None and ids["torque"] is None:
+        r.fail("force_identifier", "give force_identifier, torque_identifier or both: the "
+               "prefixes of the three columns (x, y, z) of the force (N) and torque (N·m)")
+    if ids["point"] is not None and ids["force"] is None:
+        r.fail("point_identifier", "a point is given for no force")
+    return table_load(_data_file(r, "file", folder), r.get("name"), body,
+                      {part: prefix for part, prefix in ids.items() if prefix is not None},
+                      *frames)
+
+
+def _curve_set(r: _Reader, name: str) -> str:
+    """``name`` if it is a curve set's, else the table's ``curves`` key fails."""
+    if name not in CURVE_SETS:
+        r.fail("curves", f"unknown curve set '{name}'; available: {', '.join(CURVE_SETS)}")
+    return name
+
+
+def _mtu(source: str, index: int, table: Any, bodies: set[str], default_curves: str,
+         weights: str | None) -> MTU:
     r = _Reader(source, _where("mtus", index, table), table, _MTU)
     F0 = r.get("F0")
     if F0 <= 0:
@@ -569,9 +653,13 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
         v0 = 10.0 * l0
     elif v0 <= 0:
         r.fail("v0", "must be positive (m/s)")
-    curves = r.get("curves")
-    if curves not in CURVE_SETS:
-        r.fail("curves", f"unknown curve set '{curves}'; available: {', '.join(CURVE_SETS)}")
+    curves = _curve_set(r, r.get("curves") or default_curves)
+    weight = r.get("weight")
+    if weight is not None and weights is not None:
+        r.fail("weight", f"the model gives weights = \"{weights}\" for every MTU: "
+               "give either that or a weight on each MTU")
+    if weight is not None and weight <= 0:
+        r.fail("weight", f"must be positive, got {weight}")
     raw_points = r.get("points")
     if len(raw_points) < 2:
         r.fail("points", "an MTU needs at least an origin and an insertion")
@@ -585,5 +673,8 @@ def _mtu(source: str, index: int, table: Any, bodies: set[str]) -> MTU:
         if a.body == b.body and np.allclose(a.local, b.local, rtol=0, atol=1e-12):
             r.fail(f"points[{k}]", f"coincides with points[{k - 1}] on body '{a.body}': "
                    "consecutive path points must differ")
-    return MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
-               float(v0), tuple(points), curves)
+    mtu = MTU(r.get("name"), F0, float(l0), float(l_s), math.radians(alpha0_deg),
+              float(v0), tuple(points), curves)
+    if weights is not None:
+        return replace(mtu, weight=float(WEIGHT_RULES[weights](mtu)))
+    return mtu if weight is None else replace(mtu, weight=float(weight))

@@ -15,18 +15,16 @@ from pathlib import Path
 import numpy as np
 
 from ..motion.laws import Law
+from ..motion.loads import TabulatedLoad
+from ..motion.table import Recording, TimeStamps
+from .objective import DEFAULT_OBJECTIVE
 
 GROUND = "ground"
 
 Vec3 = tuple[float, float, float]
 
 # MTU names become <name>.txt in the data report: these stems are the report's own files.
-RESERVED_MTU_NAMES = ("optimization", "reserves")
-# The longest file names the data report derives from an MTU's and from the case's name
-# (mskqp.report), and the limit of a file name on the usual file systems, in bytes.
-MTU_FILE_SUFFIX = ".txt"
-CASE_FILE_SUFFIX = "_StaticOptimization_activation.sto"
-NAME_MAX = 255
+RESERVED_MTU_NAMES = ("optimization", "reserves", "reactions", "joint_moments", "moment_arms")
 
 
 @dataclass(frozen=True)
@@ -113,7 +111,8 @@ class MTU:
     ``F0``: peak isometric force, N. ``l0``: optimal fibre length, m. ``l_s``:
     tendon slack length, m. ``alpha0``: pennation angle at optimal fibre length,
     rad. ``v0``: maximum contraction velocity, m/s. ``points``: origin, via points,
-    insertion, in order. ``curves``: name of the curve set.
+    insertion, in order. ``curves``: name of the curve set. ``weight`` (> 0): the factor
+    of the MTU's term in the objective.
     """
 
     name: str
@@ -124,10 +123,12 @@ class MTU:
     v0: float
     points: tuple[PathPoint, ...]
     curves: str = "silva2003"
+    weight: float = 1.0
 
 
 # A frame within this fraction of a step past t_end is the frame at t_end (rounding).
 GRID_TOLERANCE = 1e-6
+TIME_RESOLUTION = 1e-8  # the smallest frame step, relative to the magnitude of the times
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,31 @@ class Analysis:
         n = math.floor(self.steps + GRID_TOLERANCE) + 1
         return self.t_start + np.arange(n) / self.rate
 
+    def fault(self, whole: bool = True) -> tuple[str, str] | None:
+        """What is wrong with the grid, as (key, message), or None: its time stamps must be
+        told apart and (``whole``) t_end must be a frame."""
+        # Time stamps are float64 (written with 15 significant digits): far from t = 0 their
+        # rounding (2.2e-16 of their magnitude) must stay far below the grid's tolerance of
+        # a step, else the window holds no whole number of steps and the frames are not
+        # evenly spaced, or print as one another.
+        key, magnitude = max((("t_start", abs(self.t_start)), ("t_end", abs(self.t_end))),
+                             key=lambda kv: kv[1])
+        step = 1.0 / self.rate
+        if step < TIME_RESOLUTION * magnitude:
+            return key, (f"at {magnitude:g} s, frames {step:g} s apart are too close to be told "
+                         f"apart in float64 times (a step must be at least {TIME_RESOLUTION:g} "
+                         f"of the times' magnitude, here {TIME_RESOLUTION * magnitude:g} s); "
+                         "shift the window towards t = 0 or lower the rate")
+        steps = self.steps
+        n = max(round(steps), 1)
+        if whole and abs(steps - round(steps)) > GRID_TOLERANCE:
+            window, end = self.t_end - self.t_start, self.t_start + n / self.rate
+            return "rate", (f"{self.rate:g} Hz does not divide the {window:g} s window into "
+                            f"whole steps ((t_end - t_start)·rate = {steps:.6g}): t_end would "
+                            f"not be a frame; use rate = {n / window:.10g} Hz ({n} "
+                            f"step{'s' * (n > 1)}) or t_end = {end:.10g} s")
+        return None
+
 
 class _HashedOnce:
     """A frozen dataclass whose hash is computed once: a model or motion keys the caches of
@@ -172,7 +198,8 @@ class Model(_HashedOnce):
     prescribe, external forces and MTUs.
 
     ``specific_tension``: σ in Pa; PCSA = F0/σ (m²) in the stress objective.
-    ``source``: the model file, None for a model built in code.
+    ``source``: the model file, None for a model built in code. ``objective``: the
+    name of what static optimization minimises (:mod:`.objective`).
     """
 
     name: str
@@ -185,6 +212,7 @@ class Model(_HashedOnce):
     gravity: Vec3 = (0.0, 0.0, -9.81)
     specific_tension: float = 0.6e6
     source: Path | None = None
+    objective: str = DEFAULT_OBJECTIVE
 
     __hash__ = _HashedOnce.__hash__
 
@@ -198,10 +226,14 @@ class Model(_HashedOnce):
 @dataclass(frozen=True, eq=True)
 class Motion(_HashedOnce):
     """How the model moves: one law per driver (in the model's driver order) and the
-    grid of the report, ``analysis``."""
+    grid of the report, ``analysis`` (a recorded motion's own time stamps when the model
+    gives no rate). ``recording``: where recorded driver laws come from, if any;
+    ``loads``: forces and torques recorded over time (:mod:`mskqp.motion.loads`)."""
 
     laws: tuple[Law, ...]
-    analysis: Analysis = Analysis()
+    analysis: Analysis | TimeStamps = Analysis()
+    recording: Recording | None = None
+    loads: tuple[TabulatedLoad, ...] = ()
 
     __hash__ = _HashedOnce.__hash__
 
@@ -228,3 +260,19 @@ class Case(_HashedOnce):
     def law(self, driver: int) -> Law:
         """The motion law of the model's driver number ``driver``."""
         return self.motion.laws[driver]
+
+    def __repr__(self) -> str:
+        m, grid = self.model, self.motion.analysis
+
+        def named(items, what: str, detail=lambda item: "") -> str:
+            return f"{len(items)} {what} ({', '.join(i.name + detail(i) for i in items)})"
+
+        source = f" from {m.source}" if m.source else ""
+        return (f"<mskqp.Case {self.name}{source}: "
+                + "; ".join((named(m.bodies, "bodies"),
+                             named(m.joints, "joints",
+                                   lambda j: f" {j.type} {j.body1}-{j.body2}"),
+                             named(m.drivers, "drivers", lambda d: f" on {d.joint}"),
+                             named(m.mtus, "MTUs")))
+                + f"; {len(self.motion.times)} frames, t = {grid.t_start:g} to {grid.t_end:g} s "
+                  f"at {grid.rate:g} Hz>")

@@ -7,6 +7,9 @@ and settings, certification, then the column names with units), one row per fram
 ``<dir>/<case>/<case>_StaticOptimization_{activation,force}.sto``, ``<case>_coordinates.mot``:
 the same results as OpenSim storage files (:mod:`.storage`).
 ``<dir>/<case>/reserves.txt``: with reserves, their moments per frame (N·m).
+``<dir>/<case>/reactions.txt``, ``joint_moments.txt``, ``moment_arms.txt``: joint
+reactions, net joint moments and moment arms per frame (:mod:`.loads`), and the
+reactions as ``<case>_JointReaction_ReactionLoads.sto``.
 
 Determinism: ``optimization.txt`` is the run record, the one file that holds what
 was measured while solving: wall times, and the residuals of each backend's own
@@ -28,9 +31,12 @@ import numpy as np
 from ..io.version import __version__
 from .storage import storage_names, write_result_storage
 from ..io.files import atomic_write
-from .folder import SUMMARY, staged
+from ..model.loader import check_names
+from .folder import SUMMARY, check_report_names, staged
+from .loads import TABLES
 
 if TYPE_CHECKING:
+    from ..model.schema import Case
     from ..pipeline.result import Result
 
 MTU_COLUMNS = (
@@ -76,6 +82,7 @@ def provenance(result: "Result") -> list[str]:
     return [header_line(line) for line in [
         f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
         f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
+        *recorded_data(case),
         f"solver: {result.spec} ({result.solver_version()}); options: "
         + (json.dumps(result.options, sort_keys=True) if result.options else "solver defaults"),
         f"fallback: {', '.join(result.fallback) or 'none'}; time limit per call: "
@@ -85,12 +92,59 @@ def provenance(result: "Result") -> list[str]:
         + (" (held at 0: reserves)" if result.problem.nr and result.problem.lambda_star == "bound"
            else "") + "; reported: "
         + _answer(result) + "; reserves: "
-        + (f"weight {result.problem.reserves.weight:g} /(N*m)^2 on "
-           f"{', '.join(result.reserve_names)}" if result.problem.nr else "none"),
+        + (f"optimal force {result.problem.reserves.tau_opt:g} N*m on "
+           f"{', '.join(result.reserve_names)}" if result.problem.nr else "none")
+        + "".join(f"; {key}: {value}" for key, value in settings(result).items()),
         f"certified frames: {ok} of {len(result.t)}; tolerances: "
         + ", ".join(f"{k} {v:g}" for k, v in vars(result.tolerances).items())
         + ("" if result.ok else "; FAILED frames have nan in activation-dependent columns"),
     ]]
+
+
+def recorded_data(case: "Case") -> list[str]:
+    """Header lines naming the recorded motion and loads of ``case``, with their rows, time
+    ranges and processing (none for a case of analytic laws only)."""
+    motion = case.motion
+    lines = [motion.recording.text()] if motion.recording else []
+    if motion.recording or motion.loads:
+        lines.append(f"analysis grid: {len(motion.times)} frames, t = {motion.times[0]:.9g} "
+                     f"to {motion.times[-1]:.9g} s")
+    return lines + [load.text() for load in motion.loads]
+
+
+def recorded_summary(case: "Case") -> dict[str, Any]:
+    """``motion`` and ``loads`` of the summary document, when the case has them."""
+    rec, loads = case.motion.recording, case.motion.loads
+    out: dict[str, Any] = {}
+    if rec:
+        out["motion"] = {"file": str(rec.source), "rows": rec.rows, "start_s": rec.start,
+                         "end_s": rec.end, "processing": rec.processing,
+                         "drivers": list(rec.drivers), "ignored_columns": list(rec.ignored)}
+    if loads:
+        out["loads"] = [{"name": x.name, "body": x.body, "file": str(x.source),
+                         "loads_file": str(x.loads_file) if x.loads_file else None,
+                         "rows": int(x.time.shape[0]), "start_s": x.start, "end_s": x.end}
+                        for x in loads]
+    return out
+
+
+def settings(result: "Result") -> dict[str, str]:
+    """The objective and muscle settings of the run that differ from the defaults (stress,
+    unit weights, silva2003 curves, passive force on, cos α on), as text: the header and
+    ``summary.json`` name them only then."""
+    so, mtus = result.problem, result.case.model.mtus
+    out = {}
+    if so.objective.name != "stress":
+        out["objective"] = so.objective.name
+    if any(m.weight != 1.0 for m in mtus):
+        out["weights"] = ", ".join(f"{m.name} {m.weight:g}" for m in mtus)
+    if any(m.curves != "silva2003" for m in mtus):
+        out["curves"] = ", ".join(f"{m.name} {m.curves}" for m in mtus)
+    if not so.muscles.passive:
+        out["passive force"] = "off"
+    if not so.muscles.projected:
+        out["cos alpha"] = "off (fibre force along the path)"
+    return out
 
 
 def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
@@ -177,6 +231,7 @@ def summary(result: "Result") -> dict[str, Any]:
         "case": result.case.name,
         "description": result.case.model.description,
         "model_file": str(result.case.model.source) if result.case.model.source else None,
+        **recorded_summary(result.case),
         "frames": len(result.t),
         "certified_frames": int(result.certified.sum()),
         "ok": result.ok,
@@ -198,15 +253,16 @@ def summary(result: "Result") -> dict[str, Any]:
                    "frames_after_rejection": sum(1 for m in result.metrics
                                                  if m.rejected and m.check.ok)},
         "reserves": None if not result.problem.nr else {
-            "weight_per_Nm2": result.problem.reserves.weight,
+            "optimal_force_Nm": result.problem.reserves.tau_opt,
             "coordinates": flags,
             "non_negligible": any(f["non_negligible"] for f in flags.values()),
         },
+        **({"settings": settings(result)} if settings(result) else {}),
         "form": result.form,
         "formulation": result.formulation,
         "lambda_star": result.problem.lambda_star,
         "tolerances": vars(result.tolerances),
-        "peak_activation": {k: num(v) for k, v in result.peak_activation().items()},
+        "peak_activation": {k: num(v) for k, v in result.peak_activation.items()},
         "max": {  # of the reported answer; the backends' own residuals: optimization.txt
             "eom_residual_N": num(_nanmax(result.eom_residual)),
             "abs_lambda_star_Nm": num(_nanmax(np.abs(result.lambda_star))),
@@ -233,7 +289,7 @@ def _nanmax(values: np.ndarray) -> float:
 def report_files(result: "Result") -> list[str]:
     """Every file of the case's folder, summary included."""
     return sorted([f"{n}.txt" for n in result.mtu_names] + [OPTIMIZATION, SUMMARY]
-                  + list(storage_names(result.case.name).values())
+                  + list(TABLES) + list(storage_names(result.case.name).values())
                   + ([RESERVES] if result.problem.nr else []))
 
 
@@ -245,9 +301,13 @@ def write_case(result: "Result", directory: str | Path) -> Path:
 
     instance("result", result, Result, "a mskqp.Result (what mskqp.solve returns)")
     path("directory", directory, "the folder to write the case's folder into")
+    check_names(result.case.model)  # a model built in code skips the loader's checks
+    check_report_names(result.case.name, result.mtu_names, directory, result.case.model.source)
     out = Path(directory) / result.case.name
     head = provenance(result)
-    with staged(out) as stage:
+    # frames whose numbers overflow float64 (extreme but valid inputs) are failed frames with
+    # their reasons: what the report derives from them is inf or nan, without a warning
+    with staged(out) as stage, np.errstate(all="ignore"):
         columns, tables = mtu_tables(result)
         for name, rows in zip(result.mtu_names, tables):
             atomic_write(stage / f"{name}.txt",
@@ -260,6 +320,9 @@ def write_case(result: "Result", directory: str | Path) -> Path:
             atomic_write(stage / RESERVES, _header(
                 head + ["reserve moments, positive along each driven angle; nan on failed frames"],
                 columns) + _table_text(rows))
+        for name, (table, what) in TABLES.items():
+            columns, rows = table(result)
+            atomic_write(stage / name, _header(head + [what], columns) + _table_text(rows))
         write_result_storage(result, stage, head)
         # summary.json last: a folder with it is a complete report
         atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")

@@ -684,6 +684,8 @@ MISUSE = [  # (call, exception, what the message says)
      "solver=3 (int): must be a solver specification 'backend[/path][:profile]' (a str) or a "
      "FrameSolver, or None for the default"),
     (lambda c: mskqp.solve(c, solver=["osqp"]), TypeError, "solver=['osqp'] (list): must be"),
+    (lambda c: mskqp.solve(c, solver=""), ValueError,
+     "solver='': an empty specification; give 'backend[/path][:profile]'"),
     (lambda c: mskqp.solve(c, fallback="proxqp:high"), TypeError,
      "fallback='proxqp:high': must be a list of solvers, not one string; use "
      "fallback=['proxqp:high']"),
@@ -899,9 +901,11 @@ NUMBERS = st.one_of(
 )
 
 
-RUNS = [(), (), ("--formulation", "euler"), ("--reserves", "1e-2"),
+RUNS = [(), (), ("--formulation", "euler"), ("--reserves", "1e-2"), ("--reserves", "10"),
         ("--form", "full", "--solver", "proxqp:tight"), ("--solver", "osqp:high", "--fallback",
-                                                         "clarabel:tight")]
+                                                         "clarabel:tight"),
+        ("--objective", "minmax"), ("--objective", "activation:3"),
+        ("--curves", "degroote2016", "--passive", "off", "--cos-alpha", "off")]
 
 
 def _set(doc: dict, path: tuple, value) -> None:
@@ -1038,3 +1042,44 @@ def test_a_window_from_the_command_line_is_checked_as_the_model_files(tmp_path, 
     assert len(err.splitlines()) == 1 and err.startswith("mskqp: error: "), err
     assert expected in err, err
     assert not out.exists()
+
+
+# -- E. drawn arguments: a Result or the argument's one-line error, never another exception --
+ANY_VALUE = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 3), st.integers(-(10 ** 30), 10 ** 30),
+    st.floats(), st.text(max_size=8), st.binary(max_size=4), st.lists(st.text(max_size=4),
+                                                                       max_size=2),
+    st.sampled_from(["full", "reduced", "euler", "fixed", "exact", "osqp:high", "stress",
+                     "minmax", "activation:3", "thelen2003", "deg", "spline", "case1"]),
+    st.sampled_from([0.0, -1.0, 1e-320, 1e308, float("inf"), float("nan"), 10.0]),
+)
+SOLVE_ARGUMENTS = ("solver", "form", "formulation", "lambda_star", "tolerances", "reserves",
+                   "fallback", "time_limit", "polish", "objective", "curves", "passive",
+                   "cos_alpha")
+PREPARE_ARGUMENTS = ("form", "formulation", "lambda_star", "reserves", "objective", "curves",
+                     "passive", "cos_alpha")
+CASE_ARGUMENTS = ("motion", "lowpass", "loads", "start", "end", "processing", "angles")
+
+
+@settings(DRAWN, max_examples=120)
+@given(function=st.sampled_from(["solve", "prepare", "load_case"]),
+       arguments=st.dictionaries(st.sampled_from(SOLVE_ARGUMENTS + CASE_ARGUMENTS), ANY_VALUE,
+                                 min_size=1, max_size=2))
+def test_drawn_arguments_give_a_result_or_a_named_error(tmp_path_factory, function, arguments):
+    folder = tmp_path_factory.mktemp("args")
+    model = folder / "model.toml"
+    model.write_text(edited(FAST))
+    takes = {"solve": SOLVE_ARGUMENTS, "prepare": PREPARE_ARGUMENTS,
+             "load_case": CASE_ARGUMENTS}[function]
+    arguments = {k: v for k, v in arguments.items() if k in takes}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with time_bound(120.0):
+            try:
+                getattr(mskqp, function)(model, **arguments)
+            except mskqp.MskqpError as exc:
+                message = str(exc)
+                assert len(message.splitlines()) == 1, message
+                if isinstance(exc, (TypeError, ValueError)):  # a misused argument: named
+                    assert any(message.startswith(f"{k}=") for k in arguments), message
+    assert sorted(p.name for p in folder.iterdir()) == ["model.toml"]  # nothing written

@@ -13,7 +13,11 @@ def one_line(text: str) -> str:
 
 
 class MskqpError(Exception):
-    """A problem with the user's input or request; the message says what to do."""
+    """A problem with the user's input or request; the message says what to do, in one
+    line whatever the names and paths it quotes hold."""
+
+    def __str__(self) -> str:
+        return one_line(super().__str__())
 
 
 class ModelError(MskqpError):

@@ -143,6 +143,10 @@ def solver_options(solver: Any, fallback: Any, tolerances: Any, time_limit: Any,
     if solver is not None and not _is_solver(solver):
         raise ArgumentTypeError(f"solver={given(solver)}: must be {SPEC}, or None for the "
                                 "default")
+    if isinstance(solver, str) and not solver.strip():
+        raise ArgumentValueError(f"solver={solver!r}: an empty specification; give "
+                                 "'backend[/path][:profile]' (e.g. 'osqp:high'), or None for "
+                                 "the default")
     if isinstance(fallback, (str, bytes)):
         raise ArgumentTypeError(f"fallback={given(fallback)}: must be a list of solvers, not "
                                 f"one string; use fallback=[{fallback!r}]")

@@ -19,7 +19,8 @@ from ..io.version import __version__
 from ..errors import MskqpError, one_line
 
 # the command modules, in the order of the help; each names its own command
-COMMAND_MODULES = ("run", "bench", "compare_formulations", "plot", "cases", "show", "export")
+COMMAND_MODULES = ("run", "batch", "bench", "compare_formulations", "plot", "cases", "show",
+                   "export")
 EXIT_FAILED_FRAMES = 1
 EXIT_USAGE = 2
 # argparse's words for a bad choice (Python 3.11: choices quoted; later versions: bare)

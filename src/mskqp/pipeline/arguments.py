@@ -77,9 +77,12 @@ def number(argument: str, value: Any, unit: str) -> float | None:
     return float(value)
 
 
-def boolean(argument: str, value: Any) -> bool:
+def boolean(argument: str, value: Any, optional: bool = False) -> bool | None:
+    if optional and value is None:
+        return None
     if not isinstance(value, bool):
-        raise ArgumentTypeError(f"{argument}={given(value)}: must be True or False")
+        default = " (or None for the model's default)" if optional else ""
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be True or False{default}")
     return value
 
 
@@ -132,8 +135,8 @@ def problem_options(form: Any, formulation: Any, lambda_star: Any, reserves: Any
         except ValueError as exc:
             raise ArgumentValueError(f"objective={objective!r}: {exc}") from None
     choice("curves", curves, CURVE_SETS, "a curve set", optional=True)
-    boolean("passive", passive)
-    boolean("cos_alpha", cos_alpha)
+    boolean("passive", passive, optional=True)
+    boolean("cos_alpha", cos_alpha, optional=True)
 
 
 def solver_options(solver: Any, fallback: Any, tolerances: Any, time_limit: Any,

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..export.osim import coordinate_values
+from ..pipeline.osim_result import OsimResult
 from .writer import MTU_COLUMNS, mtu_quantities
 
 if TYPE_CHECKING:
@@ -49,6 +50,9 @@ def series_of(result: "Result") -> CaseSeries:
     instance("result", result, Result, "a mskqp.Result (what mskqp.solve returns; "
              "to_frame also takes a CaseSeries)")
     values = dict(zip(QUANTITIES, mtu_quantities(result)))
-    names, angles = coordinate_values(result.case, result.t)
+    if isinstance(result, OsimResult):  # an OpenSim model's processed coordinates
+        names, (angles, _, _) = list(result.case.coordinates), result.case.kinematics()
+    else:
+        names, angles = coordinate_values(result.case, result.t)
     return CaseSeries(result.case.name, result.case.model.description, result.t, result.mtu_names,
                       values, dict(zip(names, angles.T)))

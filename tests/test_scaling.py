@@ -85,10 +85,10 @@ def test_readme_block_names_the_targets_and_the_hot_spots(tiny, tmp_path):
 
     out, _, _ = tiny
     readme = tmp_path / "README.md"
-    readme.write_text(f"a\n{README_START}\nold\n{README_END}\nb\n")
+    readme.write_text(f"a\n{README_START}\nstale block\n{README_END}\nb\n")
     write_scaling_report(out, readme)
     text = readme.read_text()
-    assert text.startswith("a\n") and text.endswith("b\n") and "old" not in text
+    assert text.startswith("a\n") and text.endswith("b\n") and "stale block" not in text
     assert "Target point (20 bodies, 200 MTUs) not in the grid" in text
     assert re.search(r"most own time: \S+ \d+ ms", text)
     assert "| 2 | 4 |" in text  # 2 bodies, 4 MTUs

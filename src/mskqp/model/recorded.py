@@ -113,7 +113,14 @@ def _grid(source: str | Path, analysis: Analysis | TimeStamps, recorded: Recorde
     if not frames <= MAX_FRAMES:
         raise ModelError(source, "analysis window", f"gives {frames:.3g} frames at "
                          f"{analysis.rate:g} Hz; at most {MAX_FRAMES} per run: shorten it")
-    return Analysis(start, end, analysis.rate)
+    grid = Analysis(start, end, analysis.rate)
+    # a window a recording bounds may end between frames; one stated at both ends may not
+    stated = own or ((inputs.start is not None or "t_start" in given)
+                     and (inputs.end is not None or "t_end" in given))
+    fault = grid.fault(whole=stated)
+    if fault:
+        raise ModelError(source, "analysis window", fault[1])
+    return grid
 
 
 def _check_loads(model: Model, loads: tuple[TabulatedLoad, ...]) -> None:

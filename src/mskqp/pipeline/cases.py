@@ -9,6 +9,8 @@ from pathlib import Path
 from ..errors import ModelError, MskqpError
 from ..io.data import data_dir
 from ..model import Case, load_case_file
+from .arguments import case_options
+from .arguments import path as path_argument
 from ..model.recorded import Inputs, drive
 from ..osim.case import OsimCase, load_osim_case
 
@@ -41,6 +43,8 @@ def load_case(name_or_path: str | Path | Case | OsimCase, motion: str | Path | N
     ``start``/``end``: the analysis window (s). Each given value overrides the model
     file's. Columns that drive nothing are listed in ``case.motion.recording.ignored``.
     """
+    case_options(motion, lowpass, loads, start, end, processing, angles)
+    path_argument("actuators", actuators, "an OpenSim actuators file (.xml)", optional=True)
     if isinstance(name_or_path, OsimCase):
         given = [k for k, v in (("motion", motion), ("lowpass", lowpass), ("loads", loads),
                                 ("start", start), ("end", end), ("processing", processing),
@@ -49,6 +53,9 @@ def load_case(name_or_path: str | Path | Case | OsimCase, motion: str | Path | N
             raise MskqpError(f"{given[0]}: an OpenSim model's case is loaded with its "
                              f"inputs: load_case('{name_or_path.source}', {given[0]}=...)")
         return name_or_path
+    if not isinstance(name_or_path, Case):
+        path_argument("name_or_path", name_or_path, "a shipped case name, a case file, an "
+                      "OpenSim model, a generated chain's spec or a Case")
     if not isinstance(name_or_path, Case) and Path(name_or_path).suffix.lower() == OSIM_SUFFIX:
         return load_osim_case(name_or_path, motion, lowpass, loads, actuators, start, end,
                               processing, angles)

@@ -18,8 +18,17 @@ from ..muscles import muscle_state, path_kinematics
 from ..osim.case import OsimCase
 from ..osim.problem import OPENSIM_OBJECTIVE, OsimProblem, osim_problem
 from ..problem.static_optimization import StaticOptimization, lambda_star_rows
+from .arguments import problem_options
 from .cases import load_case
-from .checks import check_drivers, check_equations, check_motion, check_paths, located
+from .checks import (
+    check_drivers,
+    check_equations,
+    check_lengths,
+    check_motion,
+    check_paths,
+    check_spans,
+    located,
+)
 
 DEFAULT_FORM = "reduced"
 
@@ -73,6 +82,8 @@ def prepare(case: Case | OsimCase | str | Path, form: str = DEFAULT_FORM,
     Every user mistake the computation reveals raises a located :class:`MskqpError` here,
     before any QP is solved.
     """
+    problem_options(form, formulation, lambda_star, reserves, objective, curves, passive,
+                    cos_alpha)
     case = with_curves(load_case(case), curves)
     name = objective_name(case, objective)
     if isinstance(case, OsimCase):
@@ -81,6 +92,8 @@ def prepare(case: Case | OsimCase | str | Path, form: str = DEFAULT_FORM,
     passive = True if passive is None else passive
     cos_alpha = True if cos_alpha is None else cos_alpha
     with np.errstate(all="ignore"), located(case):  # non-finite values are checked below
+        check_lengths(case)
+        check_spans(case)
         check_drivers(case)
         f = formulation_for(case, formulation)
         motion = analyse(f, case.motion.times)

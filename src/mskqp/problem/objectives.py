@@ -98,7 +98,7 @@ class StressObjective(_Weighted):
 
     def __init__(self, specific_tension: float, weights: np.ndarray):
         super().__init__(weights)
-        self.sigma = specific_tension  # Pa
+        self.sigma = np.float64(specific_tension)  # Pa; numpy's: σ² may overflow to inf
 
     def diagonal(self, s: MuscleState) -> tuple[np.ndarray, np.ndarray]:
         w = self.w / s.F0**2

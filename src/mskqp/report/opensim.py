@@ -45,6 +45,10 @@ STORAGE_KINDS = ("activation", "force", "coordinates")
 def write_report(result: Result, directory: str | Path) -> Path:
     """Write the data report of ``result`` into ``directory/<case>/`` (an OpenSim model's
     as this module says, every other as :func:`.writer.write_case`); returns that folder."""
+    from ..pipeline.arguments import instance, path
+
+    instance("result", result, Result, "a mskqp.Result (what mskqp.solve returns)")
+    path("directory", directory, "the folder to write the case's folder into")
     if isinstance(result, OsimResult):
         return write_osim_case(result, directory)
     return write_case(result, directory)

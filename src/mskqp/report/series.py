@@ -44,6 +44,11 @@ class CaseSeries:
 
 def series_of(result: "Result") -> CaseSeries:
     """The time series of a solved case."""
+    from ..pipeline.arguments import instance
+    from ..pipeline.result import Result
+
+    instance("result", result, Result, "a mskqp.Result (what mskqp.solve returns; "
+             "to_frame also takes a CaseSeries)")
     values = dict(zip(QUANTITIES, mtu_quantities(result)))
     if isinstance(result, OsimResult):  # an OpenSim model's processed coordinates
         names, (angles, _, _) = list(result.case.coordinates), result.case.kinematics()

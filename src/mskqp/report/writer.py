@@ -31,7 +31,8 @@ import numpy as np
 from ..io.version import __version__
 from .storage import storage_names, write_result_storage
 from ..io.files import atomic_write
-from .folder import SUMMARY, staged
+from ..model.loader import check_names
+from .folder import SUMMARY, check_report_names, staged
 from .loads import TABLES
 
 if TYPE_CHECKING:
@@ -67,10 +68,17 @@ def _fmt(value: float) -> str:
     return "nan" if not math.isfinite(value) else f"{value + 0.0:.15g}"  # + 0.0: no "-0"
 
 
+def header_line(text: str) -> str:
+    """``text`` as one header line: line breaks, tabs and other control characters (a
+    description over several lines, say) become blanks, so that every header line keeps
+    its ``#`` and no text can pose as ``endheader`` in a storage file."""
+    return "".join(c if c.isprintable() else " " for c in text)
+
+
 def provenance(result: "Result") -> list[str]:
     """Header lines shared by every file of a case (without the leading '# ')."""
     case = result.case
-    return [
+    return [header_line(line) for line in [
         f"mskqp {__version__} data report, case {case.name}: {case.model.description}",
         f"model file: {case.model.source}" if case.model.source else f"model: {case.name}",
         *recorded_data(case),
@@ -84,7 +92,7 @@ def provenance(result: "Result") -> list[str]:
            f"{', '.join(result.reserve_names)}" if result.problem.nr else "none")
         + "".join(f"; {key}: {value}" for key, value in settings(result).items()),
         certified_line(result),
-    ]
+    ]]
 
 
 def solver_lines(result: "Result") -> list[str]:
@@ -151,8 +159,8 @@ def settings(result: "Result") -> dict[str, str]:
 
 
 def _header(lines: list[str], columns: list[tuple[str, str]]) -> str:
-    names = "\t".join(f"{n} [{u}]" for n, u in columns)
-    return "".join(f"# {line}\n" for line in lines) + f"# {names}\n"
+    names = "\t".join(f"{header_line(n)} [{u}]" for n, u in columns)
+    return "".join(f"# {header_line(line)}\n" for line in lines) + f"# {names}\n"
 
 
 def mtu_quantities(result: "Result") -> list[np.ndarray]:
@@ -323,9 +331,13 @@ def write_mtu_files(result: "Result", folder: Path, head: list[str], kind: str =
 def write_case(result: "Result", directory: str | Path) -> Path:
     """Write the whole data report of ``result`` into ``directory/<case>/``, replacing an
     earlier report of mskqp's there as a whole (:mod:`.folder`); returns that folder."""
+    check_names(result.case.model)  # a model built in code skips the loader's checks
+    check_report_names(result.case.name, result.mtu_names, directory, result.case.model.source)
     out = Path(directory) / result.case.name
     head = provenance(result)
-    with staged(out) as stage:
+    # frames whose numbers overflow float64 (extreme but valid inputs) are failed frames with
+    # their reasons: what the report derives from them is inf or nan, without a warning
+    with staged(out) as stage, np.errstate(all="ignore"):
         write_mtu_files(result, stage, head)
         if result.problem.nr:
             columns, rows = reserve_table(result)

@@ -19,7 +19,7 @@ from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
 from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
 from ..problem.static_optimization import FORMS
-from ..report.folder import check_target
+from ..report.folder import check_output_root, check_target
 from ..report.tidy import check_tidy_target, update_tidy
 from ..report.opensim import write_report
 from . import progress, robustness, summary
@@ -44,9 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "certification, 2 for a usage or model error.")
     p.add_argument("cases", nargs="+", metavar="case",
                    help="one or more cases: a case file (.toml), a shipped case name "
-                        "(case1 … case5), 'all' for every shipped case, or an OpenSim model "
-                        "(.osim) with --motion")
-    p.add_argument("--out", default="results", type=Path, help="output folder (default: results)")
+                         "(case1 … case5), 'all' for every shipped case, or an OpenSim model "
+                         "(.osim) with --motion")
+    # a str, checked in run(): Path("") is ".", and an empty --out is refused, not "."
+    p.add_argument("--out", default="results", help="output folder (default: results)")
     add_solver_options(p, None, f"{DEFAULT_SOLVER}; {DEFAULT_INEQUALITY_SOLVER} for minmax")
     add_model_options(p)
     p.add_argument("--formulation", choices=FORMULATIONS, default="fcc",
@@ -161,6 +162,7 @@ def load_cases(names: list[str], out: Path, recorded: dict) -> list:
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     options = robustness.options(args) | model_options(args)
+    args.out = check_output_root(args.out)
     cases = load_cases(args.cases, args.out, recorded_inputs(args))
     # refuse before computing anything, so nothing is written
     if args.format == "tidy":

@@ -8,6 +8,7 @@ of mass along its principal axes. ``GROUND`` names the fixed global frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -125,6 +126,11 @@ class MTU:
     weight: float = 1.0
 
 
+# A frame within this fraction of a step past t_end is the frame at t_end (rounding).
+GRID_TOLERANCE = 1e-6
+TIME_RESOLUTION = 1e-8  # the smallest frame step, relative to the magnitude of the times
+
+
 @dataclass(frozen=True)
 class Analysis:
     """The report grid: [``t_start``, ``t_end``] (s) sampled at ``rate`` (Hz)."""
@@ -134,9 +140,42 @@ class Analysis:
     rate: float = 100.0
 
     @property
+    def steps(self) -> float:
+        """(t_end - t_start)·rate: the steps of the grid, whole when the rate divides the
+        window."""
+        return (self.t_end - self.t_start) * self.rate
+
+    @property
     def times(self) -> np.ndarray:
-        n = int(round((self.t_end - self.t_start) * self.rate)) + 1
+        """t_start + k/rate for every k whose frame is not past t_end: t_end itself when
+        the rate divides the window, else the last frame before it."""
+        n = math.floor(self.steps + GRID_TOLERANCE) + 1
         return self.t_start + np.arange(n) / self.rate
+
+    def fault(self, whole: bool = True) -> tuple[str, str] | None:
+        """What is wrong with the grid, as (key, message), or None: its time stamps must be
+        told apart and (``whole``) t_end must be a frame."""
+        # Time stamps are float64 (written with 15 significant digits): far from t = 0 their
+        # rounding (2.2e-16 of their magnitude) must stay far below the grid's tolerance of
+        # a step, else the window holds no whole number of steps and the frames are not
+        # evenly spaced, or print as one another.
+        key, magnitude = max((("t_start", abs(self.t_start)), ("t_end", abs(self.t_end))),
+                             key=lambda kv: kv[1])
+        step = 1.0 / self.rate
+        if step < TIME_RESOLUTION * magnitude:
+            return key, (f"at {magnitude:g} s, frames {step:g} s apart are too close to be told "
+                         f"apart in float64 times (a step must be at least {TIME_RESOLUTION:g} "
+                         f"of the times' magnitude, here {TIME_RESOLUTION * magnitude:g} s); "
+                         "shift the window towards t = 0 or lower the rate")
+        steps = self.steps
+        n = max(round(steps), 1)
+        if whole and abs(steps - round(steps)) > GRID_TOLERANCE:
+            window, end = self.t_end - self.t_start, self.t_start + n / self.rate
+            return "rate", (f"{self.rate:g} Hz does not divide the {window:g} s window into "
+                            f"whole steps ((t_end - t_start)·rate = {steps:.6g}): t_end would "
+                            f"not be a frame; use rate = {n / window:.10g} Hz ({n} "
+                            f"step{'s' * (n > 1)}) or t_end = {end:.10g} s")
+        return None
 
 
 class _HashedOnce:

@@ -76,10 +76,13 @@ def diagnose_frame(so: Problem, k: int, tol: float = 1e-8) -> Infeasibility | No
     from scipy.optimize import lsq_linear  # only failed frames need it
 
     mu, T = moment_balance(so, k)
-    if T.size == 0:
-        return None
+    if T.size == 0 or not (np.isfinite(mu).all() and np.isfinite(T).all()):
+        return None  # no diagnosis of numbers that overflow: certification names them
     lo, hi = so.activation_bounds
-    fit = lsq_linear(mu, T, bounds=(lo, hi), method="bvls", tol=1e-14)
+    try:
+        fit = lsq_linear(mu, T, bounds=(lo, hi), method="bvls", tol=1e-14)
+    except np.linalg.LinAlgError:  # magnitudes near the float64 limit defeat the SVD
+        return None
     missing = T - mu @ fit.x
     if not np.max(np.abs(missing)) > tol:
         return None

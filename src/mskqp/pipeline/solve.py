@@ -17,6 +17,7 @@ from ..problem.objectives import adds_inequalities
 from ..osim.case import OsimCase
 from ..osim.problem import OsimProblem
 from ..problem.base import Problem
+from .arguments import problem_options, solver_options
 from .cases import load_case
 from .certify import Tolerances
 from .chain import ChainRun, SolverChain
@@ -71,7 +72,13 @@ def solve(case: Case | OsimCase | str | Path, solver: str | FrameSolver | None =
     Frames that fail a check are kept and listed in ``Result.failures``; frames the
     muscles cannot produce are diagnosed in ``Result.infeasible``.
     """
-    with single_threaded():
+    # Extreme but valid numbers (F0 = 1e308 N) overflow inside the QP data and the backends:
+    # every frame's answer is certified from its vectors, which turns such a frame into a
+    # failed one with its reasons, so floating-point warnings would only repeat them.
+    problem_options(form, formulation, lambda_star, reserves, objective, curves, passive,
+                    cos_alpha)
+    fallback = solver_options(solver, fallback, tolerances, time_limit, polish)
+    with single_threaded(), np.errstate(all="ignore"):
         case = with_curves(load_case(case), curves)
         name = objective_name(case, objective)
         chain = solver_chain(case, name, solver, fallback, time_limit, form)

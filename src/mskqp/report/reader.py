@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +91,10 @@ def _coordinates(path: Path, t: np.ndarray) -> dict[str, np.ndarray]:
     times; {} when there is none (a report written without it)."""
     if not path.is_file():
         return {}
-    table = read_storage(path)
+    # the report's own angles, unchecked: a motion may turn by more than 180° a frame
+    table = read_storage(path, to_radians=False)
+    if table.in_degrees:
+        table = replace(table, data=np.radians(table.data))
     if table.time.shape != t.shape or not np.allclose(table.time, t, rtol=0, atol=1e-9):
         raise MskqpError(f"{path}: its times differ from those of the data report")
     return {name: table.data[:, j] for j, name in enumerate(table.labels)}

@@ -123,12 +123,11 @@ class StaticOptimization(Problem):
         self.Q_known = formulation.known_forces(motion.q, motion.qd, motion.qdd, motion.t)
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
         star_drivers = [formulation.driver_rows.index(i) for i in self.star]
-        D = motion.driver_jacobian
-        self.R = paths.length_rates(D, motion.bodies, star_drivers)  # ∂l_MT/∂θ*, m/rad
-        self.X_star = (self.R * (muscles.f_hat_ce * muscles.cos_alpha)[..., None]).swapaxes(1, 2)
+        self.R = paths.length_rates(motion, star_drivers)  # ∂l_MT/∂θ*, m/rad
+        self.X_star = self.R.swapaxes(1, 2) * (muscles.f_hat_ce * muscles.cos_alpha)[:, None]
         # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
-        self.y_star = (np.einsum("fn,fnd->fd", self.Q_known, D[:, :, star_drivers])
-                       - np.einsum("fid,fi->fd", self.R, muscles.F_pe * muscles.cos_alpha))
+        self.y_star = (motion.driver_forces(self.Q_known, star_drivers)
+                       - np.matmul((muscles.F_pe * muscles.cos_alpha)[:, None], self.R)[:, 0])
         self._batches: dict[str, QPBatch] = {}
 
     @property
@@ -178,7 +177,8 @@ class StaticOptimization(Problem):
         """(F, nd): the net moment (N·m, along each driven angle, in driver order) the motion
         needs from muscles, reserves and drivers together — the inverse dynamics of the
         coordinate, −Dᵀ Q_known (D = ∂q/∂θ)."""
-        return -np.einsum("fn,fnd->fd", self.Q_known, self.motion.driver_jacobian)
+        drivers = np.arange(len(self.formulation.driver_rows))
+        return -self.motion.driver_forces(self.Q_known, drivers)
 
     def terms(self, k: int) -> FrameTerms:
         s = self.muscles

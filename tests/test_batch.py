@@ -362,3 +362,42 @@ def test_several_cases_of_mskqp_run_on_two_workers_write_the_same_reports(tmp_pa
     assert sorted({p.parts[0] for p in one}) == cases and one == two
     assert main(["run", "case1", "--out", str(tmp_path / "x"), "--jobs", "0"]) == 2
     assert "--jobs must be at least 1, got 0" in capsys.readouterr().err
+
+
+def test_a_pennation_angle_in_rad_reaches_the_model_as_given(tmp_path):
+    # alpha0 takes the schema's own unit (rad); alpha0_deg the model file's (degrees)
+    plan = write_plan(tmp_path, """
+name = "pennation"
+models = ["case5"]
+
+[sample]
+method = "grid"
+
+[[sample.vary]]
+mtus = "E1"
+parameter = "alpha0"
+values = [0.1, 0.3]
+""")
+    summary = mskqp.batch.run(plan, out=tmp_path / "out", jobs=1)
+    assert (summary.trials, summary.failed) == (2, [])
+    base = mskqp.load_case("case5")
+    names = [m.name for m in base.model.mtus]
+    table = pq.read_table(tmp_path / "out" / "results.parquet").to_pandas()
+    angles = set()
+    for row in rows(tmp_path / "out"):
+        alpha0 = float(row["alpha0[E1]"])
+        angles.add(alpha0)
+        mtus = tuple(dataclasses.replace(m, alpha0=alpha0) if m.name == "E1" else m
+                     for m in base.model.mtus)
+        direct = mskqp.solve(dataclasses.replace(
+            base, model=dataclasses.replace(base.model, mtus=mtus)))
+        mine = table[(table.trial == row["id"]) & (table.quantity == "a")]
+        got = mine.pivot(index="frame", columns="mtu", values="value")[names].to_numpy()
+        np.testing.assert_array_equal(got, direct.a)
+    assert angles == {0.1, 0.3}
+    assert main(["batch", str(write_plan(tmp_path, """
+models = ["case5"]
+[[sample.vary]]
+parameter = "alpha0"
+values = [1.6]
+""", "wide.toml")), "--out", str(tmp_path / "wide")]) == 2  # above π/2 rad

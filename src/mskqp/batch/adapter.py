@@ -22,9 +22,10 @@ import numpy as np
 from .. import DEFAULT_FORM, Case, MskqpError, Result, load_case, solve, write_report
 
 # Parameters a plan may vary: plan name -> (schema field, factor from plan units to SI).
-# Plan units are the model file's (docs/model-format.md): N, m, degrees, m/s, Pa.
+# Plan units are the model file's (docs/model-format.md): N, m, degrees, m/s, Pa; the
+# pennation angle also as alpha0 in rad, the field's own name and unit.
 MTU_PARAMETERS: dict[str, tuple[str, float]] = {
-    "F0": ("F0", 1.0), "l0": ("l0", 1.0), "l_s": ("l_s", 1.0),
+    "F0": ("F0", 1.0), "l0": ("l0", 1.0), "l_s": ("l_s", 1.0), "alpha0": ("alpha0", 1.0),
     "alpha0_deg": ("alpha0", math.pi / 180.0), "v0": ("v0", 1.0), "weight": ("weight", 1.0),
 }
 MODEL_PARAMETERS: dict[str, tuple[str, float]] = {"specific_tension": ("specific_tension", 1.0)}
@@ -33,10 +34,10 @@ MOTION_PARAMETERS = ("lowpass",)
 # Bounds of each parameter in plan units (lower exclusive unless listed as inclusive).
 PARAMETER_BOUNDS: dict[str, tuple[float, float]] = {
     "F0": (0.0, math.inf), "l0": (0.0, math.inf), "l_s": (0.0, math.inf),
-    "alpha0_deg": (0.0, 90.0), "v0": (0.0, math.inf), "weight": (0.0, math.inf),
-    "specific_tension": (0.0, math.inf), "lowpass": (0.0, math.inf),
+    "alpha0": (0.0, math.pi / 2), "alpha0_deg": (0.0, 90.0), "v0": (0.0, math.inf),
+    "weight": (0.0, math.inf), "specific_tension": (0.0, math.inf), "lowpass": (0.0, math.inf),
 }
-INCLUSIVE_LOWER = {"alpha0_deg"}  # a pennation angle of 0 is a parallel-fibred muscle
+INCLUSIVE_LOWER = {"alpha0", "alpha0_deg"}  # a pennation angle of 0 is a parallel-fibred muscle
 
 # The per-MTU time series a batch keeps in results.parquet: name -> unit (the data
 # report's column names).

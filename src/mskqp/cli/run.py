@@ -154,8 +154,7 @@ def load_cases(names: list[str], out: Path, recorded: dict) -> list:
                              f"{out / case.name} is written once: give it once")
         cases.append(case)
     for case in cases:
-        check_target(out / case.name, case_muscles(case),
-                     case.source if isinstance(case, OsimCase) else case.model.source)
+        check_target(out / case.name, case_muscles(case), case.model.source)
     return cases
 
 

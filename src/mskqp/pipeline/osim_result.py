@@ -63,9 +63,8 @@ class OsimResult(Result):
     def added_reserves(self) -> tuple[np.ndarray, tuple[str, ...]]:
         """The reserves mskqp added (``reserves=TAU_OPT``), after the model's own actuators,
         which are not reserves: their forces (F, n) and names."""
-        n = self.problem.added_reserves
-        return self.reserves[:, len(self.reserve_names) - n:], self.reserve_names[
-            len(self.reserve_names) - n:]
+        first = self.problem.nr - self.problem.added_reserves
+        return self.reserves[:, first:], self.reserve_names[first:]
 
     @property
     def reserve_optimal_force(self) -> float | None:

@@ -34,7 +34,7 @@ class LinearVectors:
     """Body-fixed vectors x = G q + g, linear in the FCC-GRB coordinates.
 
     A vector of body b is w_0 r + w_1 u + w_2 v + w_3 w with weights w = [point, ξ, η, ζ]:
-    each is evaluated from its own body's 12 coordinates (a gather and four products),
+    each is evaluated from its own body's 12 coordinates (one product per body),
     not through the dense G (3 rows per vector over all n coordinates), which is formed
     only when asked for (:attr:`constant_jacobians`). Ground vectors have weights 0 and
     the constant g = their local components.
@@ -47,6 +47,11 @@ class LinearVectors:
         self.weights = (np.concatenate([table.point[:, None].astype(float), table.local], axis=1)
                         * on_body[:, None])  # (nv, 4)
         self.g = np.where(on_body[:, None], 0.0, table.local)
+        # the vectors of each body together: one (vectors, 4) @ (4, 3K) product per body
+        order = np.argsort(self.body, kind="stable")
+        bounds = np.flatnonzero(np.diff(self.body[order])) + 1
+        self._groups = [(int(self.body[idx[0]]), idx, self.weights[idx])
+                        for idx in np.split(order, bounds) if idx.size]
 
     def values(self, q: np.ndarray) -> np.ndarray:
         return self.linear(q) + self.g
@@ -60,8 +65,9 @@ class LinearVectors:
         from its body's four 3-vectors r, u, v, w (rows of qT, contiguous in K)."""
         K = qT.shape[1]
         per_body = np.ascontiguousarray(qT).reshape(-1, 4, 3 * K)
-        # per vector its weights (1, 4) times its body's (4, 3K): one stacked product
-        out = np.matmul(self.weights[:, None, :], per_body[self.body])
+        out = np.empty((len(self.body), 3 * K))
+        for body, idx, weights in self._groups:
+            out[idx] = weights @ per_body[body]
         return out.reshape(len(self.body), 3, K)
 
     def levels(self, q, qd, qdd=None):

@@ -77,21 +77,18 @@ class Kinematics:
         On a tree without forming D: a driver's angle turns the bodies below its joint
         about its axis n through its centre C, so its share is n·Σ_b ((r_b - C) × f_b + m_b)
         over those bodies, with (f_b, m_b) the wrench Q amounts to on body b
-        (:meth:`~.base.Formulation.body_wrenches`)."""
+        (:meth:`~.base.Formulation.body_wrenches`): n·(Σ_b (r_b × f_b + m_b) - C × Σ_b f_b),
+        both sums one product with the map of the bodies each angle moves."""
         drivers = np.asarray(drivers, dtype=int)
         if self.bodies is None:
             return np.einsum("fn,fnd->fd", Q, self.driver_jacobian[:, :, drivers])
         b = self.bodies
         f, m = self.formulation.body_wrenches(b.A, Q)
-        d_p, b_p = np.nonzero(b.distal[drivers])  # (driver, body it turns), by driver
-        axes, centres = b.axes[:, drivers[d_p]], b.centres[:, drivers[d_p]]
-        share = np.einsum("fpk,fpk->fp", axes,
-                          cross(b.r[:, b_p] - centres, f[:, b_p]) + m[:, b_p])
-        out = np.zeros((Q.shape[0], len(drivers)))
-        if len(d_p):
-            starts = np.flatnonzero(np.r_[True, d_p[1:] != d_p[:-1]])
-            out[:, d_p[starts]] = np.add.reduceat(share, starts, axis=1)
-        return out
+        distal = b.distal[drivers].astype(float)  # (drivers, bodies)
+        about_origin = distal @ (cross(b.r, f) + m)  # (F, drivers, 3)
+        total = distal @ f
+        return np.einsum("fdk,fdk->fd", b.axes[:, drivers],
+                         about_origin - cross(b.centres[:, drivers], total))
 
 
 def check_square(f: Formulation, t0: float) -> None:

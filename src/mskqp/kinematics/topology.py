@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping
 from functools import lru_cache
+from types import MappingProxyType
 
 from ..model.schema import GROUND, Driver, Joint, Model
 
@@ -57,8 +59,15 @@ def spanned_joints(model: Model, mtu_name: str) -> list[str]:
     A joint inside a closed loop has no sides; it counts as spanned when the
     MTU's points are not all on one body.
     """
-    mtu = next(m for m in model.mtus if m.name == mtu_name)
-    return _spanned({p.body for p in mtu.points}, joint_sides(model))
+    return list(spans(model)[mtu_name])
+
+
+@lru_cache(maxsize=64)
+def spans(model: Model) -> Mapping[str, tuple[str, ...]]:
+    """The joints every MTU spans (:func:`spanned_joints`), by MTU name; once per model."""
+    sides = joint_sides(model)
+    return MappingProxyType({m.name: tuple(_spanned({p.body for p in m.points}, sides))
+                             for m in model.mtus})
 
 
 def muscle_driven(model: Model, driver: Driver) -> bool:

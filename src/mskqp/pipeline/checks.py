@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import KinematicsError, ModelError
 from ..kinematics.analysis import MAX_LENGTH, POSITION_TOL, Kinematics
 from ..kinematics.base import Formulation
-from ..kinematics.topology import spanned_joints
+from ..kinematics.topology import spans
 from ..model.schema import Case, Model
 from ..muscles.path import PathKinematics
 
@@ -70,9 +70,9 @@ def check_spans(case: Case) -> None:
     """Every MTU spans a joint that moves: one on a single body, or on bodies only welded
     together, has no moment arm about anything, so its activation would mean nothing."""
     fixed = {j.name for j in case.model.joints if j.type == "fixed"}
+    spanned = spans(case.model)
     for mtu in case.model.mtus:
-        joints = spanned_joints(case.model, mtu.name)
-        if not set(joints) - fixed:
+        if not set(spanned[mtu.name]) - fixed:
             bodies = sorted({p.body for p in mtu.points})
             where = (f"on body '{bodies[0]}'" if len(bodies) == 1 else
                      f"on bodies {', '.join(bodies)}, which fixed joints weld together")

@@ -1083,3 +1083,15 @@ def test_drawn_arguments_give_a_result_or_a_named_error(tmp_path_factory, functi
                 if isinstance(exc, (TypeError, ValueError)):  # a misused argument: named
                     assert any(message.startswith(f"{k}=") for k in arguments), message
     assert sorted(p.name for p in folder.iterdir()) == ["model.toml"]  # nothing written
+
+
+def test_finite_frames_tells_overflowing_sums_from_non_finite_numbers():
+    from mskqp.pipeline.certify import _finite_frames
+
+    a = np.ones((5, 2, 3))
+    a[1, 0, 0] = a[1, 1, 2] = 1e308  # finite numbers whose sum overflows
+    a[2, 1, 1] = np.nan
+    a[3, 0, 2] = np.inf
+    a[4, 0, 0], a[4, 0, 1] = np.inf, -np.inf  # their sum is nan
+    assert _finite_frames(a, np.arange(5)).tolist() == [True, True, False, False, False]
+    assert _finite_frames(a, np.array([4, 1])).tolist() == [False, True]

@@ -214,6 +214,18 @@ def certify(problem: Problem, form: str, answers: Answers,
     return Checks(values, answers.found.copy(), failures, optimum)
 
 
+def _finite_frames(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Whether every number of the frames ``idx`` of ``a`` (F, ...) is finite: a frame whose
+    sum is finite holds no inf or NaN (they propagate), so only the others are looked at
+    number by number (a finite sum can overflow)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        ok = np.isfinite(a.reshape(a.shape[0], -1).sum(axis=1)[idx])
+    doubt = np.flatnonzero(~ok)
+    if doubt.size:
+        ok[doubt] = np.isfinite(a[idx[doubt]]).reshape(doubt.size, -1).all(axis=1)
+    return ok
+
+
 def _data_faults(Q: QPBatch, idx: np.ndarray) -> dict[int, str]:
     """The frames of ``idx`` whose QP holds NaN or inf coefficients (bounds may be infinite,
     not NaN), with the reason: the model's numbers overflow float64 there, so no answer to
@@ -221,8 +233,7 @@ def _data_faults(Q: QPBatch, idx: np.ndarray) -> dict[int, str]:
     parts = {"objective": (Q.p, Q.q), "equality rows": (Q.A, Q.b)}
     if Q.G is not None:
         parts["inequality rows"] = (Q.G, Q.h)
-    bad = {name: ~np.logical_and.reduce([np.isfinite(a[idx]).reshape(len(idx), -1).all(axis=1)
-                                         for a in arrays])
+    bad = {name: ~np.logical_and.reduce([_finite_frames(a, idx) for a in arrays])
            for name, arrays in parts.items()}
     bad["bounds"] = (np.isnan(Q.lb[idx]) | np.isnan(Q.ub[idx])).any(axis=1)
     out = {}

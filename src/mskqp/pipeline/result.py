@@ -129,7 +129,7 @@ class Result:
     def lambda_star(self) -> np.ndarray:
         return self.multipliers[:, self.problem.star]
 
-    @property
+    @cached_property
     def eom_residual(self) -> np.ndarray:
         """(F,) |B a + Φ_qᵀ λ + R τ - c|∞ of the reported arrays (N; N·m rows), NaN on
         failed frames: the equations of motion checked on what the report holds."""

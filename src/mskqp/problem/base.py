@@ -42,7 +42,9 @@ def stack_blocks(blocks: Sequence[Block], b: np.ndarray) -> QPBatch:
     frames = b.shape[0]
 
     def stack(name: str) -> np.ndarray:  # C order: the batched solves read rows
-        return np.ascontiguousarray(np.concatenate([getattr(x, name) for x in blocks], axis=-1))
+        parts = [getattr(x, name) for x in blocks]
+        return np.ascontiguousarray(parts[0] if len(parts) == 1 else
+                                    np.concatenate(parts, axis=-1))
 
     G = h = None
     rows = next((x.inequalities.shape[1] for x in blocks if x.inequalities is not None), 0)

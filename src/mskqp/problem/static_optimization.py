@@ -124,7 +124,9 @@ class StaticOptimization(Problem):
         self.a_max = np.where(muscles.f_hat_ce > NO_FORCE * muscles.F0, 1.0, 0.0)  # (F, nm)
         star_drivers = [formulation.driver_rows.index(i) for i in self.star]
         self.R = paths.length_rates(motion, star_drivers)  # ∂l_MT/∂θ*, m/rad
-        self.X_star = self.R.swapaxes(1, 2) * (muscles.f_hat_ce * muscles.cos_alpha)[:, None]
+        # C order, as the QP's rows are read: the transposition made once, here
+        self.X_star = np.multiply(self.R.swapaxes(1, 2),
+                                  (muscles.f_hat_ce * muscles.cos_alpha)[:, None], order="C")
         # y* = D*ᵀ c with c = Q_known - Lᵀ(F_PE cos α): Rᵀ takes the place of D*ᵀLᵀ
         self.y_star = (motion.driver_forces(self.Q_known, star_drivers)
                        - np.matmul((muscles.F_pe * muscles.cos_alpha)[:, None], self.R)[:, 0])

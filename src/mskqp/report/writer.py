@@ -32,6 +32,7 @@ from ..io.version import __version__
 from .storage import storage_names, write_result_storage
 from ..io.files import atomic_write
 from ..model.loader import check_names
+from ..pipeline.certify import MEASURES
 from .folder import SUMMARY, check_report_names, staged
 from .loads import TABLES
 
@@ -193,21 +194,29 @@ def _table_text(rows: np.ndarray) -> str:
     return (line * rows.shape[0]) % tuple(values.ravel().tolist())
 
 
-def optimization_rows(result: "Result") -> list[list[str]]:
-    kin = result.kinematic_violation
+# the columns of MEASURES in the order optimization.txt gives them
+_MEASURE_COLUMNS = [MEASURES.index(n) for n in BACKEND_MAXIMA]
+
+
+def optimization_text(result: "Result") -> str:
+    """The rows of ``optimization.txt``, one per frame, formatted whole: the numbers (as
+    :func:`_fmt` writes them) by one ``%`` operation with the text cells between them."""
+    run, checks = result.run, result.run.checks
+    with np.errstate(invalid="ignore"):
+        numbers = np.column_stack([result.t, run.seconds, result.objective,
+                                   checks.values[:, _MEASURE_COLUMNS], result.kinematic_violation])
+        numbers = np.where(np.isfinite(numbers), numbers + 0.0, np.nan)  # + 0.0: no "-0"
     newton = result.problem.motion.newton_iterations
-    out = []
-    for m in result.metrics:
-        c = m.check
-        out.append([
-            str(m.frame), _fmt(m.t), m.solver, _cell(m.status), str(m.iterations),
-            _fmt(m.solve_time), _fmt(m.objective), _fmt(c.eom_residual), _fmt(c.lambda_star_max),
-            _fmt(c.bound_violation), _fmt(c.primal_residual), _fmt(c.dual_residual),
-            _fmt(c.duality_gap), _fmt(c.activation_error), *(_fmt(v) for v in kin[m.frame]),
-            str(int(newton[m.frame])), _cell("; ".join(map(str, m.rejected))),
-            "yes" if c.ok else "FAILED", _cell("; ".join(c.failures)),
-        ])
-    return out
+    cells: list[Any] = []
+    for k, (row, solver, status, iterations) in enumerate(zip(numbers.tolist(), run.solver,
+                                                              run.status, run.iterations)):
+        failures = checks.failures.get(k, [])
+        cells += [k, row[0], solver, _cell(status), int(iterations), *row[1:], int(newton[k]),
+                  _cell("; ".join(map(str, run.rejected.get(k, ())))),
+                  "FAILED" if failures else "yes", _cell("; ".join(failures))]
+    line = "\t".join(["%d", "%.15g", "%s", "%s", "%d"] + ["%.15g"] * (numbers.shape[1] - 1)
+                     + ["%d", "%s", "%s", "%s"]) + "\n"
+    return (line * len(result.t)) % tuple(cells)
 
 
 def _cell(text: str) -> str:
@@ -331,7 +340,7 @@ def write_mtu_files(result: "Result", folder: Path, head: list[str], kind: str =
                      _header(head + [f"{kind} {name}"], columns) + _table_text(rows))
     atomic_write(folder / OPTIMIZATION, _header(head + run_record(result),
                                                 optimization_columns(result))
-                 + _rows_text(optimization_rows(result)))
+                 + optimization_text(result))
 
 
 def write_case(result: "Result", directory: str | Path) -> Path:
@@ -357,7 +366,3 @@ def write_case(result: "Result", directory: str | Path) -> Path:
         # summary.json last: a folder with it is a complete report
         atomic_write(stage / SUMMARY, json.dumps(summary(result), indent=2) + "\n")
     return out
-
-
-def _rows_text(rows: list[list[str]]) -> str:
-    return "".join("\t".join(r) + "\n" for r in rows)

@@ -9,11 +9,11 @@ Library entry points::
     mskqp.write_report(result, "results")    # the data report, results/case5/…
 """
 
-from importlib import import_module
 from typing import TYPE_CHECKING
 
 from .errors import KinematicsError, ModelError, MskqpError, SolverUnavailable
 from .io.version import __version__
+from .lazy import lazy_getattr
 
 # the library's entry points load on first use, so that ``mskqp --version`` and commands
 # that need only part of the library import only that part
@@ -40,15 +40,7 @@ if TYPE_CHECKING:
     from .report.opensim import write_report
 
 
-def __getattr__(name: str):
-    try:
-        module, attribute = _LAZY[name]
-    except KeyError:
-        raise AttributeError(f"module 'mskqp' has no attribute {name!r}") from None
-    value = getattr(import_module(f"{__name__}.{module}"), attribute)
-    globals()[name] = value
-    return value
-
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 __all__ = [
     "DEFAULT_FORM", "DEFAULT_SOLVER", "Case", "KinematicsError", "ModelError", "MskqpError",

@@ -16,10 +16,22 @@ CASE CASE …``).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+from ..lazy import lazy_getattr
 from .cases import solve_cases
-from .plan import Plan, PlanError, load_plan, parse_plan
-from .runner import BatchSummary, run
-from .trials import Trial, expand
+
+if TYPE_CHECKING:
+    from .plan import Plan, PlanError, load_plan, parse_plan
+    from .runner import BatchSummary, run
+    from .trials import Trial, expand
+
+# the plan machinery loads on first use: ``mskqp run CASE CASE …`` needs solve_cases only
+__getattr__ = lazy_getattr(__name__, {
+    "Plan": ("plan", "Plan"), "PlanError": ("plan", "PlanError"),
+    "load_plan": ("plan", "load_plan"), "parse_plan": ("plan", "parse_plan"),
+    "BatchSummary": ("runner", "BatchSummary"), "run": ("runner", "run"),
+    "Trial": ("trials", "Trial"), "expand": ("trials", "expand")}, globals())
 
 __all__ = ["BatchSummary", "Plan", "PlanError", "Trial", "expand", "load_plan", "parse_plan",
            "run", "solve_cases"]

@@ -20,7 +20,6 @@ from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
 from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
 from ..problem.static_optimization import FORMS
 from ..report.folder import check_output_root, check_target
-from ..report.tidy import check_tidy_target, update_tidy
 from ..report.opensim import write_report
 from . import progress, robustness, summary
 
@@ -165,6 +164,8 @@ def run(args: argparse.Namespace) -> int:
     cases = load_cases(args.cases, args.out, recorded_inputs(args))
     # refuse before computing anything, so nothing is written
     if args.format == "tidy":
+        from ..report.tidy import check_tidy_target, update_tidy
+
         check_tidy_target(args.out, [case.name for case in cases])
     for case in cases:
         solver_chain(case, objective_name(with_curves(case, args.curves), args.objective),

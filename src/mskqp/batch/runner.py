@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, ExitStack, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,47 +86,57 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
         records = folder.records(trials)  # again, now that no other batch writes here
         pending = [t for t in trials if t.id not in records]
         reused = len(trials) - len(pending)
-        started = time.perf_counter()
         folder.begin(plan, trials)
-        solve_s, workers = 0.0, 0
+        run = _Pending(time.perf_counter())
+        arrivals = None
         if pending:
             if eng is None:  # a trial folder went missing since the first look
                 eng = engine()
             figures.load_in_background()
-            workers = eng.workers
-            solve_s = _run_pending(folder, eng, pending, records, progress, on_trial)
-        trials_s = time.perf_counter() - started
-        outputs = folder.aggregate(plan, trials, records)
+            run.workers = eng.workers
+            arrivals = run.arrivals(folder, eng, pending, records, progress, on_trial)
+        # the tables take the trials in plan order as they come back (while later ones run)
+        outputs = folder.aggregate(plan, trials, records, arrivals)
     summary = _summary(plan, folder, trials, records, len(pending), reused, False, start)
-    summary.trials_s, summary.solve_s, summary.workers = trials_s, solve_s, workers
-    summary.outputs = outputs
+    summary.trials_s = run.seconds or time.perf_counter() - run.started
+    summary.solve_s, summary.workers, summary.outputs = run.solve_s, run.workers, outputs
     return summary
 
 
-def _run_pending(folder: BatchFolder, eng: Engine, pending: list[Trial],
+@dataclass
+class _Pending:
+    """The trials run now: when they started (perf_counter, s), how long until the last was
+    written (``seconds``, s), their summed solve time (s) and the trials run at once."""
+
+    started: float
+    seconds: float = 0.0
+    solve_s: float = 0.0
+    workers: int = 0
+
+    def arrivals(self, folder: BatchFolder, eng: Engine, pending: list[Trial],
                  records: dict[str, dict[str, Any]],
                  progress: Callable[[int], AbstractContextManager[Progress]] | None,
-                 on_trial: Callable[[dict[str, Any]], None] | None) -> float:
-    """Run the pending trials, writing each one's folder as its chunk comes back; returns
-    their summed solve time (s)."""
-    by_id = {t.id: t for t in pending}
-    tasks = [Task(t.id, t.case, t.options) for t in pending]
-    solve_s = 0.0
-    with (progress(len(pending)) if progress else nullcontext()) as bar:
-        for outcomes in eng.results(chunks(tasks, eng.workers)):
-            for outcome in outcomes:
-                if outcome.mskqp != __version__:
-                    raise MskqpError(f"a worker runs mskqp {outcome.mskqp}, this process "
-                                     f"{__version__}: install the same version on the workers "
-                                     "(results must not mix versions)")
-                record = folder.write_trial(by_id[outcome.id], outcome)
-                records[outcome.id] = record
-                solve_s += record["solve_s"] or 0.0
-                if bar is not None:
-                    bar.update()
-                if on_trial is not None:
-                    on_trial(record)
-    return solve_s
+                 on_trial: Callable[[dict[str, Any]], None] | None) -> Iterator[str]:
+        """Run the pending trials, writing each one's folder and record as its chunk comes
+        back, and yield its id."""
+        by_id = {t.id: t for t in pending}
+        tasks = [Task(t.id, t.case, t.options) for t in pending]
+        with (progress(len(pending)) if progress else nullcontext()) as bar:
+            for outcomes in eng.results(chunks(tasks, eng.workers)):
+                for outcome in outcomes:
+                    if outcome.mskqp != __version__:
+                        raise MskqpError(f"a worker runs mskqp {outcome.mskqp}, this process "
+                                         f"{__version__}: install the same version on the "
+                                         "workers (results must not mix versions)")
+                    record = folder.write_trial(by_id[outcome.id], outcome)
+                    records[outcome.id] = record
+                    self.solve_s += record["solve_s"] or 0.0
+                    if bar is not None:
+                        bar.update()
+                    if on_trial is not None:
+                        on_trial(record)
+                    yield outcome.id
+        self.seconds = time.perf_counter() - self.started
 
 
 def _summary(plan: Plan, folder: BatchFolder, trials: list[Trial],

@@ -140,15 +140,22 @@ class BatchFolder:
             return {}
         return state if isinstance(state, dict) else {}
 
-    def aggregate(self, plan: Plan, trials: Sequence[Trial],
-                  records: dict[str, dict[str, Any]]) -> list[Path]:
-        """trials.csv, results.parquet and the figures of every trial, in plan order."""
-        rows = [records[t.id] for t in trials]
-        atomic_write(self.out / TRIALS_CSV, trials_csv(rows))
+    def aggregate(self, plan: Plan, trials: Sequence[Trial], records: dict[str, dict[str, Any]],
+                  arrivals: Iterator[str] | None = None) -> list[Path]:
+        """trials.csv, results.parquet and the figures of every trial, in plan order.
+
+        ``arrivals`` runs the trials not in ``records`` yet, yielding each one's id once its
+        folder and record are written: the tables take every trial as soon as it and those
+        before it in the plan are there, while later ones still run."""
+        arrivals = iter(()) if arrivals is None else arrivals
         groups: dict[tuple[str, str], list] = {}
 
         def tables():
-            for t, r in zip(trials, rows):
+            for t in trials:
+                while t.id not in records:
+                    if next(arrivals, None) is None:
+                        raise MskqpError(f"trial {t.id} of the plan came back from no engine")
+                r = records[t.id]
                 if r["status"] == "error":
                     continue
                 table = read_values(self.trials / t.id / VALUES)
@@ -156,10 +163,13 @@ class BatchFolder:
                 groups.setdefault((t.model, t.motion), []).append((mtus,
                                                                    activations(table, mtus)))
                 yield table
+            for _ in arrivals:  # every trial run, whatever the plan's order
+                pass
 
         with temporary(self.out, RESULTS, "tmp") as tmp:
             write_results(tmp, tables())
             os.replace(tmp, self.out / RESULTS)
+        atomic_write(self.out / TRIALS_CSV, trials_csv([records[t.id] for t in trials]))
         outputs = [Path(TRIALS_CSV), Path(RESULTS)]
         (self.out / FIGURES).mkdir(exist_ok=True)
         names: set[str] = set()
@@ -172,7 +182,7 @@ class BatchFolder:
         for stale in set(map(str, earlier)) - {p.as_posix() for p in outputs}:
             if stale.startswith(f"{FIGURES}/"):  # a figure of an earlier plan's model
                 (self.out / stale).unlink(missing_ok=True)
-        failed = sum(1 for r in rows if r["status"] != "ok")
+        failed = sum(1 for t in trials if records[t.id]["status"] != "ok")
         self._state(plan, trials, "done", [p.as_posix() for p in outputs], failed)
         return [self.out / p for p in outputs]
 

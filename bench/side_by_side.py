@@ -4,13 +4,16 @@
 
 Every measurement runs in a fresh process of each installation in turn, round after round
 (interleaved, so that a loaded machine slows both alike), and reports the median per
-installation and the ratio before/after:
+installation and the ratio before/after of the medians and of the fastest rounds (the least
+disturbed by other work on a shared machine):
 
 - ``five``: ms per solve of the five shipped cases together (warm process, one BLAS thread);
 - ``chain``: µs per frame of ``chain:bodies=20,mtus=10`` (20 bodies, 200 MTUs; warm process);
 - ``stages``: the same two workloads under cProfile, cumulative µs per frame of each stage;
 - ``memory``: peak traced memory (MiB, tracemalloc) of one solve of ``chain:bodies=50,mtus=10``
-  and its µs per frame;
+  and the µs per frame of the process's second solve;
+- ``large``: µs per frame of ``chain:bodies=50,mtus=10`` in a warm process (the median of
+  three solves after one), as ``chain`` measures;
 - ``process``: wall and CPU seconds of ``mskqp --version`` and ``mskqp run all``;
 - ``same``: the largest activation difference between the two on the five cases and on
   generated chains (every frame certified in both).
@@ -131,7 +134,8 @@ def _process(venv: str, args: list[str]) -> tuple[float, float]:
 
 def _row(name: str, a: list[float], b: list[float], unit: str) -> str:
     ma, mb = statistics.median(a), statistics.median(b)
-    return f"| {name} | {ma:.4g} {unit} | {mb:.4g} {unit} | {ma / mb:.2f}× |"
+    return (f"| {name} | {ma:.4g} {unit} | {mb:.4g} {unit} | {ma / mb:.2f}× | "
+            f"{min(a) / min(b):.2f}× |")
 
 
 def main() -> None:
@@ -139,11 +143,12 @@ def main() -> None:
     ap.add_argument("before")
     ap.add_argument("after")
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--only", default="five,chain,stages,memory,process,same")
+    ap.add_argument("--only", default="five,chain,large,stages,memory,process,same")
     args = ap.parse_args()
     only = set(args.only.split(","))
     venvs = (args.before, args.after)
-    lines = ["| measurement | before | after | before/after |", "|---|---:|---:|---:|"]
+    lines = ["| measurement | before | after | before/after | of the fastest rounds |",
+             "|---|---:|---:|---:|---:|"]
     five = ";".join(f"case{i}" for i in range(1, 6))
     if "five" in only:
         got = ([], [])
@@ -158,6 +163,13 @@ def main() -> None:
                 r = _worker(v, "chain", CHAIN, 3)
                 got[k].append(r["s"] / r["frames"] * 1e6)
         lines.append(_row(f"{CHAIN}, µs per frame", *got, "µs"))
+    if "large" in only:
+        got = ([], [])
+        for _ in range(args.rounds):
+            for k, v in enumerate(venvs):
+                r = _worker(v, "chain", LARGE, 3)
+                got[k].append(r["s"] / r["frames"] * 1e6)
+        lines.append(_row(f"{LARGE}, µs per frame (warm)", *got, "µs"))
     if "memory" in only:
         peak, per_frame = ([], []), ([], [])
         for _ in range(max(1, args.rounds // 2)):
@@ -166,7 +178,7 @@ def main() -> None:
                 peak[k].append(r["peak_mib"])
                 per_frame[k].append(r["untraced_s"] / r["frames"] * 1e6)
         lines.append(_row(f"{LARGE}, peak traced MiB", *peak, "MiB"))
-        lines.append(_row(f"{LARGE}, µs per frame", *per_frame, "µs"))
+        lines.append(_row(f"{LARGE}, µs per frame (second solve)", *per_frame, "µs"))
     if "process" in only:
         for v in venvs:  # both start from compiled bytecode (an editable install may not)
             subprocess.run([_python(v), "-c", "import compileall, pathlib, mskqp; "
@@ -193,7 +205,8 @@ def main() -> None:
             for _ in range(max(1, args.rounds // 2)):
                 for k, v in enumerate(venvs):
                     got[k].append(_worker(v, "stages", arg, reps)["us"])
-            print(f"\n{label}\n| stage | before | after | before/after |\n|---|---:|---:|---:|")
+            print(f"\n{label}\n| stage | before | after | before/after | of the fastest |\n"
+                  "|---|---:|---:|---:|---:|")
             for stage, names in STAGES:
                 a, b = ([next((g[n] for n in names if n in g), float("nan")) for g in side]
                         for side in got)

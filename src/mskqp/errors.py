@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Any
 
 
 def one_line(text: str) -> str:
@@ -51,3 +53,23 @@ class SolverUnavailable(MskqpError):
 
 class ProfileError(MskqpError):
     """An accuracy profile in ``solvers/<backend>.toml`` that its solver refuses."""
+
+
+def given(value: Any) -> str:
+    """How a message shows a value: its repr, shortened, and its type unless a str."""
+    text = repr(value)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    return text if isinstance(value, str) else f"{text} ({type(value).__name__})"
+
+
+def positive(argument: str, value: Any, unit: str) -> float | None:
+    """``value`` as a float if it is None or a positive finite number (in ``unit``), else
+    an :class:`ArgumentTypeError` or :class:`ArgumentValueError` naming ``argument``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ArgumentTypeError(f"{argument}={given(value)}: must be a number ({unit}) or None")
+    if not (math.isfinite(value) and value > 0):
+        raise ArgumentValueError(f"{argument}={value!r}: must be a positive finite number "
+                                 f"({unit}) or None")
+    return float(value)

@@ -36,12 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MskqpError
+from ..errors import MskqpError, positive
 from ..model.schema import Case, Model, Motion, MTU
 from ..muscles.hill import MuscleState, muscle_state
 from ..problem.base import Problem, stack_blocks
 from ..problem.objectives import Objective, objective_term
-from ..problem.reserves import check_optimal_force
+from ..problem.reserves import OPTIMAL_FORCE
 from ..problem.static_optimization import NO_FORCE
 from ..problem.terms import Block
 from ..qp.problem import QPBatch
@@ -154,7 +154,7 @@ class OsimProblem(Problem):
         scale = list(data.optimal_force)
         lower, upper = [a.min_control for a in model.actuators], \
             [a.max_control for a in model.actuators]
-        self.reserve_optimal_force = check_optimal_force(reserves)
+        self.reserve_optimal_force = positive("reserves", reserves, OPTIMAL_FORCE)
         self.added_reserves = 0  # reserves mskqp adds, after the model's actuators
         if self.reserve_optimal_force is not None:
             self.added_reserves = len(model.free)

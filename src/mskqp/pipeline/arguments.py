@@ -14,23 +14,17 @@ from collections.abc import Iterable
 from typing import Any
 
 from ..curves import CURVE_SETS
-from ..errors import ArgumentTypeError, ArgumentValueError
+from ..errors import ArgumentTypeError, ArgumentValueError, given, positive
 from ..kinematics.formulations import FORMULATIONS
 from ..model.loader import ANGLE_UNITS
 from ..model.objective import NAMES as OBJECTIVES
 from ..model.objective import parse_objective
 from ..motion.processing import METHODS
+from ..problem.reserves import OPTIMAL_FORCE
 from ..problem.static_optimization import FORMS, LAMBDA_STAR_MODES
 from .certify import Tolerances
 
 SPEC = "a solver specification 'backend[/path][:profile]' (a str) or a FrameSolver"
-
-
-def given(value: Any) -> str:
-    """How a message shows a value: its repr, shortened, and its type unless a str."""
-    text = repr(value)
-    text = text if len(text) <= 60 else text[:57] + "..."
-    return text if isinstance(value, str) else f"{text} ({type(value).__name__})"
 
 
 def _or(choices: Iterable[str]) -> str:
@@ -51,18 +45,6 @@ def choice(argument: str, value: Any, choices: Iterable[str], what: str,
     if value not in choices:
         raise ArgumentValueError(f"{argument}={value!r} is not {what}; choose {_or(choices)}")
     return value
-
-
-def positive(argument: str, value: Any, unit: str) -> float | None:
-    """``value`` as a float if it is None or a positive finite number (in ``unit``)."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ArgumentTypeError(f"{argument}={given(value)}: must be a number ({unit}) or None")
-    if not (math.isfinite(value) and value > 0):
-        raise ArgumentValueError(f"{argument}={value!r}: must be a positive finite number "
-                                 f"({unit}) or None")
-    return float(value)
 
 
 def number(argument: str, value: Any, unit: str) -> float | None:
@@ -125,7 +107,7 @@ def problem_options(form: Any, formulation: Any, lambda_star: Any, reserves: Any
     choice("form", form, FORMS, "a QP form")
     choice("formulation", formulation, FORMULATIONS, "a multibody formulation")
     choice("lambda_star", lambda_star, LAMBDA_STAR_MODES, "a λ* mode")
-    positive("reserves", reserves, "the reserves' optimal force, N·m")
+    positive("reserves", reserves, OPTIMAL_FORCE)
     if objective is not None:
         if not isinstance(objective, str):
             raise ArgumentTypeError(f"objective={given(objective)}: must be a str, one of "

@@ -26,28 +26,15 @@ without reserves, :mod:`mskqp.pipeline.diagnose`).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from ..errors import MskqpError
 
 # A reserve is non-negligible when it exceeds this share of the largest active moment
 # the motion needs about its coordinate (muscles and reserve together), and 1e-6 N·m.
 NEGLIGIBLE_SHARE = 0.01
 NEGLIGIBLE_FLOOR = 1e-6  # N·m
-
-
-def check_optimal_force(optimal_force: float | None) -> float | None:
-    """``optimal_force`` (N·m) if it is a usable reserve optimal force (positive, finite),
-    else a clear error."""
-    if optimal_force is None:
-        return None
-    if isinstance(optimal_force, bool) or not isinstance(optimal_force, (int, float)) \
-            or not (math.isfinite(optimal_force) and optimal_force > 0):
-        raise MskqpError(f"reserve optimal force must be a positive finite number (N·m), "
-                         f"got {optimal_force!r}")
-    return float(optimal_force)
+OPTIMAL_FORCE = "the reserves' optimal force, N·m"  # what the argument reserves=TAU_OPT is
 
 
 def flags(tau: np.ndarray, required: np.ndarray, names: tuple[str, ...],

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .reserves import check_optimal_force
+from ..errors import positive
+from .reserves import OPTIMAL_FORCE
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class Reserves:
     name = "reserves"
 
     def __init__(self, optimal_force: float, names: tuple[str, ...]):
-        self.tau_opt = check_optimal_force(optimal_force)  # N·m per unit u
+        self.tau_opt = positive("reserves", optimal_force, OPTIMAL_FORCE)  # N·m per unit u
         self.names = names  # the drivers whose angles carry a reserve
 
     @property

@@ -12,9 +12,7 @@ from ..errors import MskqpError
 from ..kinematics.formulations import FORMULATIONS
 from ..model.loader import ANGLE_UNITS
 from ..model.objective import NAMES as OBJECTIVE_NAMES
-from ..model.schema import Case
 from ..motion.processing import METHODS
-from ..osim.case import OsimCase
 from ..pipeline.cases import load_case, shipped_cases
 from ..pipeline.prepare import DEFAULT_FORM, objective_name, with_curves
 from ..pipeline.solve import DEFAULT_INEQUALITY_SOLVER, DEFAULT_SOLVER, solve, solver_chain
@@ -129,11 +127,6 @@ def model_options(args: argparse.Namespace) -> dict[str, object]:
             "passive": switch(args.passive), "cos_alpha": switch(args.cos_alpha)}
 
 
-def case_muscles(case: Case | OsimCase) -> list[str]:
-    """The names of the case's MTUs (an OpenSim model's muscles): their report files'."""
-    return case.muscle_names if isinstance(case, OsimCase) else [m.name for m in case.model.mtus]
-
-
 def case_list(names: list[str]) -> list[str]:
     """The cases named on the command line, 'all' standing for every shipped case."""
     return [c for name in names for c in (shipped_cases() if name == "all" else [name])]
@@ -153,7 +146,7 @@ def load_cases(names: list[str], out: Path, recorded: dict) -> list:
                              f"{out / case.name} is written once: give it once")
         cases.append(case)
     for case in cases:
-        check_target(out / case.name, case_muscles(case), case.model.source)
+        check_target(out / case.name, case.muscle_names, case.model.source)
     return cases
 
 
@@ -170,8 +163,7 @@ def run(args: argparse.Namespace) -> int:
     for case in cases:
         solver_chain(case, objective_name(with_curves(case, args.curves), args.objective),
                      args.solver, options["fallback"], options["time_limit"], args.form)
-        recording = case.recording if isinstance(case, OsimCase) else case.motion.recording
-        note = recording.note() if recording else None
+        note = case.recording.note() if case.recording else None
         if note and not args.quiet:
             print(f"mskqp: {note}", file=sys.stderr)
     from ..batch import solve_cases

@@ -257,6 +257,16 @@ class Case(_HashedOnce):
         """The case's name: its model's (the report folder's name)."""
         return self.model.name
 
+    @property
+    def muscle_names(self) -> list[str]:
+        """The names of the MTUs, in model order (as an OpenSim case's muscles)."""
+        return [m.name for m in self.model.mtus]
+
+    @property
+    def recording(self) -> Recording | None:
+        """Where the recorded motion comes from, if any (as an OpenSim case's)."""
+        return self.motion.recording
+
     def law(self, driver: int) -> Law:
         """The motion law of the model's driver number ``driver``."""
         return self.motion.laws[driver]

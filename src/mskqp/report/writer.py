@@ -73,7 +73,7 @@ def header_line(text: str) -> str:
     """``text`` as one header line: line breaks, tabs and other control characters (a
     description over several lines, say) become blanks, so that every header line keeps
     its ``#`` and no text can pose as ``endheader`` in a storage file."""
-    return "".join(c if c.isprintable() else " " for c in text)
+    return text if text.isprintable() else "".join(c if c.isprintable() else " " for c in text)
 
 
 def provenance(result: "Result") -> list[str]:

@@ -401,3 +401,39 @@ models = ["case5"]
 parameter = "alpha0"
 values = [1.6]
 """, "wide.toml")), "--out", str(tmp_path / "wide")]) == 2  # above π/2 rad
+
+
+def test_a_trials_values_are_the_table_pyarrow_makes_of_them_and_read_back_whole(tmp_path):
+    # the columns are built from buffers (no pandas); pyarrow's own converter is the
+    # independent reference, on names of several bytes per character too
+    pa = pytest.importorskip("pyarrow")
+    from mskqp.batch.values import QUANTITIES, activations, read_values, table_bytes, \
+        values_table
+
+    rng = np.random.default_rng(3)
+    t, mtus = np.linspace(0.0, 0.2, 7), ("F1", "bíceps_ü", "Δ")
+    values = {q: rng.standard_normal((7, 3)) for q in QUANTITIES}
+    values["a"][2, 1] = np.nan  # a failed frame
+    table = values_table("trial-é", t, mtus, values)
+    n = 7 * 3 * len(QUANTITIES)
+    reference = {
+        "trial": ["trial-é"] * n,
+        "frame": np.tile(np.arange(7, dtype=np.int32), 3 * len(QUANTITIES)),
+        "t": np.tile(t, 3 * len(QUANTITIES)),
+        "mtu": [m for _ in QUANTITIES for m in mtus for _ in range(7)],
+        "quantity": [q for q in QUANTITIES for _ in range(21)],
+        "unit": [u for u in QUANTITIES.values() for _ in range(21)],
+        "value": np.concatenate([values[q].T.ravel() for q in QUANTITIES]),
+    }
+    expected = pa.table(reference, schema=table.schema)
+    assert table.schema.equals(expected.schema)
+    for name in expected.column_names:  # Arrow's equality holds NaN unequal to itself
+        if name == "value":
+            assert np.array_equal(np.asarray(table.column(name)), reference[name], equal_nan=True)
+        else:
+            assert table.column(name).equals(expected.column(name)), name
+    path = tmp_path / "values.parquet"
+    path.write_bytes(table_bytes(table))
+    back_t, back_a = activations(read_values(path), mtus)
+    assert np.array_equal(back_t, t)
+    assert np.array_equal(back_a, values["a"], equal_nan=True)

@@ -150,6 +150,20 @@ def test_a_scheduler_that_is_not_there_is_one_line_and_writes_nothing(tmp_path, 
     assert not (tmp_path / "out" / "trials").exists()
 
 
+@pytest.mark.parametrize("package, extra", [("matplotlib", "the batch figures need matplotlib"),
+                                            ("pyarrow", "mskqp batch needs pyarrow")])
+def test_a_missing_package_is_named_before_anything_is_written(tmp_path, capsys, monkeypatch,
+                                                               package, extra):
+    import sys
+
+    monkeypatch.setitem(sys.modules, package, None)  # simulates the package not installed
+    plan = tmp_path / "plan.toml"
+    plan.write_text(GOOD)
+    assert main(["batch", str(plan), "--out", str(tmp_path / "out")]) == 2
+    assert f"{extra}: pip install 'mskqp[batch]'" in one_error_line(capsys)
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_folder_that_is_not_a_batch_folder_is_refused(tmp_path, capsys):
     plan = tmp_path / "plan.toml"
     plan.write_text(GOOD)

@@ -12,6 +12,7 @@ import math
 import os
 import threading
 import warnings
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
@@ -31,12 +32,10 @@ def bands(a: np.ndarray) -> np.ndarray:
 
 
 def require() -> None:
-    """Raise a one-line hint if matplotlib is missing (checked before a batch starts)."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise MskqpError("the batch figures need matplotlib: pip install 'mskqp[batch]'"
-                         ) from None
+    """Raise a one-line hint if matplotlib is missing (checked before a batch starts, without
+    importing it: that is done while the trials run, :func:`load_in_background`)."""
+    if find_spec("matplotlib") is None:
+        raise MskqpError("the batch figures need matplotlib: pip install 'mskqp[batch]'")
 
 
 def load_in_background() -> None:

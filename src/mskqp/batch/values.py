@@ -8,7 +8,7 @@ one Parquet file in its folder; ``results.parquet`` is all of them in plan order
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -48,19 +48,48 @@ def values_table(trial: str, t: np.ndarray, mtus: tuple[str, ...],
     pa, _ = arrow()
     F, nm, nq = len(t), len(mtus), len(QUANTITIES)
     n = F * nm * nq
+    quantity = np.repeat(np.arange(nq), F * nm)
     columns = {
-        "trial": pa.array([trial] * n, pa.string()),
-        "frame": np.tile(np.arange(F, dtype=np.int32), nm * nq),
-        "t": np.tile(np.asarray(t, dtype=float), nm * nq),
-        "mtu": pa.array(np.tile(np.repeat(np.array(mtus, dtype=object), F), nq), pa.string()),
-        "quantity": pa.array(np.repeat(np.array(list(QUANTITIES), dtype=object), F * nm),
-                             pa.string()),
-        "unit": pa.array(np.repeat(np.array(list(QUANTITIES.values()), dtype=object), F * nm),
-                         pa.string()),
-        "value": np.concatenate([np.asarray(values[q], dtype=float).T.ravel()
-                                 for q in QUANTITIES]),
+        "trial": _text(pa, [trial], np.zeros(n, dtype=int)),
+        "frame": _numbers(pa, np.tile(np.arange(F, dtype=np.int32), nm * nq), pa.int32()),
+        "t": _numbers(pa, np.tile(np.asarray(t, dtype=float), nm * nq), pa.float64()),
+        "mtu": _text(pa, mtus, np.tile(np.repeat(np.arange(nm), F), nq)),
+        "quantity": _text(pa, list(QUANTITIES), quantity),
+        "unit": _text(pa, list(QUANTITIES.values()), quantity),
+        "value": _numbers(pa, np.concatenate([np.asarray(values[q], dtype=float).T.ravel()
+                                              for q in QUANTITIES]), pa.float64()),
     }
     return pa.table(columns, schema=schema())
+
+
+# The columns are built from, and read back through, their buffers: pyarrow's converters
+# from and to NumPy and Python objects (pa.array, to_numpy) import pandas, when it is
+# installed, to look for its types — about 0.5 s in every process that makes or reads a
+# trial's values, most of a worker's first trial.
+def _numbers(pa, numbers: np.ndarray, kind: "pyarrow.DataType") -> "pyarrow.Array":
+    """A column of fixed-width numbers (no missing values) over a NumPy array's buffer."""
+    numbers = np.ascontiguousarray(numbers)
+    return pa.Array.from_buffers(kind, len(numbers), [None, pa.py_buffer(numbers)])
+
+
+def _text(pa, words: Sequence[str], codes: np.ndarray) -> "pyarrow.Array":
+    """A string column whose row i is ``words[codes[i]]``."""
+    encoded = [w.encode("utf-8") for w in words]
+    offsets = np.zeros(len(codes) + 1, dtype=np.int64)
+    np.cumsum(np.array([len(w) for w in encoded], dtype=np.int64)[codes], out=offsets[1:])
+    data = b"".join([encoded[k] for k in codes.tolist()])
+    return pa.Array.from_buffers(pa.string(), len(codes), [None, pa.py_buffer(
+        offsets.astype(np.int32)), pa.py_buffer(data)])
+
+
+def _floats(column: "pyarrow.ChunkedArray") -> np.ndarray:
+    """A float64 column without missing values as one NumPy array (read-only)."""
+    if column.null_count:
+        raise MskqpError("a trial's values.parquet holds missing values: delete the trial's "
+                         "folder to run it again")
+    parts = [np.frombuffer(c.buffers()[1], dtype=np.float64, count=len(c), offset=8 * c.offset)
+             for c in column.chunks]
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def table_bytes(table: "pyarrow.Table") -> bytes:
@@ -71,16 +100,23 @@ def table_bytes(table: "pyarrow.Table") -> bytes:
 
 
 def read_values(path: Path) -> "pyarrow.Table":
+    """A trial's rows from its values file (read whole, without pyarrow's dataset layer,
+    which imports pandas)."""
     _, pq = arrow()
-    return pq.read_table(path, schema=schema())
+    with pq.ParquetFile(path) as f:
+        table = f.read()
+    if not table.schema.equals(schema()):
+        raise MskqpError(f"{path}: not a trial's values ({table.schema.names}); delete the "
+                         "trial's folder to run it again")
+    return table
 
 
 def activations(table: "pyarrow.Table", mtus: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """t (frames,) and activations (frames, MTUs) of one trial's rows."""
     F = len(table) // (len(mtus) * len(QUANTITIES))
     rows = list(QUANTITIES).index("a") * F * len(mtus)
-    value = table.column("value").to_numpy()[rows:rows + F * len(mtus)]
-    return table.column("t").to_numpy()[:F], value.reshape(len(mtus), F).T
+    value = _floats(table.column("value"))[rows:rows + F * len(mtus)]
+    return _floats(table.column("t"))[:F], value.reshape(len(mtus), F).T
 
 
 def write_results(path: Path, tables: Iterable["pyarrow.Table"]) -> None:

@@ -7,11 +7,12 @@ Run on purpose, not in CI::
 
 Each run is a fresh process (``python -c 'mskqp.batch.run(...)'``, what ``mskqp batch``
 does), timed from outside, so interpreter start, imports, worker start-up, the tables
-and the figure are all in the figure. Rounds alternate the engines, so a change of the
-machine's load (the machine may be shared) affects all alike; the load average is
+and the figure are all in the figure. Rounds alternate --jobs 1 and --jobs 2, so a change
+of the machine's load (the machine may be shared) affects both alike; the load average is
 printed with each round. The Dask cluster (2 workers of 1 thread, loopback interface) is
-started once, as a running cluster would be; its first batch imports mskqp in the
-workers, later ones find it imported.
+started after them (its idle processes would slow the local runs by about 15 %) and once,
+as a running cluster would be; its first batch imports mskqp in the workers, later ones
+find it imported.
 
 Reported per engine: the wall time of the whole command and of running the trials
 (reaching the engine to the last trial written), the speed-up against --jobs 1, and the
@@ -108,30 +109,35 @@ def main() -> None:
     plan = tmp / "plan.toml"
     plan.write_text(PLAN.format(n=args.trials))
     engines = {"jobs 1": {"jobs": 1}, "jobs 2": {"jobs": 2}}
-    cluster = None
-    if not args.no_dask:
-        from distributed import LocalCluster
-
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address="127.0.0.1:0")
-        engines["dask 2x1"] = {"dask": cluster.scheduler_address}
     times: dict[str, list[dict]] = {name: [] for name in engines}
     reference = None
-    try:
+
+    def rounds(which: dict[str, dict]) -> None:
+        nonlocal reference
         for r in range(args.rounds):
-            for name, kwargs in engines.items():
+            for name, kwargs in which.items():
                 out = tmp / name.replace(" ", "")
                 info = run_batch(plan, out, **kwargs)
                 assert info["ran"] == args.trials and info["failed"] == 0, info
                 fp = fingerprint(out)
                 reference = reference or fp
                 assert fp == reference, f"{name}: results differ from the first run"
-                times[name].append(info)
+                times.setdefault(name, []).append(info)
                 print(f"round {r + 1} {name:9s} wall {info['wall_s']:6.2f} s  trials "
                       f"{info['trials_s']:6.2f} s  solve {info['solve_s']:5.2f} s  load "
                       f"{os.getloadavg()[0]:.2f}", flush=True)
-    finally:
-        if cluster is not None:
+
+    # the local engines first: a running cluster's idle processes (heartbeats, the
+    # scheduler's loop) take a share of the cores, measured at about 15 % here
+    rounds(engines)
+    if not args.no_dask:
+        from distributed import LocalCluster
+
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0")
+        try:
+            rounds({"dask 2x1": {"dask": cluster.scheduler_address}})
+        finally:
             cluster.close()
     print(f"\n{args.trials} trials of case 5, LHS over F0 (scale [0.9, 1.1], every MTU); "
           f"{os.cpu_count()} cores; median of {args.rounds} rounds (min in brackets); "

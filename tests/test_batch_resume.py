@@ -120,3 +120,31 @@ def test_a_trial_folder_with_a_broken_record_is_run_again_and_replaced_whole(ref
         {k: v for k, v in before.items() if k != broken.name}
     assert after[broken.name] != before[broken.name]
     assert_same_results(whole, out)
+
+
+def test_a_failure_while_the_tables_are_made_stops_the_trials_and_resume_completes(
+        reference, tmp_path, monkeypatch):
+    # the tables take each trial as it comes back; a failure there (here: the third trial's
+    # values cannot be read) stops the batch at once, and the same command then finishes it
+    from mskqp.batch import store
+    from mskqp.errors import MskqpError
+
+    plan, whole = reference
+    out = tmp_path / "out"
+    read, calls = store.read_values, []
+
+    def failing(path):
+        calls.append(path)
+        if len(calls) == 3:
+            raise MskqpError(f"{path}: cannot read the trial's values (a simulated fault)")
+        return read(path)
+
+    monkeypatch.setattr(store, "read_values", failing)
+    with pytest.raises(MskqpError, match="simulated fault"):
+        mskqp.batch.run(plan, out=out, jobs=1)
+    assert len(finished(out)) == 3  # in this process, one trial runs per one the tables take
+    assert not (out / "results.parquet").exists() and not (out / "trials.csv").exists()
+    monkeypatch.setattr(store, "read_values", read)
+    summary = mskqp.batch.run(plan, out=out, jobs=1)
+    assert (summary.ran, summary.reused) == (N - 3, 3)
+    assert_same_results(whole, out)

@@ -95,10 +95,11 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
             figures.load_in_background()
             run.workers = eng.workers
             arrivals = run.arrivals(folder, eng, pending, records, progress, on_trial)
+            stack.callback(arrivals.close)  # a failure while tables are made stops the trials
         # the tables take the trials in plan order as they come back (while later ones run)
         outputs = folder.aggregate(plan, trials, records, arrivals)
     summary = _summary(plan, folder, trials, records, len(pending), reused, False, start)
-    summary.trials_s = run.seconds or time.perf_counter() - run.started
+    summary.trials_s = run.seconds
     summary.solve_s, summary.workers, summary.outputs = run.solve_s, run.workers, outputs
     return summary
 

@@ -403,18 +403,26 @@ values = [1.6]
 """, "wide.toml")), "--out", str(tmp_path / "wide")]) == 2  # above π/2 rad
 
 
-def test_a_trials_values_are_the_table_pyarrow_makes_of_them_and_read_back_whole(tmp_path):
+@pytest.mark.parametrize("string_bytes", [None, 20], ids=["one array", "chunks of 20 bytes"])
+def test_a_trials_values_are_the_table_pyarrow_makes_of_them_and_read_back_whole(
+        tmp_path, monkeypatch, string_bytes):
     # the columns are built from buffers (no pandas); pyarrow's own converter is the
-    # independent reference, on names of several bytes per character too
+    # independent reference, on names of several bytes per character too, and with text
+    # columns split into chunks (as a trial with more than 2 GiB of text would be)
     pa = pytest.importorskip("pyarrow")
+    from mskqp.batch import values as batch_values
     from mskqp.batch.values import QUANTITIES, activations, read_values, table_bytes, \
         values_table
+
+    if string_bytes is not None:
+        monkeypatch.setattr(batch_values, "STRING_BYTES", string_bytes)
 
     rng = np.random.default_rng(3)
     t, mtus = np.linspace(0.0, 0.2, 7), ("F1", "bíceps_ü", "Δ")
     values = {q: rng.standard_normal((7, 3)) for q in QUANTITIES}
     values["a"][2, 1] = np.nan  # a failed frame
     table = values_table("trial-é", t, mtus, values)
+    assert (table.column("mtu").num_chunks > 1) == (string_bytes is not None)
     n = 7 * 3 * len(QUANTITIES)
     reference = {
         "trial": ["trial-é"] * n,

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 VALUES = "values.parquet"  # a trial's rows, in its folder
 ROW_GROUP_ROWS = 1 << 20  # rows gathered before results.parquet writes a row group
 COMPRESSION = "zstd"
+STRING_BYTES = 2**31 - 1  # bytes of text one Arrow string array holds at most
 
 
 def arrow():
@@ -72,14 +73,22 @@ def _numbers(pa, numbers: np.ndarray, kind: "pyarrow.DataType") -> "pyarrow.Arra
     return pa.Array.from_buffers(kind, len(numbers), [None, pa.py_buffer(numbers)])
 
 
-def _text(pa, words: Sequence[str], codes: np.ndarray) -> "pyarrow.Array":
-    """A string column whose row i is ``words[codes[i]]``."""
+def _text(pa, words: Sequence[str], codes: np.ndarray
+          ) -> "pyarrow.Array | pyarrow.ChunkedArray":
+    """A string column whose row i is ``words[codes[i]]``: one array, or chunks of at most
+    :data:`STRING_BYTES` bytes each (a string array's offsets are 32-bit)."""
     encoded = [w.encode("utf-8") for w in words]
-    offsets = np.zeros(len(codes) + 1, dtype=np.int64)
-    np.cumsum(np.array([len(w) for w in encoded], dtype=np.int64)[codes], out=offsets[1:])
-    data = b"".join([encoded[k] for k in codes.tolist()])
-    return pa.Array.from_buffers(pa.string(), len(codes), [None, pa.py_buffer(
-        offsets.astype(np.int32)), pa.py_buffer(data)])
+    sizes = np.array([len(w) for w in encoded], dtype=np.int64)
+    rows = max(1, STRING_BYTES // max(1, int(sizes.max(initial=0))))  # rows a chunk holds
+    pieces = []
+    for start in range(0, max(1, len(codes)), rows):
+        part = codes[start:start + rows]
+        offsets = np.zeros(len(part) + 1, dtype=np.int64)
+        np.cumsum(sizes[part], out=offsets[1:])
+        data = b"".join([encoded[k] for k in part.tolist()])
+        pieces.append(pa.Array.from_buffers(pa.string(), len(part), [
+            None, pa.py_buffer(offsets.astype(np.int32)), pa.py_buffer(data)]))
+    return pieces[0] if len(pieces) == 1 else pa.chunked_array(pieces, pa.string())
 
 
 def _floats(column: "pyarrow.ChunkedArray") -> np.ndarray:

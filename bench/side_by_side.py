@@ -156,20 +156,15 @@ def main() -> None:
             for k, v in enumerate(venvs):
                 got[k].append(_worker(v, "five", five, 15)["s"] * 1e3)
         lines.append(_row("five cases, ms per solve of all five", *got, "ms"))
-    if "chain" in only:
-        got = ([], [])
-        for _ in range(args.rounds):
-            for k, v in enumerate(venvs):
-                r = _worker(v, "chain", CHAIN, 3)
-                got[k].append(r["s"] / r["frames"] * 1e6)
-        lines.append(_row(f"{CHAIN}, µs per frame", *got, "µs"))
-    if "large" in only:
-        got = ([], [])
-        for _ in range(args.rounds):
-            for k, v in enumerate(venvs):
-                r = _worker(v, "chain", LARGE, 3)
-                got[k].append(r["s"] / r["frames"] * 1e6)
-        lines.append(_row(f"{LARGE}, µs per frame (warm)", *got, "µs"))
+    for task, spec, label in (("chain", CHAIN, "µs per frame"),
+                              ("large", LARGE, "µs per frame (warm)")):
+        if task in only:  # a warm process: the median of three solves after one
+            got = ([], [])
+            for _ in range(args.rounds):
+                for k, v in enumerate(venvs):
+                    r = _worker(v, "chain", spec, 3)
+                    got[k].append(r["s"] / r["frames"] * 1e6)
+            lines.append(_row(f"{spec}, {label}", *got, "µs"))
     if "memory" in only:
         peak, per_frame = ([], []), ([], [])
         for _ in range(max(1, args.rounds // 2)):

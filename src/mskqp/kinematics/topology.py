@@ -74,8 +74,7 @@ def muscle_driven(model: Model, driver: Driver) -> bool:
     """Whether a driver's multiplier is a λ* (explicit in the file, else from spanning)."""
     if driver.muscle_driven is not None:
         return driver.muscle_driven
-    sides = tuple(s for s in joint_sides(model) if s[0].name == driver.joint)
-    return any(_spanned({p.body for p in m.points}, sides) for m in model.mtus)
+    return any(driver.joint in joints for joints in spans(model).values())
 
 
-__all__ = ["joint_sides", "spanned_joints", "muscle_driven", "ungrounded_bodies"]
+__all__ = ["joint_sides", "spans", "spanned_joints", "muscle_driven", "ungrounded_bodies"]

@@ -218,8 +218,10 @@ def _finite_frames(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """Whether every number of the frames ``idx`` of ``a`` (F, ...) is finite: a frame whose
     sum is finite holds no inf or NaN (they propagate), so only the others are looked at
     number by number (a finite sum can overflow)."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        ok = np.isfinite(a.reshape(a.shape[0], -1).sum(axis=1)[idx])
+    rows = a.reshape(a.shape[0], -1)
+    with np.errstate(invalid="ignore", over="ignore"):  # the frames of idx only, unless all
+        ok = np.isfinite(rows.sum(axis=1)[idx] if len(idx) == len(rows) else
+                         rows[idx].sum(axis=1))
     doubt = np.flatnonzero(~ok)
     if doubt.size:
         ok[doubt] = np.isfinite(a[idx[doubt]]).reshape(doubt.size, -1).all(axis=1)
@@ -271,8 +273,7 @@ def _measure(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
         eom = np.abs(balance).max(axis=1, initial=0.0)
         lstar = np.zeros(len(idx))
     else:
-        eom = np.array([problem.terms(int(k)).eom_residual(a[i], lam[i], tau[i])
-                        for i, k in enumerate(idx)])
+        eom = problem.eom_residuals(idx, a, lam, tau)
         lstar = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
     lo, hi = problem.activation_bounds
     bounds = np.maximum(np.maximum((lo - a).max(axis=1, initial=0.0),

@@ -133,9 +133,8 @@ class Result:
     def eom_residual(self) -> np.ndarray:
         """(F,) |B a + Φ_qᵀ λ + R τ - c|∞ of the reported arrays (N; N·m rows), NaN on
         failed frames: the equations of motion checked on what the report holds."""
-        so, out = self.problem, np.full(len(self.t), np.nan)
-        for k in np.flatnonzero(self.certified):
-            out[k] = so.terms(k).eom_residual(self.a[k], self.multipliers[k], self.reserves[k])
+        out, k = np.full(len(self.t), np.nan), np.flatnonzero(self.certified)
+        out[k] = self.problem.eom_residuals(k, self.a[k], self.multipliers[k], self.reserves[k])
         return out
 
     @property

@@ -15,7 +15,8 @@ ask a problem for nothing else:
 - ``t`` (F,) s and ``mtu_names``, the frames and the activations' names;
 - :meth:`batch` (the QPs of every frame), :meth:`unpack` and :meth:`reserve_moments`
   (answers read back), :meth:`multipliers_of`, ``star`` and :meth:`terms` (the full
-  form's multipliers and equations, for certification and the report);
+  form's multipliers and equations, for certification and the report, whose residuals
+  :meth:`eom_residuals` gives);
 - ``activation_bounds`` (what the bounds check holds a to), and for the diagnosis of an
   infeasible frame the reduced rows ``X_star`` a = ``y_star`` with ``balance_rows``, the
   (coordinate, joint) of each row;
@@ -76,6 +77,14 @@ class Problem:
 
     def batch(self, form: str | None = None) -> QPBatch:
         raise NotImplementedError
+
+    def eom_residuals(self, frames: np.ndarray, a: np.ndarray, lam: np.ndarray,
+                      tau: np.ndarray) -> np.ndarray:
+        """(len(frames),) each frame's residual of its equations of motion (:meth:`terms`;
+        N, N·m on rotational rows) at the activations, multipliers and actuator values
+        a, λ, τ of those frames (one row per frame)."""
+        return np.array([self.terms(int(k)).eom_residual(a[i], lam[i], tau[i])
+                         for i, k in enumerate(frames)], dtype=float)
 
     def gradient(self, x: np.ndarray, form: str, rows: slice | np.ndarray = slice(None)
                  ) -> np.ndarray:

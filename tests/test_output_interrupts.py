@@ -109,25 +109,27 @@ def _references(tmp_path: Path):
     return old.parent, snapshot(old), snapshot(new)
 
 
-def _count(monkeypatch, tmp_path, out, start) -> int:
+def _setting(tmp_path: Path, monkeypatch, mode: str, earlier: bool):
+    """The run both step-by-step tests make: its output folder, the report it replaces
+    (None: the first), the snapshots of the old and new reports, and its number of steps."""
+    ref, old, new = _references(tmp_path)
+    start = ref if earlier else None
+    out = tmp_path / "out"
+    _mode(monkeypatch.setattr, mode)
     _prepare(out, start)
     with monkeypatch.context() as m:
         counter = Steps()
         counter.install(m.setattr)
         small_report(out, *NEW)
     assert counter.n > 10
-    return counter.n
+    return out, start, old, new, counter.n
 
 
 @pytest.mark.parametrize("earlier", [True, False], ids=["replace", "first"])
 @pytest.mark.parametrize("mode", MODES)
 def test_an_interrupt_at_every_step_leaves_a_complete_report(tmp_path, monkeypatch, mode,
                                                              earlier):
-    ref, old, new = _references(tmp_path)
-    start = ref if earlier else None
-    out = tmp_path / "out"
-    _mode(monkeypatch.setattr, mode)
-    n = _count(monkeypatch, tmp_path, out, start)
+    out, start, old, new, n = _setting(tmp_path, monkeypatch, mode, earlier)
     allowed = [old, new] if earlier else [None, new]
     for k in range(1, n + 1):
         for when in ("before", "after"):
@@ -149,11 +151,7 @@ def test_an_interrupt_at_every_step_leaves_a_complete_report(tmp_path, monkeypat
 def test_a_kill_at_every_step_loses_no_report_and_the_next_run_settles_it(tmp_path,
                                                                          monkeypatch, mode,
                                                                          earlier):
-    ref, old, new = _references(tmp_path)
-    start = ref if earlier else None
-    out = tmp_path / "out"
-    _mode(monkeypatch.setattr, mode)
-    n = _count(monkeypatch, tmp_path, out, start)
+    out, start, old, new, n = _setting(tmp_path, monkeypatch, mode, earlier)
     restored = 0
     for k in range(1, n + 1):
         for when in ("before", "after"):

@@ -190,6 +190,30 @@ def test_version(capsys):
     assert exit_.value.code == 0 and capsys.readouterr().out.startswith("mskqp ")
 
 
+def test_the_mskqp_program_writes_what_main_writes_and_exits_with_its_code(tmp_path, capsys):
+    # the installed program is console(): main, then gc.freeze before the interpreter exits
+    import subprocess
+    from importlib.metadata import entry_points
+
+    (script,) = [e for e in entry_points(group="console_scripts") if e.name == "mskqp"]
+    assert script.value == "mskqp.cli:console"
+    program = "import sys; from mskqp.cli import console; sys.exit(console())"
+    done = subprocess.run([sys.executable, "-c", program, "run", "case1", "--out",
+                           str(tmp_path / "program")], capture_output=True, text=True)
+    assert main(["run", "case1", "--out", str(tmp_path / "main")]) == done.returncode == 0
+    # the same line (but its run time and folder): printed output reaches the pipe
+    assert (done.stdout.split(",")[:2] == capsys.readouterr().out.split(",")[:2]
+            == ["case1: 201 frames", " 0 failed"])
+    files = sorted(p.name for p in (tmp_path / "main" / "case1").iterdir())
+    assert files == sorted(p.name for p in (tmp_path / "program" / "case1").iterdir())
+    for name in set(files) - {"optimization.txt"}:  # run times: see output-files.md
+        assert ((tmp_path / "program" / "case1" / name).read_bytes()
+                == (tmp_path / "main" / "case1" / name).read_bytes()), name
+    wrong = subprocess.run([sys.executable, "-c", program, "rnu"], capture_output=True,
+                           text=True)
+    assert wrong.returncode == 2 and "did you mean 'run'" in wrong.stderr
+
+
 def test_the_documented_example_is_case1():
     import re
     import tomllib

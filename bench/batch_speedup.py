@@ -55,7 +55,7 @@ parameter = "F0"
 scale = [0.9, 1.1]
 """
 PROGRAM = """
-import json, resource, sys
+import gc, json, resource, sys
 from pathlib import Path
 import mskqp.batch
 kwargs = json.loads(sys.argv[3])
@@ -68,6 +68,7 @@ print(json.dumps({"trials_s": s.trials_s, "solve_s": s.solve_s, "ran": s.ran,
                   "trial_cpu_s": sum(r["cpu_s"] for r in records),
                   "trial_wall_s": sum(r["wall_s"] for r in records),
                   "solve_cpu_s": sum(r["solve_cpu_s"] for r in records)}))
+gc.freeze()  # how the mskqp command ends (mskqp.cli.console)
 """
 
 

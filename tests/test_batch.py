@@ -292,6 +292,9 @@ def test_bands_are_the_5th_50th_and_95th_percentiles_over_trials():
     kept = np.sort(values[50:])
     assert p50[3, 1] == pytest.approx(np.median(kept))
     assert math.isnan(p50[2, 0]) and math.isnan(p95[2, 0])
+    # without NaN (one sort for all frames): the same bits as the NaN-aware percentiles
+    b = np.random.default_rng(4).random((64, 201, 5))
+    assert np.array_equal(figures.bands(b), np.nanpercentile(b, figures.PERCENTILES, axis=0))
 
 
 def test_progress_bar_with_eta_only_on_a_terminal(tmp_path, capsys, monkeypatch):

@@ -26,6 +26,8 @@ def bands(a: np.ndarray) -> np.ndarray:
     """(3, frames, MTUs): the 5th, 50th and 95th percentiles over trials of activations
     ``a`` (trials, frames, MTUs), NaN-aware (linear interpolation between order statistics,
     NumPy's default)."""
+    if not np.isnan(a).any():  # the same numbers, one sort instead of one per column
+        return np.percentile(a, PERCENTILES, axis=0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a time no trial certified: NaN
         return np.nanpercentile(a, PERCENTILES, axis=0)

@@ -66,10 +66,10 @@ def run(plan: str | Path | Plan, out: str | Path, jobs: int | None = None,
                          "trials at once as its workers have threads")
     if jobs is not None and jobs < 1:
         raise MskqpError(f"--jobs must be at least 1, got {jobs}")
-    arrow()  # what the batch needs, checked before it starts
-    figures.require()
     plan = plan if isinstance(plan, Plan) else load_plan(plan)
     here = local(jobs) if dask is None else None  # local workers start while trials are made
+    arrow()  # what the batch needs, checked before it starts
+    figures.require()
     trials = expand(plan)
     folder = BatchFolder(Path(out))
     folder.check()

@@ -9,12 +9,14 @@ a worker killed mid-trial leaves nothing behind.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
 import threading
 import time
 import traceback
+from contextlib import suppress
 from dataclasses import dataclass, field
 from collections.abc import Callable, Sequence
 from functools import cache
@@ -28,7 +30,7 @@ from ..model import Case
 from ..pipeline.result import Result
 from ..pipeline.threads import single_threaded
 from . import adapter
-from .values import VALUES, table_bytes, values_table
+from .values import VALUES, arrow, table_bytes, values_table
 
 T = TypeVar("T")
 U = TypeVar("U")
@@ -75,9 +77,16 @@ class Outcome:
 
 
 def ready(parent: int) -> int:
-    """Nothing but what unpickling it does (import mskqp in a new worker process) and
-    what a local worker does first (:func:`_serve`)."""
-    _serve(parent)
+    """What a local worker does first, while the batch reads and samples its plan: what
+    unpickling this does (import mskqp), :func:`_serve`, and the import of what a trial
+    writes its values with (pyarrow). Then what is imported is moved out of the
+    collector's reach (:func:`gc.freeze`, as the ``mskqp`` command does before it exits,
+    :func:`mskqp.cli.console`): the collections of the worker's exit, which the batch
+    waits for, skip it."""
+    if _serve(parent):
+        with suppress(MskqpError):  # the workers of `mskqp run` need no pyarrow
+            arrow()
+        gc.freeze()
     return os.getpid()
 
 
@@ -111,15 +120,15 @@ def _solve(item: Solving) -> tuple[int, Result]:
 
 
 @cache
-def _serve(parent: int) -> None:
-    """In a worker process the batch process ``parent`` started (nothing otherwise):
+def _serve(parent: int) -> bool:
+    """Whether this is a worker process the batch process ``parent`` started, and if so:
 
     - leave Ctrl-C to the batch, which stops its workers itself (a worker stopped by the
       terminal's SIGINT halfway through sending an answer leaves loky waiting for the rest);
     - end once the batch is gone, killed without the chance to stop its workers (which
       would otherwise wait for work forever)."""
     if os.getppid() != parent:
-        return
+        return False
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
@@ -128,6 +137,7 @@ def _serve(parent: int) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name="mskqp-follow-parent", daemon=True).start()
+    return True
 
 
 def run_trial(task: Task) -> Outcome:

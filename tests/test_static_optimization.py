@@ -23,6 +23,25 @@ def test_every_frame_certifies_with_the_default_solver(name):
     assert np.nanmax(np.abs(r.lambda_star)) < 1e-9
 
 
+@pytest.mark.parametrize("name, reserves", [("case1", None), ("case4", 10.0), ("case5", 10.0)])
+def test_the_stacked_eom_residuals_are_the_frame_by_frame_ones(name, reserves):
+    # every frame at once against each frame's own terms (FrameTerms.eom_residual), at the
+    # answer and at multipliers far from it (residuals of ~1e2 N, not ~1e-12)
+    r = mskqp.solve(mskqp.load_case(name), reserves=reserves)
+    so, k = r.problem, np.flatnonzero(r.certified)
+    rng = np.random.default_rng(5)
+    for lam in (r.multipliers[k], 100 * rng.standard_normal(r.multipliers[k].shape)):
+        a, tau = r.a[k], r.reserves[k]
+        stacked = so.eom_residuals(k, a, lam, tau)
+        one_by_one = np.array([so.terms(int(f)).eom_residual(a[i], lam[i], tau[i])
+                               for i, f in enumerate(k)])
+        # products summed in another order differ by rounding: a few ulps of the terms
+        scale = (np.abs(so.B[k]) @ np.abs(a)[..., None])[..., 0].max(axis=1) + np.abs(
+            so.c[k]).max(axis=1) + (np.abs(so.motion.phi_q[k]).sum(axis=1)
+                                    * np.abs(lam).max(axis=1)[:, None]).max(axis=1)
+        assert np.all(np.abs(stacked - one_by_one) <= 64 * np.finfo(float).eps * scale)
+
+
 @pytest.mark.parametrize("name", CASES)
 def test_full_and_reduced_forms_agree(name):
     full, reduced = solved(name, "full"), solved(name, "reduced")

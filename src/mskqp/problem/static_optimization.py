@@ -187,6 +187,19 @@ class StaticOptimization(Problem):
         return FrameTerms(self.B[k], self.c[k], self.motion.phi_q[k], s.f_hat_ce[k],
                           s.F_pe[k], s.F0[k], self._reserve_forces()[k] if self.nr else None)
 
+    def eom_residuals(self, frames: np.ndarray, a: np.ndarray, lam: np.ndarray,
+                      tau: np.ndarray) -> np.ndarray:
+        """(len(frames),) |B a + Φ_qᵀ λ + R τ - c|∞ of those frames (N; N·m on rotational
+        rows), all at once: the products and sums of :meth:`FrameTerms.eom_residual`, in
+        its order, as stacked products."""
+        k = np.asarray(frames, dtype=int)
+        force = ((self.B[k] @ a[..., None])[..., 0]
+                 + (np.swapaxes(self.motion.phi_q[k], 1, 2) @ lam[..., None])[..., 0]
+                 - self.c[k])
+        if self.nr:
+            force = force + (self._reserve_forces()[k] @ tau[..., None])[..., 0]
+        return np.max(np.abs(force), axis=1, initial=0.0)
+
     def _reserve_forces(self) -> np.ndarray:
         """(F, n, nr) -Φ_q*ᵀ: a reserve moment τ about a driven angle θ adds τ ∂θ/∂q = τ Φ_q*ᵀ
         to the generalized forces (∂Φ*/∂θ = 1 on the assembled branch)."""

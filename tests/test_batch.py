@@ -196,13 +196,24 @@ def test_a_trial_id_changes_with_every_input(tmp_path):
     assert mskqp.batch.expand(explicit)[0].id == base.id
 
 
-@pytest.mark.parametrize("backend", ["loky", "threading"])
-def test_two_local_workers_give_bit_identical_results(f0, tmp_path, backend):
-    # loky: the default worker processes; threading: another joblib backend, chosen as
-    # Ray's would be
+@pytest.mark.parametrize("backend, shares_files", [("loky", True), ("threading", True),
+                                                    ("elsewhere", False)])
+def test_two_local_workers_give_bit_identical_results(f0, tmp_path, backend, shares_files):
+    # loky: the default worker processes; threading: another of joblib's own backends;
+    # elsewhere: a backend of another package, chosen as Ray's would be, whose workers may
+    # not see this machine's files (they send the trials' files back, the batch writes them)
     joblib = pytest.importorskip("joblib")
+    from joblib._parallel_backends import ThreadingBackend
+
+    from mskqp.batch.engines import local
+
+    class Elsewhere(ThreadingBackend):
+        pass
+
+    joblib.register_parallel_backend("elsewhere", Elsewhere)
     plan, jobs1, _ = f0
     with joblib.parallel_config(backend=backend):
+        assert local(2).shares_files is shares_files
         summary = mskqp.batch.run(plan, out=tmp_path / backend, jobs=2)
     assert summary.workers == 2 and summary.ran == N
     assert_same_results(jobs1, tmp_path / backend)

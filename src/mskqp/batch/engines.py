@@ -34,6 +34,7 @@ MAX_CHUNK = 16  # trials per chunk at most: steady progress, little work lost on
 
 class Engine(Protocol):
     workers: int  # trials that run at once
+    shares_files: bool  # the workers write into this machine's file system
 
     def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
                 ) -> Iterator[list[Any]]: ...
@@ -65,6 +66,7 @@ class InProcess:
     each trial is handed back as it finishes (steady progress, a kill loses one trial)."""
 
     workers = 1
+    shares_files = True
 
     def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
                 ) -> Iterator[list[Any]]:
@@ -79,6 +81,10 @@ class Local:
     def __init__(self, jobs: int) -> None:
         self.workers = jobs
         self.joblib = joblib()
+        # joblib's own backends (loky's processes, threads) run here; another one, chosen
+        # with joblib.parallel_config (Ray's, say), may run its workers elsewhere
+        backend, _ = self.joblib.parallel.get_active_backend()
+        self.shares_files = type(backend).__module__.startswith("joblib.")
         # joblib keeps its worker processes for the next call: started now, they import
         # mskqp while this process reads and samples the plan
         self._starting = threading.Thread(target=self._start, name="mskqp-start-workers",
@@ -129,6 +135,7 @@ class Dask:
             raise MskqpError(f"--dask {address}: cannot reach the scheduler ({exc}); check "
                              "the address, or start one with 'dask scheduler'") from None
         self.workers = max(1, sum(self.client.nthreads().values()))
+        self.shares_files = False  # the workers may be other machines
 
     def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
                 ) -> Iterator[list[Any]]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from functools import partial
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, ExitStack, nullcontext
 from dataclasses import dataclass, field
@@ -14,10 +15,10 @@ from ..io.version import __version__
 from . import figures
 from .engines import Engine, chunks, dask_cluster, local
 from .plan import Plan, load_plan
-from .store import BatchFolder
+from .store import BatchFolder, stored_chunk, trial_record
 from .trials import Trial, expand
 from .values import arrow
-from .worker import Task
+from .worker import Task, run_chunk
 
 
 class Progress(Protocol):
@@ -121,15 +122,20 @@ class _Pending:
         """Run the pending trials, writing each one's folder and record as its chunk comes
         back, and yield its id."""
         by_id = {t.id: t for t in pending}
-        tasks = [Task(t.id, t.case, t.options) for t in pending]
+        if eng.shares_files:  # each worker writes its trials' folders: no files travel
+            items, work = pending, partial(stored_chunk, out=str(folder.out))
+        else:
+            items, work = [Task(t.id, t.case, t.options) for t in pending], run_chunk
         with (progress(len(pending)) if progress else nullcontext()) as bar:
-            for outcomes in eng.results(chunks(tasks, eng.workers)):
+            for outcomes in eng.results(chunks(items, eng.workers), work):
                 for outcome in outcomes:
                     if outcome.mskqp != __version__:
                         raise MskqpError(f"a worker runs mskqp {outcome.mskqp}, this process "
                                          f"{__version__}: install the same version on the "
                                          "workers (results must not mix versions)")
-                    record = folder.write_trial(by_id[outcome.id], outcome)
+                    trial = by_id[outcome.id]
+                    record = (trial_record(trial, outcome) if outcome.stored
+                              else folder.write_trial(trial, outcome))
                     records[outcome.id] = record
                     self.solve_s += record["solve_s"] or 0.0
                     if bar is not None:

@@ -33,7 +33,7 @@ from . import figures
 from .plan import Plan
 from .trials import Trial
 from .values import VALUES, activations, read_values, write_results
-from .worker import Outcome
+from .worker import Outcome, Task, run_trial, work
 
 TRIALS = "trials"
 TRIALS_CSV = "trials.csv"
@@ -108,7 +108,7 @@ class BatchFolder:
     def write_trial(self, trial: Trial, outcome: Outcome) -> dict[str, Any]:
         """Write a finished trial's folder whole (:func:`mskqp.report.folder.staged`: staged
         aside, swapped into place in one step); returns its record."""
-        record = _record(trial, outcome)
+        record = trial_record(trial, outcome)
         target = self.trials / trial.id
         if os.path.lexists(target):
             # a folder of this trial without a readable record: the batch's own files go,
@@ -194,6 +194,21 @@ class BatchFolder:
         atomic_write(self.out / STATE, json.dumps(document, indent=1) + "\n")
 
 
+def stored_chunk(trials: list[Trial], parent: int | None = None, *, out: str) -> list[Outcome]:
+    """Every trial of a chunk (:func:`~.worker.run_trial`), each one's folder written into
+    the batch folder ``out`` as it finishes, by the worker that ran it (one that shares
+    this machine's file system): what goes back is the outcomes without their files."""
+    folder = BatchFolder(Path(out))
+
+    def run(trial: Trial) -> Outcome:
+        outcome = run_trial(Task(trial.id, trial.case, trial.options))
+        folder.write_trial(trial, outcome)
+        outcome.files, outcome.stored = {}, True
+        return outcome
+
+    return work(run, trials, parent)
+
+
 def _digest(trials: Sequence[Trial]) -> str:
     return hashlib.sha256("\n".join(t.id for t in trials).encode()).hexdigest()
 
@@ -202,7 +217,8 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _record(trial: Trial, o: Outcome) -> dict[str, Any]:
+def trial_record(trial: Trial, o: Outcome) -> dict[str, Any]:
+    """A trial's row of trials.csv, as its folder's ``trial.json`` holds it."""
     record: dict[str, Any] = {
         "id": trial.id, "model": trial.model, "motion": trial.motion,
         "parameters": dict(trial.parameters), "status": o.status, "reason": o.reason,

@@ -1,10 +1,12 @@
 """What a worker does: solve trials and hand back everything their folders hold.
 
-A worker writes nothing the batch keeps: it returns each trial's data report, its
-long-form values (Parquet) and its numbers as an :class:`Outcome`, and the process
-that runs the batch writes them. So the same trial gives the same bytes whether it
-ran in this process, a local worker process or a Dask worker on another machine, and
-a worker killed mid-trial leaves nothing behind.
+A worker returns each trial's data report, its long-form values (Parquet) and its
+numbers as an :class:`Outcome`. Where the worker shares this machine's file system (this
+process, local worker processes) it also writes the trial's folder itself, whole and at
+once (:func:`~.store.stored_chunk`), and only the numbers travel back; a Dask worker,
+possibly on another machine, writes nothing the batch keeps: the process that runs the
+batch writes what it returns. Either way the same trial gives the same bytes, and a worker
+killed mid-trial leaves no trial folder behind.
 """
 
 from __future__ import annotations
@@ -55,7 +57,8 @@ class Outcome:
     frames, in ``objective_unit``; ``solve_s``: wall time of the solve, ``wall_s`` of the whole
     trial (solve, report and values), ``solve_cpu_s`` and ``cpu_s`` the CPU time of the
     same (of the thread that ran them: on a busy machine wall time includes waiting for a
-    core, CPU time does not), s; ``files``: the trial folder's files."""
+    core, CPU time does not), s; ``files``: the trial folder's files (emptied once
+    ``stored``)."""
 
     id: str
     status: str
@@ -74,6 +77,7 @@ class Outcome:
     files: dict[str, bytes] = field(default_factory=dict)
     mskqp: str = __version__
     detail: str = ""  # the traceback of an unexpected error, for a bug report
+    stored: bool = False  # its folder is written (by the worker, :func:`~.store.stored_chunk`)
 
 
 def ready(parent: int) -> int:

@@ -82,9 +82,11 @@ class Local:
         self.workers = jobs
         self.joblib = joblib()
         # joblib's own backends (loky's processes, threads) run here; another one, chosen
-        # with joblib.parallel_config (Ray's, say), may run its workers elsewhere
-        backend, _ = self.joblib.parallel.get_active_backend()
-        self.shares_files = type(backend).__module__.startswith("joblib.")
+        # with joblib.parallel_config (Ray's, say), may run its workers elsewhere (and if
+        # joblib no longer says which is active, the files travel back, as from Dask)
+        active = getattr(self.joblib.parallel, "get_active_backend", None)
+        self.shares_files = active is not None and type(active()[0]).__module__.startswith(
+            "joblib.")
         # joblib keeps its worker processes for the next call: started now, they import
         # mskqp while this process reads and samples the plan
         self._starting = threading.Thread(target=self._start, name="mskqp-start-workers",

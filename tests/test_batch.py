@@ -219,6 +219,21 @@ def test_two_local_workers_give_bit_identical_results(f0, tmp_path, backend, sha
     assert_same_results(jobs1, tmp_path / backend)
 
 
+def test_workers_kept_from_an_earlier_batch_write_where_this_one_is_told(f0, tmp_path,
+                                                                         monkeypatch):
+    # the workers joblib keeps started in one folder; the next batch, run from another with
+    # a relative --out, must land under the folder it was run from
+    plan, jobs1, _ = f0
+    (tmp_path / "first").mkdir()
+    (tmp_path / "second").mkdir()
+    monkeypatch.chdir(tmp_path / "first")
+    mskqp.batch.run(plan, out="study", jobs=2)
+    monkeypatch.chdir(tmp_path / "second")
+    summary = mskqp.batch.run(plan, out="study", jobs=2)
+    assert summary.ran == N
+    assert_same_results(jobs1, tmp_path / "second" / "study")
+
+
 def test_a_dask_cluster_gives_bit_identical_results(f0, tmp_path):
     distributed = pytest.importorskip("distributed")
     plan, jobs1, _ = f0

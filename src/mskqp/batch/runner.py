@@ -123,7 +123,9 @@ class _Pending:
         back, and yield its id."""
         by_id = {t.id: t for t in pending}
         if eng.shares_files:  # each worker writes its trials' folders: no files travel
-            items, work = pending, partial(stored_chunk, out=str(folder.out))
+            # (to an absolute path: workers kept from an earlier batch may work in the
+            # folder this process was in then)
+            items, work = pending, partial(stored_chunk, out=str(folder.out.absolute()))
         else:
             items, work = [Task(t.id, t.case, t.options) for t in pending], run_chunk
         with (progress(len(pending)) if progress else nullcontext()) as bar:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -219,6 +220,40 @@ def test_two_local_workers_give_bit_identical_results(f0, tmp_path, backend, sha
     assert_same_results(jobs1, tmp_path / backend)
 
 
+def _children() -> set[int]:
+    """The pids of this process's child processes (Linux lists them per thread)."""
+    return {int(pid) for task in Path("/proc/self/task").iterdir()
+            for pid in (task / "children").read_text().split()}
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="Linux's /proc lists children")
+def test_a_backend_the_caller_chose_runs_every_chunk_and_no_loky_worker_starts(f0, tmp_path):
+    # the workers' head start runs in a thread of its own, where the caller's
+    # parallel_config (held per thread by joblib) does not hold: it is loky's alone
+    joblib = pytest.importorskip("joblib")
+    from joblib._parallel_backends import ThreadingBackend
+    from joblib.externals.loky import get_reusable_executor
+
+    from mskqp.batch.engines import chunks
+
+    class Counting(ThreadingBackend):
+        submitted = 0
+
+        def submit(self, func, callback=None):
+            type(self).submitted += 1
+            return super().submit(func, callback)
+
+    joblib.register_parallel_backend("counting", Counting)
+    get_reusable_executor().shutdown(wait=True)  # no loky worker kept from earlier tests
+    before = _children()
+    plan, jobs1, _ = f0
+    with joblib.parallel_config(backend="counting"):
+        mskqp.batch.run(plan, out=tmp_path / "out", jobs=2)
+    assert Counting.submitted == len(chunks(list(range(N)), 2))
+    assert _children() <= before
+    assert_same_results(jobs1, tmp_path / "out")
+
+
 def test_workers_kept_from_an_earlier_batch_write_where_this_one_is_told(f0, tmp_path,
                                                                          monkeypatch):
     # the workers joblib keeps started in one folder; the next batch, run from another with
@@ -328,6 +363,10 @@ def test_progress_bar_with_eta_only_on_a_terminal(tmp_path, capsys, monkeypatch)
     assert main(["batch", str(plan), "--out", str(tmp_path / "a"), "--jobs", "1"]) == 0
     assert "mskqp batch" not in capsys.readouterr().err  # captured stderr is no terminal
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    # every update drawn (no minimum interval between draws): what the bar shows does not
+    # depend on how fast the three trials run
+    tqdm = pytest.importorskip("tqdm")
+    monkeypatch.setattr(tqdm, "tqdm", functools.partial(tqdm.tqdm, mininterval=0))
     assert main(["batch", str(plan), "--out", str(tmp_path / "b"), "--jobs", "1"]) == 0
     err = capsys.readouterr().err
     assert "mskqp batch" in err and "/3 [" in err and "trial/s" in err

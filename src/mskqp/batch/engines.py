@@ -85,13 +85,20 @@ class Local:
         # with joblib.parallel_config (Ray's, say), may run its workers elsewhere (and if
         # joblib no longer says which is active, the files travel back, as from Dask)
         active = getattr(self.joblib.parallel, "get_active_backend", None)
-        self.shares_files = active is not None and type(active()[0]).__module__.startswith(
+        backend = active()[0] if active is not None else None
+        self.shares_files = backend is not None and type(backend).__module__.startswith(
             "joblib.")
-        # joblib keeps its worker processes for the next call: started now, they import
-        # mskqp while this process reads and samples the plan
-        self._starting = threading.Thread(target=self._start, name="mskqp-start-workers",
-                                          daemon=True)
-        self._starting.start()
+        # joblib keeps loky's worker processes for the next call: started now, they import
+        # mskqp while this process reads and samples the plan. Only for loky: the start
+        # runs in a thread of its own, where a backend the caller chose (joblib holds
+        # parallel_config per thread) would not apply, and loky workers would start for
+        # nothing
+        loky = getattr(self.joblib.parallel, "LokyBackend", None)
+        self._starting: threading.Thread | None = None
+        if backend is None or loky is None or isinstance(backend, loky):
+            self._starting = threading.Thread(target=self._start, daemon=True,
+                                              name="mskqp-start-workers")
+            self._starting.start()
 
     def _parallel(self):
         # joblib's active backend: loky processes unless the caller chose another with
@@ -112,7 +119,8 @@ class Local:
 
     def results(self, chunks: Sequence[list[Any]], work: Work = run_chunk
                 ) -> Iterator[list[Any]]:
-        self._starting.join()
+        if self._starting is not None:
+            self._starting.join()
         delayed, parallel = self.joblib.delayed, self._parallel()
         with warnings.catch_warnings():  # an interrupted batch cancels its chunks, as meant
             warnings.filterwarnings("ignore", r"\d+ tasks (have been successfully executed|"

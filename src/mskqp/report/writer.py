@@ -184,14 +184,19 @@ def mtu_tables(result: "Result") -> tuple[list[tuple[str, str]], list[np.ndarray
                    for i in range(len(result.mtu_names))]
 
 
+def _printed(numbers: np.ndarray) -> np.ndarray:
+    """``numbers`` as ``%.15g`` is to print them, as :func:`_fmt` writes one: every
+    non-finite number nan, -0 as 0."""
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(numbers), numbers + 0.0, np.nan)  # + 0.0: no "-0"
+
+
 def _table_text(rows: np.ndarray) -> str:
     """Rows of numbers as tab-separated lines, each number as :func:`_fmt` writes it, the
     whole table formatted by one ``%`` operation."""
     rows = np.asarray(rows, dtype=float)
-    with np.errstate(invalid="ignore"):
-        values = np.where(np.isfinite(rows), rows + 0.0, np.nan)  # + 0.0: no "-0"
     line = "\t".join(["%.15g"] * rows.shape[1]) + "\n"
-    return (line * rows.shape[0]) % tuple(values.ravel().tolist())
+    return (line * rows.shape[0]) % tuple(_printed(rows).ravel().tolist())
 
 
 # the columns of MEASURES in the order optimization.txt gives them
@@ -203,9 +208,9 @@ def optimization_text(result: "Result") -> str:
     :func:`_fmt` writes them) by one ``%`` operation with the text cells between them."""
     run, checks = result.run, result.run.checks
     with np.errstate(invalid="ignore"):
-        numbers = np.column_stack([result.t, run.seconds, result.objective,
-                                   checks.values[:, _MEASURE_COLUMNS], result.kinematic_violation])
-        numbers = np.where(np.isfinite(numbers), numbers + 0.0, np.nan)  # + 0.0: no "-0"
+        numbers = _printed(np.column_stack([result.t, run.seconds, result.objective,
+                                            checks.values[:, _MEASURE_COLUMNS],
+                                            result.kinematic_violation]))
     newton = result.problem.motion.newton_iterations
     cells: list[Any] = []
     for k, (row, solver, status, iterations) in enumerate(zip(numbers.tolist(), run.solver,

@@ -82,20 +82,16 @@ class Local:
         self.workers = jobs
         self.joblib = joblib()
         # joblib's own backends (loky's processes, threads) run here; another one, chosen
-        # with joblib.parallel_config (Ray's, say), may run its workers elsewhere (and if
-        # joblib no longer says which is active, the files travel back, as from Dask)
-        active = getattr(self.joblib.parallel, "get_active_backend", None)
-        backend = active()[0] if active is not None else None
-        self.shares_files = backend is not None and type(backend).__module__.startswith(
-            "joblib.")
+        # with joblib.parallel_config (Ray's, say), may run its workers elsewhere
+        backend, _ = self.joblib.parallel.get_active_backend()
+        self.shares_files = type(backend).__module__.startswith("joblib.")
         # joblib keeps loky's worker processes for the next call: started now, they import
         # mskqp while this process reads and samples the plan. Only for loky: the start
         # runs in a thread of its own, where a backend the caller chose (joblib holds
         # parallel_config per thread) would not apply, and loky workers would start for
         # nothing
-        loky = getattr(self.joblib.parallel, "LokyBackend", None)
         self._starting: threading.Thread | None = None
-        if backend is None or loky is None or isinstance(backend, loky):
+        if isinstance(backend, self.joblib.parallel.LokyBackend):
             self._starting = threading.Thread(target=self._start, daemon=True,
                                               name="mskqp-start-workers")
             self._starting.start()

@@ -4,7 +4,8 @@ per case, and points of the scaling study. Run on purpose, not in CI (``testpath
     pytest bench/test_peers_speed.py --benchmark-autosave    # a baseline in .benchmarks/
     pytest bench/test_peers_speed.py --benchmark-compare     # against the latest saved run
 
-Groups: ``peers <case>`` (``mskqp.solve`` on the loaded case in a warm process; SLSQP over
+Groups: ``peers <case>`` (``mskqp.solve`` on the loaded case in a warm process, with the
+numpy kernels and, where numba is installed, the compiled ones; SLSQP over
 the case's frames from prepared data; OpenSim's StaticOptimization with loading, setup
 and ``tool.run()``, if installed) and ``scaling`` (``mskqp.solve`` on generated chains).
 BLAS is held to one thread, as in ``mskqp bench peers``.
@@ -14,7 +15,7 @@ from __future__ import annotations
 
 import pytest
 
-from mskqp import load_case, prepare, shipped_cases, solve
+from mskqp import kernels, load_case, prepare, shipped_cases, solve
 from mskqp.bench import nlp, opensim_peer
 from mskqp.bench.machine import blas_limits
 
@@ -34,6 +35,17 @@ def test_mskqp_default_path(benchmark, case):
     solve(c)  # warm: imports and first-call costs stay out of the timing
     benchmark.group = f"peers {case}"
     result = benchmark.pedantic(solve, args=(c,), rounds=5, iterations=1)
+    assert result.ok
+
+
+@pytest.mark.parametrize("case", shipped_cases())
+def test_mskqp_numba_kernels(benchmark, case):
+    pytest.importorskip("numba")
+    c = load_case(case)
+    with kernels.use("numba"):
+        solve(c)  # warm: numba's import and machine code (compiled or cached) stay out
+        benchmark.group = f"peers {case}"
+        result = benchmark.pedantic(solve, args=(c,), rounds=5, iterations=1)
     assert result.ok
 
 

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from mskqp import Tolerances, solve
+from mskqp import Tolerances, kernels, solve
 from mskqp.cli import main
 from mskqp.bench import nlp, peers
 from mskqp.bench.files import read_peers
@@ -85,11 +85,13 @@ def test_peers_writes_its_data_and_report(peers_run):
     assert list(cwd.iterdir()) == []  # OpenSim's files and logs stay in a temporary folder
     times, accuracy, meta = read_peers(out)
     stages = {(r["peer"], r["stage"]) for r in times}
-    # docs/performance.md: mskqp solving (and with loading), SLSQP's minimize calls, and
-    # OpenSim's model loading, tool setup and run, each timed apart
+    # docs/performance.md: mskqp solving (and with loading, and with the numba kernels where
+    # installed), SLSQP's minimize calls, and OpenSim's model loading, tool setup and run,
+    # each timed apart
+    numba = {("mskqp", "solve:numba")} if "numba" in kernels.available() else set()
     assert stages == {("mskqp", "solve"), ("mskqp", "load+solve"), ("slsqp", "optimize"),
-                      ("opensim", "load"), ("opensim", "setup"), ("opensim", "run")}
-    assert len(times) == 2 * 2 * 6  # repeats × cases × stages
+                      ("opensim", "load"), ("opensim", "setup"), ("opensim", "run")} | numba
+    assert len(times) == 2 * 2 * (6 + len(numba))  # repeats × cases × stages
     assert all(r["seconds"] > 0 and r["frames"] == 6 for r in times)
     assert meta["blas_threads"] == 1 and meta["versions"]["opensim"].startswith("4.6")
     for row in accuracy:
@@ -100,7 +102,8 @@ def test_peers_writes_its_data_and_report(peers_run):
     s = summary(times)
     assert [label for label, _ in s["ratios"]][0].startswith("mskqp / OpenSim")
     text = report.read_text()
-    assert "Target: mskqp ≥ 100× OpenSim" in text and "| case5 | 6 |" in text
+    assert "Target: mskqp ≥ 200× OpenSim" in text and "| case5 | 6 |" in text
+    assert "numpy kernels **" in text and ("numba kernels **" in text) == bool(numba)
 
 
 def test_peers_report_is_regenerated_and_written_into_the_readme(peers_run, tmp_path):

@@ -5,7 +5,9 @@ a change of load hits every peer alike:
 
 - ``mskqp``: :func:`mskqp.solve` with default settings on a loaded case (warm process:
   every case is solved once before timing), and again with loading the case included;
-  every timed result must be certified on every frame;
+  where numba is installed, also with the compiled kernels (:mod:`mskqp.kernels`), whose
+  activations must equal the numpy kernels' within 1e-12; every timed result must be
+  certified on every frame;
 - ``slsqp``: the per-frame nonlinear program of the benchmark's authors (:mod:`.nlp`),
   timed over its ``minimize`` calls from the frame data (mskqp's kinematics not counted);
   it must converge on every frame and reach mskqp's certified activations within the
@@ -29,7 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import load_case, shipped_cases, solve
+from .. import kernels, load_case, shipped_cases, solve
 from ..errors import MskqpError
 from ..model.schema import Analysis, Case
 from ..problem.static_optimization import StaticOptimization
@@ -39,7 +41,7 @@ from .defaults import PEERS
 from .files import ACCURACY_COLUMNS, TIME_COLUMNS, csv_text
 
 # (peer, stage) of every timed measurement
-STAGES = {"mskqp": ("solve", "load+solve"), "slsqp": ("optimize",),
+STAGES = {"mskqp": ("solve", "load+solve", "solve:numba"), "slsqp": ("optimize",),
           "opensim": ("load", "setup", "run")}
 class PeerFailure(MskqpError):
     """A peer gave no usable answer: mskqp uncertified frames, OpenSim a failed run."""
@@ -77,7 +79,8 @@ def _certified(result, label: str) -> None:
 
 def plan(cases: list[str] | None, peers: tuple[str, ...]) -> tuple[list[str], list[str]]:
     """The cases and the timed stages (per repeat, each over every case) of a run."""
-    stages = ["mskqp", "mskqp+load"] + [p for p in ("slsqp", "opensim") if p in peers]
+    stages = (["mskqp", "mskqp+load"] + ["mskqp:numba"] * ("numba" in kernels.available())
+              + [p for p in ("slsqp", "opensim") if p in peers])
     return list(cases or shipped_cases()), stages
 
 
@@ -136,6 +139,14 @@ def _prepare(name: str, frames: int | None, peers: tuple[str, ...], osim, tmp: P
     result = solve(case)
     _certified(result, name)
     st = _CaseState(name, case, case.motion.analysis.times.size, result.a, result.problem)
+    if "numba" in kernels.available():  # compiled (or loaded from numba's cache) here
+        with kernels.use("numba"):
+            compiled = solve(case)
+        _certified(compiled, f"{name} (numba kernels)")
+        gap = float(np.max(np.abs(compiled.a - result.a)))
+        if not gap <= 1e-12:
+            raise PeerFailure(f"{name}: the numba kernels' activations differ from the numpy "
+                              f"kernels' by {gap:.2e} > 1e-12")
     if "slsqp" in peers:
         st.nlp_frames = nlp.nlp_frames(st.problem)
     if osim is not None:
@@ -157,6 +168,12 @@ def _time_once(st: _CaseState, rep: int, peer: str, osim, tmp: Path) -> list[dic
         result = solve(st.case)
         row("mskqp", "solve", time.perf_counter() - start)
         _certified(result, st.name)
+    if peer == "mskqp:numba":
+        with kernels.use("numba"):
+            start = time.perf_counter()
+            result = solve(st.case)
+            row("mskqp", "solve:numba", time.perf_counter() - start)
+        _certified(result, f"{st.name} (numba kernels)")
     if peer == "mskqp+load":
         start = time.perf_counter()
         result = solve(truncated(load_case(st.name), st.frames))

@@ -19,7 +19,7 @@ from .files import read_peers, update_readme
 
 README_START = "<!-- mskqp-peers:start -->"
 README_END = "<!-- mskqp-peers:end -->"
-TARGET = 100.0  # mskqp at least 100 times OpenSim's frames per second
+TARGET = 200.0  # mskqp at least 200 times OpenSim's frames per second
 
 # (label, peer, stages summed) of every row of the totals table
 MEASURES = (
@@ -28,11 +28,14 @@ MEASURES = (
     ("SLSQP, the benchmark's NLP per frame (optimization only)", "slsqp", ("optimize",)),
     ("OpenSim StaticOptimization, `tool.run()`", "opensim", ("run",)),
     ("OpenSim, model loading + setup + `tool.run()`", "opensim", ("load", "setup", "run")),
+    ("mskqp.solve with the numba kernels (`mskqp.kernels`), case loaded, warm process", "mskqp",
+     ("solve:numba",)),
 )
 # headline ratios: (label, mskqp measure, peer measure) as indices into MEASURES
 RATIOS = (("mskqp / OpenSim (`tool.run()`)", 0, 3),
           ("mskqp / OpenSim, loading included on both sides", 1, 4),
-          ("mskqp / SLSQP", 0, 2))
+          ("mskqp / SLSQP", 0, 2),
+          ("mskqp with the numba kernels / OpenSim (`tool.run()`)", 5, 3))
 
 
 def _per_repeat(times: list[dict[str, Any]], peer: str, stages: tuple[str, ...]
@@ -133,12 +136,14 @@ def accuracy_table(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def _target(s: dict[str, Any]) -> str:
-    ratio = dict(s["ratios"]).get(RATIOS[0][0])
-    if ratio is None:
+    ratios = dict(s["ratios"])
+    found = [(kernels, ratios[RATIOS[i][0]]) for kernels, i in (("numpy", 0), ("numba", 3))
+             if RATIOS[i][0] in ratios]
+    if not found:
         return "OpenSim was not measured: no ratio to the target."
-    verdict = "met" if ratio >= TARGET else "not met"
-    return (f"Target: mskqp ≥ {TARGET:.0f}× OpenSim's frames per second: "
-            f"**{ratio:,.1f}×, {verdict}**.")
+    verdicts = "; ".join(f"{kernels} kernels **{r:,.1f}×, {'met' if r >= TARGET else 'not met'}**"
+                         for kernels, r in found)
+    return f"Target: mskqp ≥ {TARGET:.0f}× OpenSim's frames per second: {verdicts}."
 
 
 def build_report(times, accuracy, meta) -> str:

@@ -17,6 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import kernels
 from ..errors import KinematicsError
 from ..geometry.rotations import cross
 from ..model.joint_types import JOINT_TYPES
@@ -301,5 +302,11 @@ def analyse(f: Formulation, times: np.ndarray, closed_form: bool = True) -> Kine
 
 def _violation(f: Formulation, q, qd, qdd, times) -> np.ndarray:
     """max |Φ|, |Φ_q q̇ + Φ_t|, |Φ_q q̈ - γ| per frame, (F, 3)."""
+    if kernels.compiled():
+        from .violation_numba import violation
+
+        compiled = violation(f, q, qd, qdd, times)
+        if compiled is not None:
+            return compiled
     return np.stack([np.abs(x).max(axis=1) for x in f.constraint_derivatives(q, qd, qdd, times)],
                     axis=1)

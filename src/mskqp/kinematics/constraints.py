@@ -118,9 +118,11 @@ class VectorConstraints:
         lin = np.array(terms.lin_terms, dtype=float).reshape(-1, 4)
         self.l_vector, self.l_component = lin[:, 1].astype(int), lin[:, 2].astype(int)
         self.l_s = lin[:, 3]
-        # each constraint sums its own few terms
-        self._dot_groups = GroupSums(d[:, 0].astype(int))
-        self._lin_groups = GroupSums(lin[:, 0].astype(int))
+        # each constraint sums its own few terms (the constraint of each term, for compiled
+        # kernels that read the tables: :mod:`.violation_numba`)
+        self.t_c, self.l_c = d[:, 0].astype(int), lin[:, 0].astype(int)
+        self._dot_groups = GroupSums(self.t_c)
+        self._lin_groups = GroupSums(self.l_c)
         # the dot terms carrying cos θ_d and sin θ_d of each driver d
         self._cos, self._sin = ([np.flatnonzero((self.t_drv == d) & (self.t_kind == kind))
                                  for d in range(len(laws))] for kind in (1, 2))

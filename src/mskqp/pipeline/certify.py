@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .. import kernels
 from ..backends.base import Answers
 from ..errors import ArgumentTypeError, ArgumentValueError
 from ..problem.base import Problem
@@ -49,6 +50,12 @@ MEASURES = ("eom_residual", "bound_violation", "lambda_star_max", "primal_residu
 # reads (dual and gap fifth and sixth: they go unjudged where a backend gives no duals)
 CHECKS = (("eom", 0), ("primal", 3), ("bounds", 1), ("lambda_star", 2), ("dual", 4),
           ("gap", 5), ("activation", 6))
+# the checks (in CHECKS order) a NaN does not fail: dual and gap where there are no duals
+_UNJUDGED_NAN = np.array([name in ("dual", "gap") for name, _ in CHECKS])
+_COLUMNS = np.array([column for _, column in CHECKS])
+_DATA_FAULT = ("data: the frame's QP holds non-finite numbers ({where}): the model's "
+               "magnitudes overflow float64 (forces, masses, gravity or muscle strengths far "
+               "beyond SI sizes)")
 
 
 @dataclass(frozen=True)
@@ -177,7 +184,11 @@ def certify(problem: Problem, form: str, answers: Answers,
     optimum = np.full((F, reduced.n), np.nan)
     failures: dict[int, list[str]] = {}
     idx = answers.frames
-    usable = np.isfinite(answers.x[idx]).all(axis=1)
+    if kernels.compiled():
+        from ..qp.certify_numba import finite_rows
+        usable = finite_rows(answers.x, idx)
+    else:
+        usable = np.isfinite(answers.x[idx]).all(axis=1)
     if answers.problems:
         usable[np.isin(idx, list(answers.problems))] = False
     for k in map(int, idx[~usable]):
@@ -196,11 +207,16 @@ def certify(problem: Problem, form: str, answers: Answers,
     units = {"eom": " N·m" if form == "reduced" else " N", "lambda_star": " N·m"}
     names, columns = zip(*CHECKS)
     limits = np.array([getattr(tol, name) for name in names])
-    measured = values[good][:, list(columns)]
-    with np.errstate(invalid="ignore"):
-        failing = ~(measured <= limits)
-    failing[:, 4:6] &= ~np.isnan(measured[:, 4:6])  # no duals: dual and gap are not judged
-    bad = failing.any(axis=1) | ~answers.found[good]
+    if kernels.compiled():
+        from ..qp.certify_numba import judge
+        measured, failing, bad = judge(values, good, _COLUMNS, limits, _UNJUDGED_NAN,
+                                       answers.found)
+    else:
+        measured = values[good][:, list(columns)]
+        with np.errstate(invalid="ignore"):
+            failing = ~(measured <= limits)
+        failing[:, 4:6] &= ~np.isnan(measured[:, 4:6])  # no duals: dual and gap are not judged
+        bad = failing.any(axis=1) | ~answers.found[good]
     if unverified:
         bad |= np.isin(good, list(unverified))
     for i in np.flatnonzero(bad):
@@ -232,6 +248,13 @@ def _data_faults(Q: QPBatch, idx: np.ndarray) -> dict[int, str]:
     """The frames of ``idx`` whose QP holds NaN or inf coefficients (bounds may be infinite,
     not NaN), with the reason: the model's numbers overflow float64 there, so no answer to
     the frame can be trusted."""
+    if kernels.compiled():
+        from ..qp.certify_numba import data_faults
+        found, count = data_faults(Q, idx)  # objective, equality, inequality rows, bounds
+        names = ("objective", "equality rows", "inequality rows", "bounds")
+        return {int(idx[i]): _DATA_FAULT.format(where=", ".join(
+                    name for name, bad in zip(names, found[i].tolist()) if bad))
+                for i in np.flatnonzero(found.any(axis=1))} if count else {}
     parts = {"objective": (Q.p, Q.q), "equality rows": (Q.A, Q.b)}
     if Q.G is not None:
         parts["inequality rows"] = (Q.G, Q.h)
@@ -241,9 +264,7 @@ def _data_faults(Q: QPBatch, idx: np.ndarray) -> dict[int, str]:
     out = {}
     for i in np.flatnonzero(np.logical_or.reduce(list(bad.values()))):
         where = ", ".join(name for name, b in bad.items() if b[i])
-        out[int(idx[i])] = (f"data: the frame's QP holds non-finite numbers ({where}): the "
-                            "model's magnitudes overflow float64 (forces, masses, gravity or "
-                            "muscle strengths far beyond SI sizes)")
+        out[int(idx[i])] = _DATA_FAULT.format(where=where)
     return out
 
 
@@ -263,7 +284,8 @@ def _measure(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
              optimum: np.ndarray) -> dict[int, str]:
     """Fill ``values`` and ``optimum`` of the frames ``idx`` (whose answers are finite);
     returns the frames whose optimum could not be verified, with the exact solve's status."""
-    nm = problem.nm
+    if kernels.compiled():
+        return _measure_compiled(problem, form, Q, reduced, answers, idx, values, optimum)
     every = len(idx) == Q.frames  # (idx is sorted) every frame: views, not copies
     rows = slice(None) if every else idx
     x = answers.x[rows]
@@ -286,16 +308,55 @@ def _measure(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
         activation = error_bound(sub, x, answers.y[rows], answers.z_box[rows],
                                  balance if form == "reduced" else None)
         optimum[idx] = x
-    else:  # solve each frame exactly on the active set the answer suggests
-        activation = np.full(len(idx), np.inf)
-        guesses = problem.reduced_answer(x, form)
-        for i, k in enumerate(map(int, idx)):
-            best = problem.exact_optimum(k, guesses[i])
-            if best.found:
-                optimum[k] = best.x
-                activation[i] = float(np.max(np.abs(a[i] - best.x[:nm]), initial=0.0))
-            else:
-                unverified[k] = best.status
+    else:
+        activation, unverified = _exact_distance(problem, form, idx, x, a, optimum)
     for column, measured in enumerate((eom, bounds, lstar, primal, dual, gap, activation)):
         values[rows, column] = measured
+    return unverified
+
+
+def _exact_distance(problem: Problem, form: str, idx: np.ndarray, x: np.ndarray,
+                    a: np.ndarray, optimum: np.ndarray) -> tuple[np.ndarray, dict[int, str]]:
+    """max |a - a*| per frame of ``idx``, each frame solved exactly on the active set its
+    answer x suggests (a* into ``optimum``); and the frames with no exact optimum found,
+    with the exact solve's status."""
+    activation, unverified = np.full(len(idx), np.inf), {}
+    guesses = problem.reduced_answer(x, form)
+    for i, k in enumerate(map(int, idx)):
+        best = problem.exact_optimum(k, guesses[i])
+        if best.found:
+            optimum[k] = best.x
+            activation[i] = float(np.max(np.abs(a[i] - best.x[:problem.nm]), initial=0.0))
+        else:
+            unverified[k] = best.status
+    return activation, unverified
+
+
+def _measure_compiled(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
+                      answers: Answers, idx: np.ndarray, values: np.ndarray,
+                      optimum: np.ndarray) -> dict[int, str]:
+    """:func:`_measure` with its per-frame arithmetic compiled (:mod:`mskqp.qp.certify_numba`):
+    the same quantities up to rounding. The full form's equations of motion and λ*, and the
+    exact optimum of answers that come unverified, as :func:`_measure` finds them."""
+    from ..qp.certify_numba import measure
+    verified = answers.verified and problem.objective.quadratic and reduced.G is None
+    lo, hi = problem.activation_bounds
+    measure(Q, answers.x, answers.y, answers.z_box, answers.z, idx, problem.nm, lo, hi,
+            form == "reduced", verified and form == "reduced", values)
+    if verified and form == "reduced":  # the error bound is measured: the answer is the optimum
+        optimum[idx] = answers.x[idx]
+        return {}
+    every = len(idx) == Q.frames  # (idx is sorted) every frame: views, not copies
+    rows = slice(None) if every else idx
+    x = answers.x[rows]
+    a, lam, tau = problem.unpack(x, form)
+    if form != "reduced":
+        values[rows, 0] = problem.eom_residuals(idx, a, lam, tau)
+        values[rows, 2] = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
+    if verified:  # answers to another form than the bound's, as _measure passes them on
+        values[rows, 6] = error_bound(reduced if every else reduced.take(idx), x,
+                                      answers.y[rows], answers.z_box[rows])
+        optimum[idx] = x
+        return {}
+    values[rows, 6], unverified = _exact_distance(problem, form, idx, x, a, optimum)
     return unverified

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import kernels
 from .dual_newton import regular_psd, spd_solve
 from .problem import QPBatch
 
@@ -27,9 +28,13 @@ def error_bound(Q: QPBatch, x: np.ndarray, mu: np.ndarray, z: np.ndarray,
                 balance: np.ndarray | None = None) -> np.ndarray:
     """The bound (F,) on max |x - x*| of answers x (F, n), μ (F, me), z (F, n) to ``Q``
     (equality rows only: the batch must have no inequality rows); ``balance``: A x - b, when
-    the caller has it."""
+    the caller has it. With the compiled kernels (:mod:`mskqp.kernels`) the same bound,
+    frame by frame (:mod:`.certify_numba`)."""
     if Q.G is not None:
         raise ValueError("the a-posteriori bound covers equality-constrained QPs only")
+    if kernels.compiled():  # the same bound frame by frame, compiled
+        from .certify_numba import error_bound as compiled
+        return compiled(Q, x, mu, z, balance)
     with np.errstate(invalid="ignore", over="ignore"):
         finite = np.isfinite(x).all(axis=1) & np.isfinite(mu).all(axis=1)
         if balance is None:

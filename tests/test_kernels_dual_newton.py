@@ -32,7 +32,7 @@ pytest.importorskip("numba")
 import mskqp  # noqa: E402
 from mskqp import kernels  # noqa: E402
 from mskqp.qp import dual_newton_numba  # noqa: E402
-from mskqp.qp.dual_newton import solve_frames  # noqa: E402
+from mskqp.qp.dual_newton import FrameSolutions, solve_frames  # noqa: E402
 from mskqp.qp.problem import QPBatch  # noqa: E402
 from support import CASES, FORMULATIONS  # noqa: E402
 
@@ -43,13 +43,12 @@ FAST = settings(deadline=None, derandomize=True, database=None, max_examples=150
                 suppress_health_check=[HealthCheck.too_slow])
 
 
-def both(Q: QPBatch, **options):
-    """solve_frames under the numpy kernels and under the numba kernels."""
+def both(Q: QPBatch, max_iter: int = 50):
+    """solve_frames under the numpy kernels, and the compiled kernel's answer (called
+    directly: the numba kernels pass batches with sparse rows to numpy)."""
     with kernels.use("numpy"):
-        a = solve_frames(Q, **options)
-    with kernels.use("numba"):
-        b = solve_frames(Q, **options)
-    return a, b
+        a = solve_frames(Q, max_iter=max_iter)
+    return a, FrameSolutions(*dual_newton_numba.solve_frames(Q, max_iter))
 
 
 def _gamma(Q: QPBatch) -> float:
@@ -316,9 +315,20 @@ def test_the_kernels_choose_the_implementation(monkeypatch):
 
     monkeypatch.setattr(dual_newton_numba, "solve_frames", spy)
     Q = mskqp.prepare("case1").batch("reduced")
-    a, b = both(Q, max_iter=7)
-    assert calls == [7]  # the numba kernels only
-    assert type(a) is type(b)
+    with kernels.use("numpy"):
+        a = solve_frames(Q, max_iter=7)
+    assert calls == []
+    with kernels.use("numba"):
+        b = solve_frames(Q, max_iter=7)
+    assert calls == [7] and type(a) is type(b)  # the numba kernels only, on dense rows
+    # rows stored sparse (a long chain): numpy's products over the nonzeros, even so
+    chain = mskqp.prepare("chain:bodies=20,mtus=10").batch("reduced")
+    assert Q.dense_rows and not chain.dense_rows
+    with kernels.use("numpy"):
+        a = solve_frames(chain)
+    with kernels.use("numba"):
+        b = solve_frames(chain)
+    assert calls == [7] and a.x.tobytes() == b.x.tobytes()
 
 
 NUMPY_UNTOUCHED = """

@@ -3,14 +3,15 @@
 The five benchmark cases are small (a few MTUs, one or two muscle-driven coordinates), so
 their solves are bound by the fixed cost of numpy calls, not by arithmetic. The
 ``numba`` kernels (the ``[numba]`` extra) run the same algorithms frame by frame as
-compiled loops: the kinematic-violation check, the exact dual Newton solve, and the
-certification's residuals and error bound. They pay in a warm process (an analysis
-script, a batch worker, ``mskqp bench peers``), not in a fresh command: importing numba
-and loading its cached machine code takes about half a second, and the first use on a
-machine compiles them (several seconds, then cached on disk). So they are chosen, never
-automatic:
+compiled loops: the kinematic-violation check, the exact dual Newton solve, and
+certification's residuals and error bound (these last three on dense equality rows only:
+on the sparse rows of long chains numpy's structured products are faster). They pay in a
+warm process (an analysis script, a batch worker, ``mskqp bench peers``), not in a fresh
+command: importing numba and loading its cached machine code takes about half a second,
+and the first use on a machine compiles them (about 15 s, then cached on disk). So they
+are chosen, never automatic:
 
-- ``MSKQP_KERNELS=numba`` in the environment when the process starts, or
+- ``MSKQP_KERNELS=numba`` in the environment (read on first use), or
 - ``mskqp.kernels.use("numba")`` (also a context manager: ``with use("numba"): ...``).
 
 Both paths give the same answers up to rounding (the tests hold them to each other), and

@@ -284,7 +284,7 @@ def _measure(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
              optimum: np.ndarray) -> dict[int, str]:
     """Fill ``values`` and ``optimum`` of the frames ``idx`` (whose answers are finite);
     returns the frames whose optimum could not be verified, with the exact solve's status."""
-    if kernels.compiled():
+    if kernels.compiled() and Q.dense_rows:
         return _measure_compiled(problem, form, Q, reduced, answers, idx, values, optimum)
     every = len(idx) == Q.frames  # (idx is sorted) every frame: views, not copies
     rows = slice(None) if every else idx

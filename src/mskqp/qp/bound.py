@@ -32,7 +32,7 @@ def error_bound(Q: QPBatch, x: np.ndarray, mu: np.ndarray, z: np.ndarray,
     frame by frame (:mod:`.certify_numba`)."""
     if Q.G is not None:
         raise ValueError("the a-posteriori bound covers equality-constrained QPs only")
-    if kernels.compiled():  # the same bound frame by frame, compiled
+    if kernels.compiled() and Q.dense_rows:  # the same bound frame by frame, compiled
         from .certify_numba import error_bound as compiled
         return compiled(Q, x, mu, z, balance)
     with np.errstate(invalid="ignore", over="ignore"):

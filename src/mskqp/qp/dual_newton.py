@@ -187,7 +187,7 @@ def _line_search(Q: QPBatch, idx: np.ndarray, mu: np.ndarray, d: np.ndarray) -> 
 
 def solve_frames(Q: QPBatch, max_iter: int = 50) -> FrameSolutions:
     """The exact optimum of every frame's QP (see the module docstring)."""
-    if kernels.compiled():  # the same algorithm frame by frame, compiled
+    if kernels.compiled() and Q.dense_rows:  # the same algorithm frame by frame, compiled
         from .dual_newton_numba import solve_frames as compiled_solve
         return FrameSolutions(*compiled_solve(Q, max_iter))
     F, n = Q.q.shape

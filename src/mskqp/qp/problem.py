@@ -150,6 +150,14 @@ class QPBatch:
         (:mod:`.structure`), found once per batch."""
         return equality_rows(self.A)
 
+    @property
+    def dense_rows(self) -> bool:
+        """Whether the equality rows are dense (few, or mostly structural nonzeros): where the
+        compiled kernels (:mod:`mskqp.kernels`), which loop over every entry of A, pay. On
+        sparse rows (long chains) the numpy path's products over the nonzeros are faster
+        (20 bodies × 200 MTUs: the compiled dual Newton solve 2.3 times slower)."""
+        return isinstance(self.rows, DenseRows)
+
     @cached_property
     def inverse_p(self) -> np.ndarray:
         """(F, n): 1/p, and 1 on pinned variables (their curvature may be 0)."""

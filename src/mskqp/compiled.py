@@ -14,6 +14,9 @@ numpy kernels never load (importing it costs about half a second).
 - :data:`helper`: the same, inlined into its caller (``inline="always"``). A call that
   passes a dozen arrays costs as much as the arithmetic on a frame's few variables: the
   dual Newton solve took twice as long with its helpers called instead of inlined.
+- :func:`array`: an array as the kernels take it, C-ordered, aligned and writable, of one
+  dtype: a view, a broadcast or a read-only array would otherwise compile the kernel anew
+  for its layout.
 - :func:`larger`, :func:`smaller`: max and min of two numbers, NaN once either is (as
   numpy's maximum, max, minimum and min propagate it); :func:`abs_max`: max |v| of an
   array, the same way.
@@ -41,6 +44,12 @@ helper = numba.njit(cache=True, error_model="numpy", inline="always")
 
 _TINY = np.finfo(np.float64).tiny
 _EPS = np.finfo(np.float64).eps
+
+
+def array(a, dtype=np.float64) -> np.ndarray:
+    """``a`` as the kernels take it (C-ordered, aligned, writable, of ``dtype``), copied
+    only where it is not."""
+    return np.require(a, dtype, ("C", "A", "W"))
 
 
 @helper

@@ -24,7 +24,7 @@ import weakref
 
 import numpy as np
 
-from ..compiled import kernel, larger
+from ..compiled import array, kernel, larger
 from .constraints import VectorConstraints
 from .euler import COORDS_PER_BODY as EULER_COORDS
 from .euler import EulerVectors, Normalisation
@@ -187,14 +187,6 @@ def _pointers(group: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
     return order, ptr
 
 
-def _ints(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.int64)
-
-
-def _floats(a) -> np.ndarray:
-    return np.array(a, dtype=np.float64, order="C")  # a writable copy: one compiled signature
-
-
 class _TermBlock:
     """A :class:`~.constraints.VectorConstraints`' terms, grouped by constraint."""
 
@@ -203,10 +195,12 @@ class _TermBlock:
         d, d_ptr = _pointers(block.t_c, m)
         lin, l_ptr = _pointers(block.l_c, m)
         self.laws = block.laws
-        self.tables = (d_ptr, _ints(block.t_a[d]), _ints(block.t_b[d]), _floats(block.t_s[d]),
-                       _ints(block.t_kind[d]), _ints(block.t_drv[d]), l_ptr,
-                       _ints(block.l_vector[lin]), _ints(block.l_component[lin]),
-                       _floats(block.l_s[lin]), _floats(block.const))
+        i64 = np.int64
+        self.tables = (d_ptr, array(block.t_a[d], i64), array(block.t_b[d], i64),
+                       array(block.t_s[d]), array(block.t_kind[d], i64),
+                       array(block.t_drv[d], i64), l_ptr, array(block.l_vector[lin], i64),
+                       array(block.l_component[lin], i64), array(block.l_s[lin]),
+                       array(block.const))
 
     def angles(self, t: np.ndarray) -> np.ndarray:
         """θ, θ̇, θ̈ of every driver, (nd, 3, F)."""
@@ -219,7 +213,7 @@ class _TermBlock:
 class _FCCBlock(_TermBlock):
     def __init__(self, block: VectorConstraints, vectors: LinearVectors):
         super().__init__(block)
-        self.map = (_ints(vectors.body), _floats(vectors.weights), _floats(vectors.g))
+        self.map = (array(vectors.body, np.int64), array(vectors.weights), array(vectors.g))
 
     def __call__(self, q, qd, qdd, t, out):
         _fcc_block(q, qd, qdd, self.angles(t), *self.map, *self.tables, out)
@@ -232,7 +226,8 @@ class _EulerBlock(_TermBlock):
         on_p, on_r = vectors.Sp.any(axis=(1, 2)), vectors.Sr.any(axis=(1, 2))
         p_at = np.where(on_p, np.argmax(vectors.Sp[:, 0], axis=1), -1)
         r_at = np.where(on_r, np.argmax(vectors.Sr[:, 0], axis=1), -1)
-        self.map = (_ints(p_at), _ints(r_at), _floats(vectors.p_fixed), _floats(vectors.T))
+        self.map = (array(p_at, np.int64), array(r_at, np.int64), array(vectors.p_fixed),
+                    array(vectors.T))
 
     def __call__(self, q, qd, qdd, t, out):
         _euler_block(q, qd, qdd, self.angles(t), *self.map, *self.tables, out)
@@ -240,7 +235,7 @@ class _EulerBlock(_TermBlock):
 
 class _NormalisationBlock:
     def __init__(self, block: Normalisation):
-        self.p_at = _ints(EULER_COORDS * np.arange(block.nb) + 3)
+        self.p_at = array(EULER_COORDS * np.arange(block.nb) + 3, np.int64)
 
     def __call__(self, q, qd, qdd, t, out):
         _normalisation_block(q, qd, qdd, self.p_at, out)
@@ -288,18 +283,13 @@ def _plan(f) -> tuple | None:
     return plan
 
 
-def _frames(a) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    return a if a.flags.writeable else a.copy()  # read-only arrays would compile anew
-
-
 def violation(f, q, qd, qdd, t) -> np.ndarray | None:
     """max |Φ|, |Φ_q q̇ + Φ_t|, |Φ_q q̈ - γ| per frame (F, 3) of formulation ``f`` along
     (q, q̇, q̈) at times ``t``; None for a formulation not made of constraint blocks."""
     plan = _plan(f)
     if plan is None:
         return None
-    q, qd, qdd = _frames(q), _frames(qd), _frames(qdd)
+    q, qd, qdd = array(q), array(qd), array(qdd)
     t = np.asarray(t, dtype=float)
     out = np.zeros((q.shape[0], 3))
     for block in plan:

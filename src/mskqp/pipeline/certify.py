@@ -50,9 +50,8 @@ MEASURES = ("eom_residual", "bound_violation", "lambda_star_max", "primal_residu
 # reads (dual and gap fifth and sixth: they go unjudged where a backend gives no duals)
 CHECKS = (("eom", 0), ("primal", 3), ("bounds", 1), ("lambda_star", 2), ("dual", 4),
           ("gap", 5), ("activation", 6))
-# the checks (in CHECKS order) a NaN does not fail: dual and gap where there are no duals
-_UNJUDGED_NAN = np.array([name in ("dual", "gap") for name, _ in CHECKS])
-_COLUMNS = np.array([column for _, column in CHECKS])
+# the parts of a frame's QP whose non-finite numbers _data_faults names
+_FAULT_PARTS = ("objective", "equality rows", "inequality rows", "bounds")
 _DATA_FAULT = ("data: the frame's QP holds non-finite numbers ({where}): the model's "
                "magnitudes overflow float64 (forces, masses, gravity or muscle strengths far "
                "beyond SI sizes)")
@@ -184,11 +183,7 @@ def certify(problem: Problem, form: str, answers: Answers,
     optimum = np.full((F, reduced.n), np.nan)
     failures: dict[int, list[str]] = {}
     idx = answers.frames
-    if kernels.compiled():
-        from ..qp.certify_numba import finite_rows
-        usable = finite_rows(answers.x, idx)
-    else:
-        usable = np.isfinite(answers.x[idx]).all(axis=1)
+    usable = np.isfinite(answers.x[idx]).all(axis=1)
     if answers.problems:
         usable[np.isin(idx, list(answers.problems))] = False
     for k in map(int, idx[~usable]):
@@ -207,16 +202,11 @@ def certify(problem: Problem, form: str, answers: Answers,
     units = {"eom": " N·m" if form == "reduced" else " N", "lambda_star": " N·m"}
     names, columns = zip(*CHECKS)
     limits = np.array([getattr(tol, name) for name in names])
-    if kernels.compiled():
-        from ..qp.certify_numba import judge
-        measured, failing, bad = judge(values, good, _COLUMNS, limits, _UNJUDGED_NAN,
-                                       answers.found)
-    else:
-        measured = values[good][:, list(columns)]
-        with np.errstate(invalid="ignore"):
-            failing = ~(measured <= limits)
-        failing[:, 4:6] &= ~np.isnan(measured[:, 4:6])  # no duals: dual and gap are not judged
-        bad = failing.any(axis=1) | ~answers.found[good]
+    measured = values[good][:, list(columns)]
+    with np.errstate(invalid="ignore"):
+        failing = ~(measured <= limits)
+    failing[:, 4:6] &= ~np.isnan(measured[:, 4:6])  # no duals: dual and gap are not judged
+    bad = failing.any(axis=1) | ~answers.found[good]
     if unverified:
         bad |= np.isin(good, list(unverified))
     for i in np.flatnonzero(bad):
@@ -250,22 +240,16 @@ def _data_faults(Q: QPBatch, idx: np.ndarray) -> dict[int, str]:
     the frame can be trusted."""
     if kernels.compiled():
         from ..qp.certify_numba import data_faults
-        found, count = data_faults(Q, idx)  # objective, equality, inequality rows, bounds
-        names = ("objective", "equality rows", "inequality rows", "bounds")
-        return {int(idx[i]): _DATA_FAULT.format(where=", ".join(
-                    name for name, bad in zip(names, found[i].tolist()) if bad))
-                for i in np.flatnonzero(found.any(axis=1))} if count else {}
-    parts = {"objective": (Q.p, Q.q), "equality rows": (Q.A, Q.b)}
-    if Q.G is not None:
-        parts["inequality rows"] = (Q.G, Q.h)
-    bad = {name: ~np.logical_and.reduce([_finite_frames(a, idx) for a in arrays])
-           for name, arrays in parts.items()}
-    bad["bounds"] = (np.isnan(Q.lb[idx]) | np.isnan(Q.ub[idx])).any(axis=1)
-    out = {}
-    for i in np.flatnonzero(np.logical_or.reduce(list(bad.values()))):
-        where = ", ".join(name for name, b in bad.items() if b[i])
-        out[int(idx[i])] = _DATA_FAULT.format(where=where)
-    return out
+        found = data_faults(Q, idx)  # (len(idx), 4): the parts of _FAULT_PARTS
+    else:
+        found = np.zeros((len(idx), len(_FAULT_PARTS)), dtype=bool)
+        for j, arrays in enumerate(((Q.p, Q.q), (Q.A, Q.b), (Q.G, Q.h))):
+            if arrays[0] is not None:
+                found[:, j] = ~np.logical_and.reduce([_finite_frames(a, idx) for a in arrays])
+        found[:, 3] = (np.isnan(Q.lb[idx]) | np.isnan(Q.ub[idx])).any(axis=1)
+    return {int(idx[i]): _DATA_FAULT.format(where=", ".join(
+                name for name, bad in zip(_FAULT_PARTS, found[i].tolist()) if bad))
+            for i in np.flatnonzero(found.any(axis=1))}
 
 
 def _linearised(problem: Problem, form: str, Q: QPBatch,
@@ -283,35 +267,44 @@ def _measure(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
              answers: Answers, idx: np.ndarray, values: np.ndarray,
              optimum: np.ndarray) -> dict[int, str]:
     """Fill ``values`` and ``optimum`` of the frames ``idx`` (whose answers are finite);
-    returns the frames whose optimum could not be verified, with the exact solve's status."""
-    if kernels.compiled() and Q.dense_rows:
-        return _measure_compiled(problem, form, Q, reduced, answers, idx, values, optimum)
+    returns the frames whose optimum could not be verified, with the exact solve's status.
+    With the compiled kernels and dense rows, the per-frame residuals (and the reduced
+    form's bound) come from :mod:`mskqp.qp.certify_numba`: the same quantities up to
+    rounding."""
     every = len(idx) == Q.frames  # (idx is sorted) every frame: views, not copies
     rows = slice(None) if every else idx
     x = answers.x[rows]
     a, lam, tau = problem.unpack(x, form)
-    balance = Q.rows.dot(rows, x) - Q.b[rows]
-    if form == "reduced":
-        eom = np.abs(balance).max(axis=1, initial=0.0)
-        lstar = np.zeros(len(idx))
-    else:
-        eom = problem.eom_residuals(idx, a, lam, tau)
-        lstar = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
+    # the answer is the exact optimum of its active set: it is bounded, not solved again
+    verified = answers.verified and problem.objective.quadratic and reduced.G is None
     lo, hi = problem.activation_bounds
-    bounds = np.maximum(np.maximum((lo - a).max(axis=1, initial=0.0),
-                                   (a - hi).max(axis=1, initial=0.0)), 0.0)
-    primal, dual, gap = _residuals(Q, answers, rows, balance)
-    unverified = {}
-    if answers.verified and problem.objective.quadratic and reduced.G is None:
-        # the answer is the exact optimum of its active set: bound it
-        sub = reduced if every else reduced.take(idx)
-        activation = error_bound(sub, x, answers.y[rows], answers.z_box[rows],
-                                 balance if form == "reduced" else None)
-        optimum[idx] = x
+    compiled = kernels.compiled() and Q.dense_rows
+    balance = None
+    if compiled:
+        from ..qp.certify_numba import measure
+        measure(Q, answers.x, answers.y, answers.z_box, answers.z, idx, problem.nm, lo, hi,
+                form == "reduced", verified and form == "reduced", values)
     else:
-        activation, unverified = _exact_distance(problem, form, idx, x, a, optimum)
-    for column, measured in enumerate((eom, bounds, lstar, primal, dual, gap, activation)):
-        values[rows, column] = measured
+        balance = Q.rows.dot(rows, x) - Q.b[rows]
+        bounds = np.maximum(np.maximum((lo - a).max(axis=1, initial=0.0),
+                                       (a - hi).max(axis=1, initial=0.0)), 0.0)
+        primal, dual, gap = _residuals(Q, answers, rows, balance)
+        for column, measured in ((1, bounds), (3, primal), (4, dual), (5, gap)):
+            values[rows, column] = measured
+        if form == "reduced":
+            values[rows, 0] = np.abs(balance).max(axis=1, initial=0.0)
+            values[rows, 2] = 0.0
+    if form != "reduced":
+        values[rows, 0] = problem.eom_residuals(idx, a, lam, tau)
+        values[rows, 2] = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
+    if verified:
+        if not (compiled and form == "reduced"):  # (there, measured with the residuals)
+            sub = reduced if every else reduced.take(idx)
+            values[rows, 6] = error_bound(sub, x, answers.y[rows], answers.z_box[rows],
+                                          balance if form == "reduced" else None)
+        optimum[idx] = x
+        return {}
+    values[rows, 6], unverified = _exact_distance(problem, form, idx, x, a, optimum)
     return unverified
 
 
@@ -330,33 +323,3 @@ def _exact_distance(problem: Problem, form: str, idx: np.ndarray, x: np.ndarray,
         else:
             unverified[k] = best.status
     return activation, unverified
-
-
-def _measure_compiled(problem: Problem, form: str, Q: QPBatch, reduced: QPBatch,
-                      answers: Answers, idx: np.ndarray, values: np.ndarray,
-                      optimum: np.ndarray) -> dict[int, str]:
-    """:func:`_measure` with its per-frame arithmetic compiled (:mod:`mskqp.qp.certify_numba`):
-    the same quantities up to rounding. The full form's equations of motion and λ*, and the
-    exact optimum of answers that come unverified, as :func:`_measure` finds them."""
-    from ..qp.certify_numba import measure
-    verified = answers.verified and problem.objective.quadratic and reduced.G is None
-    lo, hi = problem.activation_bounds
-    measure(Q, answers.x, answers.y, answers.z_box, answers.z, idx, problem.nm, lo, hi,
-            form == "reduced", verified and form == "reduced", values)
-    if verified and form == "reduced":  # the error bound is measured: the answer is the optimum
-        optimum[idx] = answers.x[idx]
-        return {}
-    every = len(idx) == Q.frames  # (idx is sorted) every frame: views, not copies
-    rows = slice(None) if every else idx
-    x = answers.x[rows]
-    a, lam, tau = problem.unpack(x, form)
-    if form != "reduced":
-        values[rows, 0] = problem.eom_residuals(idx, a, lam, tau)
-        values[rows, 2] = np.abs(lam[:, problem.star]).max(axis=1, initial=0.0)
-    if verified:  # answers to another form than the bound's, as _measure passes them on
-        values[rows, 6] = error_bound(reduced if every else reduced.take(idx), x,
-                                      answers.y[rows], answers.z_box[rows])
-        optimum[idx] = x
-        return {}
-    values[rows, 6], unverified = _exact_distance(problem, form, idx, x, a, optimum)
-    return unverified

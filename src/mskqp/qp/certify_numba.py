@@ -7,9 +7,8 @@ residuals of the returned vectors and, for verified answers, the a-posteriori er
 QPs of a few variables and one or two rows costs more in numpy calls than in arithmetic.
 Here each step is one pass over the frames, with the numpy path's formulas in its order:
 
-- :func:`finite_rows` and :func:`data_faults`: which answers are finite, and which frames'
-  QP data hold numbers they may not (NaN or inf in the objective or the rows, NaN in the
-  bounds), as ``certify.certify`` and ``certify._data_faults`` find them;
+- :func:`data_faults`: which frames' QP data hold numbers they may not (NaN or inf in the
+  objective or the rows, NaN in the bounds), as ``certify._data_faults`` finds them;
 - :func:`measure`: per frame the equality balance |A x - b|∞ (the reduced form's moment
   balance), the primal residual max(|A x - b|∞, G x - h, bound violation), the KKT
   stationarity residual |P x + q + Aᵀ y + Gᵀ z + z_box|∞ and the duality gap (NaN where
@@ -19,8 +18,10 @@ Here each step is one pass over the frames, with the numpy path's formulas in it
 - :func:`error_bound`: :func:`.bound.error_bound` — the least-norm correction Δ over the
   free variables through the Schur system A_f A_fᵀ ν = -(A x - b), the regularity test of
   :func:`.dual_newton.regular_psd` (smallest eigenvalue above 1e-12 of the largest; 1×1:
-  positive), r, the curvature and the premises;
-- :func:`judge`: which measured quantities exceed their tolerances.
+  positive), r, the curvature and the premises.
+
+(Which answers are finite, and judging the measured values against the tolerances, stay
+numpy's: a few whole-batch operations there, compiled they saved under 0.5 % of a solve.)
 
 The numbers are the numpy path's up to rounding: the same products and sums, summed in
 another order where numpy uses einsum, BLAS or the rows' structural nonzeros
@@ -40,7 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compiled import kernel, larger, lu_solve, regular_psd, smaller
+from ..compiled import array, kernel, larger, lu_solve, regular_psd, smaller
 from .problem import QPBatch
 
 # no rows G x ≤ h: zero-row stand-ins (never indexed)
@@ -214,10 +215,8 @@ def _measure_frames(idx, x, y, z_box, z, p, q, A, b, lb, ub, G, h, mi, nm, lo, h
 @kernel
 def _faults_frames(idx, p, q, A, b, lb, ub, G, h, mi, out):
     """Per frame of ``idx``: [objective, equality rows, inequality rows, bounds] hold numbers
-    they may not (NaN or inf; NaN in the bounds) into ``out`` (len(idx), 4); returns the
-    number of frames with any."""
+    they may not (NaN or inf; NaN in the bounds) into ``out`` (len(idx), 4)."""
     n, me = p.shape[1], A.shape[1]
-    count = 0
     for i in range(idx.size):
         k = _frame(idx, i, p.shape[0])
         objective, rows, inequality, nan = True, True, True, False
@@ -234,43 +233,9 @@ def _faults_frames(idx, p, q, A, b, lb, ub, G, h, mi, out):
             inequality &= np.isfinite(h[k, r])
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = not objective, not rows, \
             not inequality, nan
-        count += (not (objective & rows & inequality)) | nan
-    return count
-
-
-@kernel
-def _finite_rows(x, idx, out):
-    """out[i]: every number of x[idx[i]] is finite."""
-    for i in range(idx.size):
-        k = _frame(idx, i, x.shape[0])
-        finite = True
-        for j in range(x.shape[1]):
-            finite &= np.isfinite(x[k, j])
-        out[i] = finite
-
-
-@kernel
-def _judge_frames(values, good, columns, limits, unjudged_nan, found, measured, failing,
-                  bad):
-    """measured[i, c] = values[good[i], columns[c]]; failing where not ≤ its limit (NaN
-    fails, except in the columns ``unjudged_nan``); bad: any failing, or not found."""
-    for i in range(good.size):
-        k = _frame(good, i, values.shape[0])
-        any_failing = not found[k]
-        for c in range(columns.size):
-            v = values[k, columns[c]]
-            measured[i, c] = v
-            fails = (not v <= limits[c]) & ((not unjudged_nan[c]) | (v == v))
-            failing[i, c] = fails
-            any_failing |= fails
-        bad[i] = any_failing
 
 
 # -- what the numpy path calls -----------------------------------------------------------
-
-
-def _c(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=float)
 
 
 def _shapes(*named: tuple[str, np.ndarray, tuple[int, ...]]) -> None:
@@ -283,7 +248,7 @@ def _shapes(*named: tuple[str, np.ndarray, tuple[int, ...]]) -> None:
 def _per_activation(bound, nm: int) -> np.ndarray:
     """A bound of the activations (a scalar or (nm,)) as (nm,)."""
     bound = np.asarray(bound, dtype=float)
-    return np.full(nm, float(bound)) if bound.ndim == 0 else np.ascontiguousarray(
+    return np.full(nm, float(bound)) if bound.ndim == 0 else array(
         np.broadcast_to(bound, (nm,)))
 
 
@@ -291,24 +256,16 @@ def _rows(Q: QPBatch) -> tuple[np.ndarray, np.ndarray, int]:
     """G, h and their row count (zero-row stand-ins for none)."""
     if Q.G is None:
         return _NO_G, _NO_H, 0
-    return _c(Q.G), _c(Q.h), Q.G.shape[1]
+    return array(Q.G), array(Q.h), Q.G.shape[1]
 
 
-def data_faults(Q: QPBatch, idx: np.ndarray) -> tuple[np.ndarray, int]:
+def data_faults(Q: QPBatch, idx: np.ndarray) -> np.ndarray:
     """(len(idx), 4) bool: the frames ``idx`` whose objective (p, q), equality rows (A, b),
-    inequality rows (G, h) hold a NaN or an inf, and whose bounds hold a NaN; and the
-    number of frames with any."""
+    inequality rows (G, h) hold a NaN or an inf, and whose bounds hold a NaN."""
     G, h, mi = _rows(Q)
     out = np.empty((len(idx), 4), dtype=bool)
-    count = _faults_frames(np.ascontiguousarray(idx, dtype=np.int64), _c(Q.p), _c(Q.q),
-                           _c(Q.A), _c(Q.b), _c(Q.lb), _c(Q.ub), G, h, mi, out)
-    return out, int(count)
-
-
-def finite_rows(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """(len(idx),) bool: whether every number of x[k] (x (F, n)) is finite, k in ``idx``."""
-    out = np.empty(len(idx), dtype=bool)
-    _finite_rows(_c(x), np.ascontiguousarray(idx, dtype=np.int64), out)
+    _faults_frames(array(idx, np.int64), array(Q.p), array(Q.q),
+                   array(Q.A), array(Q.b), array(Q.lb), array(Q.ub), G, h, mi, out)
     return out
 
 
@@ -327,10 +284,10 @@ def measure(Q: QPBatch, x: np.ndarray, y: np.ndarray, z_box: np.ndarray, z: np.n
     _shapes(("x", x, (F, n)), ("y", y, (F, me)), ("z_box", z_box, (F, n)),
             ("z", z, (F, mi)), ("values", values, (F, 7)), ("x[:, :nm]", x[:, :nm], (F, nm)))
     lo, hi = _per_activation(lo, nm), _per_activation(hi, nm)
-    idx = np.ascontiguousarray(idx, dtype=np.int64)
-    x, y, z_box = _c(x), _c(y), _c(z_box)
-    p, q, A, b, lb, ub = _c(Q.p), _c(Q.q), _c(Q.A), _c(Q.b), _c(Q.lb), _c(Q.ub)
-    _measure_frames(idx, x, y, z_box, _c(z), p, q, A, b, lb, ub, G, h, mi, nm, lo, hi,
+    idx = array(idx, np.int64)
+    x, y, z_box = array(x), array(y), array(z_box)
+    p, q, A, b, lb, ub = array(Q.p), array(Q.q), array(Q.A), array(Q.b), array(Q.lb), array(Q.ub)
+    _measure_frames(idx, x, y, z_box, array(z), p, q, A, b, lb, ub, G, h, mi, nm, lo, hi,
                     reduced, values)
     if bound:
         _bound_frames(idx, x, y, z_box, _NO_BALANCE, False, p, q, A, b, lb, ub, values, 6)
@@ -341,33 +298,13 @@ def error_bound(Q: QPBatch, x: np.ndarray, mu: np.ndarray, z: np.ndarray,
     """:func:`.bound.error_bound` (same arguments), compiled."""
     F, n = Q.frames, Q.n
     me = Q.A.shape[1]
-    x, mu, z = _c(x), _c(mu), _c(z)
+    x, mu, z = array(x), array(mu), array(z)
     has_balance = balance is not None
-    balance = _c(balance) if has_balance else _NO_BALANCE
+    balance = array(balance) if has_balance else _NO_BALANCE
     _shapes(("x", x, (F, n)), ("mu", mu, (F, me)), ("z", z, (F, n)),
             *((("balance", balance, (F, me)),) if has_balance else ()))
     out = np.empty((F, 1))
-    _bound_frames(np.arange(F), x, mu, z, balance, has_balance, _c(Q.p), _c(Q.q), _c(Q.A),
-                  _c(Q.b), _c(Q.lb), _c(Q.ub), out, 0)
+    _bound_frames(np.arange(F), x, mu, z, balance, has_balance, array(Q.p), array(Q.q), array(Q.A),
+                  array(Q.b), array(Q.lb), array(Q.ub), out, 0)
     return out[:, 0]
 
-
-def judge(values: np.ndarray, good: np.ndarray, columns, limits: np.ndarray,
-          unjudged_nan: np.ndarray, found: np.ndarray
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For the frames ``good``: the measured values[good][:, columns] (len(good), c), which
-    of them fail their ``limits`` (not ≤; NaN fails except where ``unjudged_nan``), and the
-    frames with any failing or not ``found``."""
-    columns = np.ascontiguousarray(columns, dtype=np.int64)
-    _shapes(("limits", limits, columns.shape), ("unjudged_nan", unjudged_nan, columns.shape),
-            ("found", found, values.shape[:1]))
-    if not all(0 <= c < values.shape[1] for c in columns.tolist()):
-        raise ValueError(f"columns {columns.tolist()} outside values of {values.shape[1]}")
-    measured = np.empty((len(good), len(columns)))
-    failing = np.empty((len(good), len(columns)), dtype=bool)
-    bad = np.empty(len(good), dtype=bool)
-    _judge_frames(np.ascontiguousarray(values, dtype=float),
-                  np.ascontiguousarray(good, dtype=np.int64), columns, _c(limits),
-                  np.ascontiguousarray(unjudged_nan, dtype=bool),
-                  np.ascontiguousarray(found, dtype=bool), measured, failing, bad)
-    return measured, failing, bad

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compiled import abs_max, helper, kernel, lu_solve, regular_psd
+from ..compiled import abs_max, array, helper, kernel, lu_solve, regular_psd
 from .problem import QPBatch
 
 
@@ -304,15 +304,9 @@ def _solve(p, q, A, b, lb, ub, pinned, inverse_p, max_iter):
     return x, mu_out, z, converged, iterations
 
 
-def _array(a: np.ndarray, dtype) -> np.ndarray:
-    # one compiled signature whatever the caller's arrays (views, broadcasts, read-only)
-    return np.require(a, dtype, ("C", "A", "W"))
-
-
 def solve_frames(Q: QPBatch, max_iter: int = 50):
     """The fields of :class:`.dual_newton.FrameSolutions` — x (F, n), μ (F, m), z (F, n),
     converged (F,), iterations (F,) — as a tuple (this module stays below
     :mod:`.dual_newton`, which wraps them)."""
-    f = lambda a: _array(a, np.float64)  # noqa: E731
-    return _solve(f(Q.p), f(Q.q), f(Q.A), f(Q.b), f(Q.lb), f(Q.ub), _array(Q.pinned, np.bool_),
-                  f(Q.inverse_p), int(max_iter))
+    return _solve(array(Q.p), array(Q.q), array(Q.A), array(Q.b), array(Q.lb), array(Q.ub),
+                  array(Q.pinned, np.bool_), array(Q.inverse_p), int(max_iter))
